@@ -1,0 +1,32 @@
+"""The pure planning core of msf-gcs: scenario model, world model, searches and the MSF-MTPO pipeline.
+
+numpy, scipy and numba only: no I/O beyond reading a scenario file, no printing, no plotting.
+"""
+
+from planners.scenario import (
+    Bounds,
+    Box,
+    Cylinder,
+    DynamicObstacle,
+    Home,
+    Obstacle,
+    Scenario,
+    Sphere,
+    VehicleLimits,
+    load_scenario,
+    scenario_to_dict,
+)
+
+__all__ = [
+    "Bounds",
+    "Box",
+    "Cylinder",
+    "DynamicObstacle",
+    "Home",
+    "Obstacle",
+    "Scenario",
+    "Sphere",
+    "VehicleLimits",
+    "load_scenario",
+    "scenario_to_dict",
+]

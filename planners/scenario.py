@@ -1,0 +1,465 @@
+"""Scenario model and loader for the ``msf-scenario/1`` format.
+
+A scenario is the world (bounds, static and moving obstacles), the task (start, goal) and the vehicle limits,
+all in local ENU metres relative to ``home`` (see ``scenarios/README.md``). ``load_scenario`` validates every
+field and raises ``ValueError`` naming the field and what is wrong; it never returns a half-valid scenario.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "Bounds",
+    "Box",
+    "Cylinder",
+    "DynamicObstacle",
+    "Home",
+    "Obstacle",
+    "Scenario",
+    "Sphere",
+    "VehicleLimits",
+    "load_scenario",
+    "scenario_to_dict",
+]
+
+FORMAT = "msf-scenario/1"
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Bounds:
+    """The flyable axis-aligned box, ENU metres."""
+
+    min_enu_m: Vec3
+    max_enu_m: Vec3
+
+
+@dataclass(frozen=True, kw_only=True)
+class Home:
+    """Geodetic origin of the local ENU frame (WGS84); ``alt_amsl_m`` is the ground at home."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleLimits:
+    """The vehicle block: size, clearance and kinematic limits (paper eqs. 33-36)."""
+
+    radius_m: float = 0.3
+    safety_margin_m: float = 0.2
+    cruise_speed_mps: float = 2.0
+    max_speed_mps: float = 5.0
+    min_speed_mps: float = 0.0
+    max_accel_mps2: float = 3.0
+    max_yaw_rate_dps: float = 90.0
+    max_turn_deg: float = 90.0
+    max_pitch_deg: float = 45.0
+
+    @property
+    def r_safe_m(self) -> float:
+        """Clearance every point of the path keeps from every obstacle surface."""
+        return self.radius_m + self.safety_margin_m
+
+
+@dataclass(frozen=True, kw_only=True)
+class Box:
+    """Axis-aligned box between two corners, ENU metres."""
+
+    min_enu_m: Vec3
+    max_enu_m: Vec3
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cylinder:
+    """Vertical cylinder: circular footprint about ``center_en_m`` from ``z_min_m`` to ``z_max_m``."""
+
+    center_en_m: tuple[float, float]
+    radius_m: float
+    z_min_m: float
+    z_max_m: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sphere:
+    """Sphere about ``center_enu_m``."""
+
+    center_enu_m: Vec3
+    radius_m: float
+
+
+Obstacle = Box | Cylinder | Sphere
+
+
+@dataclass(frozen=True, kw_only=True)
+class DynamicObstacle:
+    """A sphere moving counter-clockwise on a horizontal circle about ``center_enu_m``.
+
+    It starts at phase 0 (``center + [circle_radius_m, 0, 0]``); its speed is redrawn uniformly from
+    ``speed_range_mps`` once per second by a generator seeded with ``seed``.
+    """
+
+    id: str
+    radius_m: float
+    center_enu_m: Vec3
+    circle_radius_m: float
+    speed_range_mps: tuple[float, float]
+    seed: int
+
+    def position_enu_m(self, t_s: float) -> npt.NDArray[np.float64]:
+        """Position at time ``t_s`` >= 0 (a pure function of the obstacle and the time)."""
+        if not math.isfinite(t_s) or t_s < 0.0:
+            raise ValueError(f"t_s: must be a finite time >= 0, got {t_s!r}")
+        whole = math.floor(t_s)
+        speeds = np.random.default_rng(self.seed).uniform(*self.speed_range_mps, size=whole + 1)
+        arc_m = float(np.sum(speeds[:whole]) + speeds[whole] * (t_s - whole))
+        phase = arc_m / self.circle_radius_m if self.circle_radius_m > 0 else 0.0
+        cx, cy, cz = self.center_enu_m
+        r = self.circle_radius_m
+        return np.array([cx + r * math.cos(phase), cy + r * math.sin(phase), cz])
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """One validated ``msf-scenario/1`` document."""
+
+    name: str
+    note: str
+    bounds: Bounds
+    resolution_m: float
+    start_enu_m: Vec3
+    goal_enu_m: Vec3
+    home: Home
+    vehicle: VehicleLimits
+    obstacles: tuple[Obstacle, ...]
+    dynamic_obstacles: tuple[DynamicObstacle, ...] = field(default=())
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Validation helpers: each names the JSON path of the field it checks.
+
+
+def _fail(path: str, problem: str) -> ValueError:
+    return ValueError(f"{path}: {problem}")
+
+
+def _obj(value: object, path: str, required: set[str], optional: set[str]) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise _fail(path, f"must be an object, got {type(value).__name__}")
+    unknown = sorted(set(value) - required - optional)
+    if unknown:
+        raise _fail(path, f"unknown field(s) {', '.join(repr(k) for k in unknown)}")
+    missing = sorted(required - set(value))
+    if missing:
+        raise _fail(path, f"missing required field(s) {', '.join(repr(k) for k in missing)}")
+    return value
+
+
+def _num(value: object, path: str, *, positive: bool = False, non_negative: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise _fail(path, f"must be a number, got {type(value).__name__}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise _fail(path, f"must be finite, got {value!r}")
+    if positive and number <= 0.0:
+        raise _fail(path, f"must be > 0, got {number:g}")
+    if non_negative and number < 0.0:
+        raise _fail(path, f"must be >= 0, got {number:g}")
+    return number
+
+
+def _vec(value: object, path: str, size: int) -> tuple[float, ...]:
+    if not isinstance(value, list | tuple) or len(value) != size:
+        raise _fail(path, f"must be a list of {size} numbers")
+    return tuple(_num(v, f"{path}[{i}]") for i, v in enumerate(value))
+
+
+def _vec3(value: object, path: str) -> Vec3:
+    x, y, z = _vec(value, path, 3)
+    return (x, y, z)
+
+
+def _text(value: object, path: str) -> str:
+    if not isinstance(value, str):
+        raise _fail(path, f"must be a string, got {type(value).__name__}")
+    return value
+
+
+def _in_range(number: float, path: str, low: float, high: float) -> float:
+    if not low <= number <= high:
+        raise _fail(path, f"must be in [{low:g}, {high:g}], got {number:g}")
+    return number
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Blocks
+
+
+def _bounds(value: object) -> Bounds:
+    raw = _obj(value, "bounds", {"min", "max"}, set())
+    low = _vec3(raw["min"], "bounds.min")
+    high = _vec3(raw["max"], "bounds.max")
+    for axis, (a, b) in enumerate(zip(low, high, strict=True)):
+        if b <= a:
+            raise _fail(f"bounds.max[{axis}]", f"must be greater than bounds.min[{axis}] ({a:g}), got {b:g}")
+    return Bounds(min_enu_m=low, max_enu_m=high)
+
+
+def _home(value: object) -> Home:
+    raw = _obj(value, "home", {"lat_deg", "lon_deg"}, {"alt_amsl_m"})
+    lat = _in_range(_num(raw["lat_deg"], "home.lat_deg"), "home.lat_deg", -90.0, 90.0)
+    lon = _in_range(_num(raw["lon_deg"], "home.lon_deg"), "home.lon_deg", -180.0, 180.0)
+    alt = _num(raw.get("alt_amsl_m", 0.0), "home.alt_amsl_m")
+    return Home(lat_deg=lat, lon_deg=lon, alt_amsl_m=alt)
+
+
+_VEHICLE_DEFAULTS = VehicleLimits()
+_STRICTLY_POSITIVE = {"cruise_speed_mps", "max_speed_mps", "max_accel_mps2", "max_yaw_rate_dps"}
+_ANGLES = {"max_turn_deg": (0.0, 180.0), "max_pitch_deg": (0.0, 90.0)}
+
+
+def _vehicle(value: object) -> VehicleLimits:
+    names = set(VehicleLimits.__dataclass_fields__)
+    raw = _obj(value if value is not None else {}, "vehicle", set(), names)
+    values: dict[str, float] = {}
+    for name in sorted(names):
+        path = f"vehicle.{name}"
+        number = _num(raw.get(name, getattr(_VEHICLE_DEFAULTS, name)), path, non_negative=True)
+        if name in _STRICTLY_POSITIVE and number <= 0.0:
+            raise _fail(path, f"must be > 0, got {number:g}")
+        if name in _ANGLES:
+            low, high = _ANGLES[name]
+            if not low < number <= high:
+                raise _fail(path, f"must be in ({low:g}, {high:g}] degrees, got {number:g}")
+        values[name] = number
+    if values["min_speed_mps"] > values["max_speed_mps"]:
+        raise _fail("vehicle.min_speed_mps", f"must not exceed vehicle.max_speed_mps ({values['max_speed_mps']:g})")
+    if not values["min_speed_mps"] <= values["cruise_speed_mps"] <= values["max_speed_mps"]:
+        raise _fail(
+            "vehicle.cruise_speed_mps",
+            f"must be within [min_speed_mps, max_speed_mps] = [{values['min_speed_mps']:g}, "
+            f"{values['max_speed_mps']:g}], got {values['cruise_speed_mps']:g}",
+        )
+    return VehicleLimits(**values)
+
+
+def _obstacle(value: object, path: str) -> Obstacle:
+    if not isinstance(value, Mapping):
+        raise _fail(path, f"must be an object, got {type(value).__name__}")
+    kind = value.get("type")
+    if kind == "box":
+        raw = _obj(value, path, {"type", "min", "max"}, set())
+        low, high = _vec3(raw["min"], f"{path}.min"), _vec3(raw["max"], f"{path}.max")
+        for axis in range(3):
+            if high[axis] < low[axis]:
+                raise _fail(f"{path}.max[{axis}]", f"negative size: max {high[axis]:g} < min {low[axis]:g}")
+        return Box(min_enu_m=low, max_enu_m=high)
+    if kind == "cylinder":
+        raw = _obj(value, path, {"type", "center", "radius", "z_min", "z_max"}, set())
+        cx, cy = _vec(raw["center"], f"{path}.center", 2)
+        radius = _num(raw["radius"], f"{path}.radius", non_negative=True)
+        z_min, z_max = _num(raw["z_min"], f"{path}.z_min"), _num(raw["z_max"], f"{path}.z_max")
+        if z_max < z_min:
+            raise _fail(f"{path}.z_max", f"negative height: z_max {z_max:g} < z_min {z_min:g}")
+        return Cylinder(center_en_m=(cx, cy), radius_m=radius, z_min_m=z_min, z_max_m=z_max)
+    if kind == "sphere":
+        raw = _obj(value, path, {"type", "center", "radius"}, set())
+        center = _vec3(raw["center"], f"{path}.center")
+        return Sphere(center_enu_m=center, radius_m=_num(raw["radius"], f"{path}.radius", non_negative=True))
+    raise _fail(f"{path}.type", f"unknown obstacle type {kind!r} (expected 'box', 'cylinder' or 'sphere')")
+
+
+def _dynamic(value: object, path: str) -> DynamicObstacle:
+    raw = _obj(value, path, {"id", "radius_m", "center", "motion"}, set())
+    motion = _obj(raw["motion"], f"{path}.motion", {"type", "radius_m", "speed_mps"}, {"seed"})
+    if motion["type"] != "circle":
+        raise _fail(f"{path}.motion.type", f"unknown motion type {motion['type']!r} (expected 'circle')")
+    low, high = _vec(motion["speed_mps"], f"{path}.motion.speed_mps", 2)
+    if low < 0.0 or high < low:
+        raise _fail(f"{path}.motion.speed_mps", f"must be [low, high] with 0 <= low <= high, got [{low:g}, {high:g}]")
+    seed = motion.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise _fail(f"{path}.motion.seed", f"must be a non-negative integer, got {seed!r}")
+    return DynamicObstacle(
+        id=_text(raw["id"], f"{path}.id"),
+        radius_m=_num(raw["radius_m"], f"{path}.radius_m", positive=True),
+        center_enu_m=_vec3(raw["center"], f"{path}.center"),
+        circle_radius_m=_num(motion["radius_m"], f"{path}.motion.radius_m", non_negative=True),
+        speed_range_mps=(low, high),
+        seed=seed,
+    )
+
+
+def _list(value: object, path: str) -> list[object]:
+    if not isinstance(value, list):
+        raise _fail(path, f"must be a list, got {type(value).__name__}")
+    return value
+
+
+_TOP_REQUIRED = {"format", "bounds", "start", "goal", "home"}
+_TOP_OPTIONAL = {"name", "note", "frame", "resolution_m", "vehicle", "obstacles", "dynamic_obstacles"}
+
+
+def _point_in_bounds(point: Vec3, bounds: Bounds, path: str) -> None:
+    for axis, (p, low, high) in enumerate(zip(point, bounds.min_enu_m, bounds.max_enu_m, strict=True)):
+        if p < low:
+            raise _fail(f"{path}[{axis}]", f"outside the bounds by {low - p:g} m ({p:g} < bounds.min {low:g})")
+        if p > high:
+            raise _fail(f"{path}[{axis}]", f"outside the bounds by {p - high:g} m ({p:g} > bounds.max {high:g})")
+
+
+def _point_distance(point: Vec3, obstacle: Obstacle) -> float:
+    """Exact Euclidean distance from a point to a solid obstacle (0 inside)."""
+    p = np.asarray(point, dtype=np.float64)
+    if isinstance(obstacle, Box):
+        low, high = np.asarray(obstacle.min_enu_m), np.asarray(obstacle.max_enu_m)
+        return float(np.linalg.norm(np.maximum(np.maximum(low - p, p - high), 0.0)))
+    if isinstance(obstacle, Cylinder):
+        radial = max(
+            math.hypot(p[0] - obstacle.center_en_m[0], p[1] - obstacle.center_en_m[1]) - obstacle.radius_m, 0.0
+        )
+        vertical = max(obstacle.z_min_m - p[2], p[2] - obstacle.z_max_m, 0.0)
+        return math.hypot(radial, vertical)
+    return max(float(np.linalg.norm(p - np.asarray(obstacle.center_enu_m))) - obstacle.radius_m, 0.0)
+
+
+def _point_clear(point: Vec3, obstacles: tuple[Obstacle, ...], r_safe_m: float, path: str) -> None:
+    for index, obstacle in enumerate(obstacles):
+        distance = _point_distance(point, obstacle)
+        if distance < r_safe_m - 1e-9:
+            raise _fail(
+                path,
+                f"inside the clearance of obstacles[{index}] ({type(obstacle).__name__.lower()}): "
+                f"{distance:.3f} m from its surface, needs {r_safe_m:g} m (short by {r_safe_m - distance:.3f} m)",
+            )
+
+
+def _scenario(raw_value: object) -> Scenario:
+    raw = _obj(raw_value, "scenario", _TOP_REQUIRED, _TOP_OPTIONAL)
+    if raw["format"] != FORMAT:
+        raise _fail("format", f"must be {FORMAT!r}, got {raw['format']!r}")
+    if raw.get("frame", "ENU") != "ENU":
+        raise _fail("frame", f"must be 'ENU', got {raw['frame']!r}")
+    bounds = _bounds(raw["bounds"])
+    resolution = _num(raw.get("resolution_m", 1.0), "resolution_m", positive=True)
+    extent = min(h - lo for lo, h in zip(bounds.min_enu_m, bounds.max_enu_m, strict=True))
+    if resolution > extent:
+        raise _fail(
+            "resolution_m", f"must not exceed the smallest extent of the bounds ({extent:g} m), got {resolution:g}"
+        )
+    vehicle = _vehicle(raw.get("vehicle"))
+    obstacles = tuple(
+        _obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_list(raw.get("obstacles", []), "obstacles"))
+    )
+    dynamic = tuple(
+        _dynamic(o, f"dynamic_obstacles[{i}]")
+        for i, o in enumerate(_list(raw.get("dynamic_obstacles", []), "dynamic_obstacles"))
+    )
+    ids = [d.id for d in dynamic]
+    if len(set(ids)) != len(ids):
+        raise _fail("dynamic_obstacles", "ids must be unique")
+    start, goal = _vec3(raw["start"], "start"), _vec3(raw["goal"], "goal")
+    for name, point in (("start", start), ("goal", goal)):
+        _point_in_bounds(point, bounds, name)
+        _point_clear(point, obstacles, vehicle.r_safe_m, name)
+    return Scenario(
+        name=_text(raw.get("name", ""), "name"),
+        note=_text(raw.get("note", ""), "note"),
+        bounds=bounds,
+        resolution_m=resolution,
+        start_enu_m=start,
+        goal_enu_m=goal,
+        home=_home(raw["home"]),
+        vehicle=vehicle,
+        obstacles=obstacles,
+        dynamic_obstacles=dynamic,
+    )
+
+
+def _reject_constant(token: str) -> float:
+    raise ValueError(f"scenario: non-finite number {token} is not valid JSON for this format")
+
+
+def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
+    """Load and validate a scenario from a file path or an already-parsed mapping.
+
+    Raises
+    ------
+    ValueError
+        On an unreadable file, invalid JSON or any invalid field; the message starts with the field's path
+        (``obstacles[3].radius: must be >= 0, got -1``).
+    """
+    if isinstance(source, Mapping):
+        return _scenario(source)
+    path = Path(source)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ValueError(f"scenario: cannot read {str(path)!r}: {error.strerror or error}") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"scenario: invalid JSON in {str(path)!r} at line {error.lineno}: {error.msg}") from None
+    return _scenario(data)
+
+
+def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The inverse of ``load_scenario``: a JSON-ready ``msf-scenario/1`` mapping."""
+    obstacles: list[dict[str, Any]] = []
+    for o in scenario.obstacles:
+        if isinstance(o, Box):
+            obstacles.append({"type": "box", "min": list(o.min_enu_m), "max": list(o.max_enu_m)})
+        elif isinstance(o, Cylinder):
+            obstacles.append(
+                {
+                    "type": "cylinder",
+                    "center": list(o.center_en_m),
+                    "radius": o.radius_m,
+                    "z_min": o.z_min_m,
+                    "z_max": o.z_max_m,
+                }
+            )
+        else:
+            obstacles.append({"type": "sphere", "center": list(o.center_enu_m), "radius": o.radius_m})
+    return {
+        "format": FORMAT,
+        "name": scenario.name,
+        "note": scenario.note,
+        "frame": "ENU",
+        "bounds": {"min": list(scenario.bounds.min_enu_m), "max": list(scenario.bounds.max_enu_m)},
+        "resolution_m": scenario.resolution_m,
+        "start": list(scenario.start_enu_m),
+        "goal": list(scenario.goal_enu_m),
+        "home": {
+            "lat_deg": scenario.home.lat_deg,
+            "lon_deg": scenario.home.lon_deg,
+            "alt_amsl_m": scenario.home.alt_amsl_m,
+        },
+        "vehicle": {name: getattr(scenario.vehicle, name) for name in VehicleLimits.__dataclass_fields__},
+        "obstacles": obstacles,
+        "dynamic_obstacles": [
+            {
+                "id": d.id,
+                "radius_m": d.radius_m,
+                "center": list(d.center_enu_m),
+                "motion": {
+                    "type": "circle",
+                    "radius_m": d.circle_radius_m,
+                    "speed_mps": list(d.speed_range_mps),
+                    "seed": d.seed,
+                },
+            }
+            for d in scenario.dynamic_obstacles
+        ],
+    }
