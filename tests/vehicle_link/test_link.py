@@ -1,0 +1,145 @@
+"""The VehicleLink facade against the test vehicle: in memory, and over UDP through the lossy relay."""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+from typing import Any
+
+import pytest
+
+from tests.vehicle_link.fake_vehicle import FakeVehicle
+from tests.vehicle_link.plans import PLAN_300
+from tests.vehicle_link.relay import LossyRelay, free_udp_port
+from vehicle_link.command import CommandTimings
+from vehicle_link.errors import CommandTimeout, LinkError, MissionRejected, MissionTimeout, VehicleNotFound
+from vehicle_link.link import LinkConfig, VehicleLink
+from vehicle_link.plan_file import load_plan
+from vehicle_link.plan_mission import plan_to_mission
+from vehicle_link.transfer import TransferStats, TransferTimings
+from vehicle_link.transport import MavutilTransport, memory_pair
+
+FAST = TransferTimings(retry_s=0.02, inactivity_timeout_s=3.0)
+
+
+def _mission(n: int | None = None) -> list[Any]:
+    items = plan_to_mission(load_plan(PLAN_300))
+    return items if n is None else items[:n]
+
+
+@pytest.mark.timeout(30)
+def test_link_uploads_downloads_and_clears_in_memory() -> None:
+    async def scenario() -> None:
+        ground, vehicle_end = memory_pair()
+        seen: list[int] = []
+        async with FakeVehicle(vehicle_end) as vehicle, VehicleLink(ground) as link:
+            beat = await link.wait_vehicle(timeout_s=5)
+            assert (beat.system_id, beat.component_id, beat.autopilot) == (1, 1, 12)
+            items = _mission()
+            stats = await link.upload_mission(items, progress=lambda s: seen.append(s.done))
+            assert stats.done == len(items) == 301 and vehicle.uploads_completed == 1
+            assert [m.seq for m in vehicle.stored] == list(range(301))
+            back = await link.download_mission()
+            assert len(back) == 301 and all(a.same_content(b) for a, b in zip(items, back, strict=True))
+            assert seen == sorted(seen) and seen[-1] == 301
+            await link.clear_mission()
+            assert vehicle.stored == [] and await link.download_mission() == []
+            assert link.connected and link.telemetry.mode == "HOLD"
+
+    asyncio.run(scenario())
+
+
+@pytest.mark.timeout(30)
+def test_link_survives_deterministic_loss_in_memory() -> None:
+    """Every third message each way is lost, the final ACKs included."""
+
+    async def scenario() -> None:
+        ground, vehicle_end = memory_pair()
+        up, down = itertools.count(), itertools.count()
+        ground.drop = lambda msg: msg.get_type() != "HEARTBEAT" and next(up) % 3 == 2
+        vehicle_end.drop = lambda msg: msg.get_type() != "HEARTBEAT" and next(down) % 3 == 1
+        async with FakeVehicle(vehicle_end, rerequest_s=0.02) as vehicle, VehicleLink(ground) as link:
+            await link.wait_vehicle(timeout_s=5)
+            items = _mission(40)
+            stats = await link.upload_mission(items, timings=FAST)
+            assert stats.resends + stats.duplicates_received > 0
+            assert [m.seq for m in vehicle.stored] == list(range(40))
+            back = await link.download_mission(timings=FAST)
+            assert all(a.same_content(b) for a, b in zip(items, back, strict=True)) and len(back) == 40
+
+    asyncio.run(scenario())
+
+
+@pytest.mark.timeout(30)
+def test_link_reports_rejection_and_timeouts() -> None:
+    async def scenario() -> None:
+        ground, vehicle_end = memory_pair()
+        config = LinkConfig(command=CommandTimings(retry_s=0.02, attempts=3))
+        vehicle = FakeVehicle(vehicle_end, reject_result=4, ignore_commands=True)
+        async with vehicle, VehicleLink(ground, config) as link:
+            await link.wait_vehicle(timeout_s=5)
+            with pytest.raises(MissionRejected) as rejected:
+                await link.upload_mission(_mission(3))
+            assert rejected.value.result == 4 and rejected.value.result_name == "NO_SPACE"
+            with pytest.raises(CommandTimeout) as timeout:
+                await link.command(400, (1.0,))
+            assert timeout.value.attempts == 3 and vehicle.commands == [400, 400, 400]
+            vehicle.ignore_commands = False
+            outcome = await link.command(400, (1.0,))
+            assert outcome.ok
+
+    asyncio.run(scenario())
+
+
+@pytest.mark.timeout(30)
+def test_link_without_vehicle() -> None:
+    async def scenario() -> None:
+        ground, _vehicle_end = memory_pair()
+        async with VehicleLink(ground) as link:
+            with pytest.raises(VehicleNotFound):
+                await link.wait_vehicle(timeout_s=0.1)
+            with pytest.raises(LinkError, match="wait_vehicle"):
+                await link.upload_mission(_mission(2))
+        with pytest.raises(ValueError, match="255/190"):
+            LinkConfig(system_id=255, component_id=190)
+
+    asyncio.run(scenario())
+
+
+@pytest.mark.timeout(30)
+def test_link_upload_times_out_when_the_vehicle_goes_silent() -> None:
+    async def scenario() -> None:
+        ground, vehicle_end = memory_pair()
+        ground.drop = lambda msg: msg.get_type() == "MISSION_COUNT"
+        async with FakeVehicle(vehicle_end), VehicleLink(ground) as link:
+            await link.wait_vehicle(timeout_s=5)
+            with pytest.raises(MissionTimeout):
+                await link.upload_mission(_mission(3), timings=TransferTimings(retry_s=0.05, inactivity_timeout_s=0.3))
+            assert ground.sent.count("MISSION_COUNT") >= 5
+
+    asyncio.run(scenario())
+
+
+def _udp_upload(items: list[Any], loss: float, seed: int) -> tuple[TransferStats, list[Any], list[Any], Any]:
+    async def scenario() -> tuple[TransferStats, list[Any], list[Any], Any]:
+        ground_port = free_udp_port()
+        async with LossyRelay(("127.0.0.1", ground_port), loss=loss, seed=seed) as relay:
+            ground = MavutilTransport(f"udpin:127.0.0.1:{ground_port}")
+            vehicle_end = MavutilTransport(f"udpout:127.0.0.1:{relay.vehicle_port}", system_id=1, component_id=1)
+            async with FakeVehicle(vehicle_end, rerequest_s=0.02) as vehicle, VehicleLink(ground) as link:
+                await link.wait_vehicle(timeout_s=10)
+                stats = await link.upload_mission(items, timings=FAST)
+                back = await link.download_mission(timings=FAST)
+                return stats, list(vehicle.stored), back, relay.stats
+
+    return asyncio.run(scenario())
+
+
+@pytest.mark.timeout(120)
+def test_link_upload_through_a_30_percent_lossy_udp_relay() -> None:
+    items = _mission(120)
+    stats, stored, back, relay = _udp_upload(items, loss=0.3, seed=7)
+    assert relay.dropped > 50 and relay.duplicated > 0 and relay.delayed > 0
+    assert [m.seq for m in stored] == list(range(120))
+    assert len(back) == 120 and all(a.same_content(b) for a, b in zip(items, back, strict=True))
+    assert stats.done == 120

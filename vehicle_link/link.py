@@ -1,0 +1,304 @@
+"""The async facade: one :class:`VehicleLink` owns a transport, the reader and ticker tasks and the protocols.
+
+    async with VehicleLink(MavutilTransport("udpin:0.0.0.0:14550")) as link:
+        await link.wait_vehicle(timeout_s=10)
+        stats = await link.upload_mission(items)
+        items_back = await link.download_mission()
+
+Every protocol is a sans-I/O state machine (``start``/``on_message``/``on_tick``/``outcome``); the facade feeds
+them received messages and the monotonic clock and sends what they return. Only messages from the connected
+vehicle, of the types in :data:`ALLOWED_TYPES`, reach the state machines (ADSB_VEHICLE is accepted from any
+system: a receiver may be a separate component or system). One mission transfer runs at a time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from vehicle_link.command import Command, CommandOutcome, CommandTimings
+from vehicle_link.errors import LinkError, VehicleNotFound
+from vehicle_link.heartbeat import Heartbeat, HeartbeatTimings, VehicleHeartbeat, is_autopilot_heartbeat
+from vehicle_link.mission_clear import MissionClear
+from vehicle_link.mission_download import MissionDownload
+from vehicle_link.mission_item import MissionItem, MissionType
+from vehicle_link.mission_upload import MissionUpload
+from vehicle_link.telemetry import TELEMETRY_TYPES, Telemetry, TelemetrySnapshot
+from vehicle_link.traffic import Traffic
+from vehicle_link.transfer import Peer, TransferStats, TransferTimings
+from vehicle_link.transport import Transport, TransportClosed
+
+__all__ = ["ALLOWED_TYPES", "LinkConfig", "VehicleLink"]
+
+_log = logging.getLogger(__name__)
+
+ALLOWED_TYPES = TELEMETRY_TYPES | {
+    "MISSION_REQUEST_INT",
+    "MISSION_REQUEST",
+    "MISSION_COUNT",
+    "MISSION_ITEM_INT",
+    "MISSION_ACK",
+    "COMMAND_ACK",
+    "ADSB_VEHICLE",
+}
+
+Progress = Callable[[TransferStats], None]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinkConfig:
+    """Our MAVLink ids (default 245/190: never 255/190, which MAVSDK ignores) and protocol timings."""
+
+    system_id: int = 245
+    component_id: int = 190
+    tick_s: float = 0.01
+    transfer: TransferTimings = field(default_factory=TransferTimings)
+    command: CommandTimings = field(default_factory=CommandTimings)
+    heartbeat: HeartbeatTimings = field(default_factory=HeartbeatTimings)
+
+    def __post_init__(self) -> None:
+        Peer(own_system=self.system_id, own_component=self.component_id)  # validates the ids
+        if not (math.isfinite(self.tick_s) and 0 < self.tick_s <= 0.1):
+            raise ValueError(f"tick_s must be in (0, 0.1] s, got {self.tick_s}")
+
+
+class _Machine(Protocol):
+    def on_message(self, msg: Any, now_s: float) -> list[Any]: ...
+
+    def on_tick(self, now_s: float) -> list[Any]: ...
+
+    @property
+    def outcome(self) -> Any: ...
+
+
+@dataclass
+class _Active:
+    machine: _Machine
+    done: asyncio.Event
+    progress: Progress | None = None
+    stats: TransferStats | None = None
+
+
+class VehicleLink:
+    """The ground link to one vehicle over ``transport`` (which it owns and closes)."""
+
+    def __init__(
+        self, transport: Transport, config: LinkConfig | None = None, *, clock: Callable[[], float] = time.monotonic
+    ) -> None:
+        self._transport = transport
+        self.config = config or LinkConfig()
+        self._clock = clock
+        self._heartbeat = Heartbeat(timings=self.config.heartbeat)
+        self._telemetry = Telemetry()
+        self.traffic = Traffic()
+        self._active: list[_Active] = []
+        self._tasks: list[asyncio.Task[None]] = []
+        self._mission_lock = asyncio.Lock()
+        self._vehicle_seen = asyncio.Event()
+        self._peer: Peer | None = None
+        self._closed = False
+        self.last_stats: TransferStats | None = None
+
+    async def __aenter__(self) -> VehicleLink:
+        self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
+
+    def start(self) -> None:
+        """Start sending heartbeats and reading; called by ``async with``."""
+        if self._tasks:
+            return
+        self._send_all(self._heartbeat.start(self._clock()))
+        self._tasks = [asyncio.create_task(self._reader()), asyncio.create_task(self._ticker())]
+
+    async def close(self) -> None:
+        """Stop the tasks and close the transport."""
+        if self._closed:
+            return
+        self._closed = True
+        for task in self._tasks:
+            task.cancel()
+        for task in self._tasks:
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+        self._transport.close()
+
+    # -- vehicle -----------------------------------------------------------------------------------------------
+
+    async def wait_vehicle(self, timeout_s: float = 10.0) -> VehicleHeartbeat:
+        """Wait for an autopilot's HEARTBEAT; it becomes the target of every later call."""
+        try:
+            await asyncio.wait_for(self._vehicle_seen.wait(), timeout_s)
+        except TimeoutError:
+            raise VehicleNotFound(timeout_s) from None
+        assert self._heartbeat.last is not None  # set together with the event
+        return self._heartbeat.last
+
+    @property
+    def peer(self) -> Peer:
+        if self._peer is None:
+            raise LinkError("no vehicle yet: call wait_vehicle() first")
+        return self._peer
+
+    @property
+    def connected(self) -> bool:
+        """True while the vehicle's HEARTBEAT is younger than ``config.heartbeat.lost_after_s``."""
+        return self._heartbeat.connected(self._clock())
+
+    @property
+    def telemetry(self) -> TelemetrySnapshot:
+        return self._telemetry.snapshot
+
+    # -- missions ----------------------------------------------------------------------------------------------
+
+    async def upload_mission(
+        self,
+        items: Sequence[MissionItem],
+        *,
+        mission_type: int = MissionType.MISSION,
+        timings: TransferTimings | None = None,
+        progress: Progress | None = None,
+    ) -> TransferStats:
+        """Upload ``items``; raises a :class:`~vehicle_link.errors.MissionError` subclass on failure."""
+        machine = MissionUpload(
+            items, peer=self.peer, mission_type=mission_type, timings=timings or self.config.transfer
+        )
+        await self._run_transfer(machine, progress)
+        return machine.stats
+
+    async def download_mission(
+        self,
+        *,
+        mission_type: int = MissionType.MISSION,
+        timings: TransferTimings | None = None,
+        progress: Progress | None = None,
+    ) -> list[MissionItem]:
+        """Download the vehicle's plan of ``mission_type`` (every item once and in order)."""
+        machine = MissionDownload(peer=self.peer, mission_type=mission_type, timings=timings or self.config.transfer)
+        outcome = await self._run_transfer(machine, progress)
+        return list(outcome.items)
+
+    async def clear_mission(
+        self, *, mission_type: int = MissionType.MISSION, timings: TransferTimings | None = None
+    ) -> None:
+        """Clear the vehicle's plan of ``mission_type``."""
+        machine = MissionClear(peer=self.peer, mission_type=mission_type, timings=timings or self.config.transfer)
+        await self._run_transfer(machine, None)
+
+    async def _run_transfer(
+        self, machine: MissionUpload | MissionDownload | MissionClear, progress: Progress | None
+    ) -> Any:
+        async with self._mission_lock:
+            self.last_stats = machine.stats
+            outcome = await self._run(machine, machine.start, progress, machine.stats)
+            if outcome.error is not None:
+                raise outcome.error
+            return outcome
+
+    # -- commands ----------------------------------------------------------------------------------------------
+
+    async def command(
+        self, command: int, params: Sequence[float] = (), *, as_int: bool = False, frame: int = 0
+    ) -> CommandOutcome:
+        """Send a command until its final COMMAND_ACK; raises CommandError / CommandTimeout on failure."""
+        machine = Command(command, params, peer=self.peer, timings=self.config.command, as_int=as_int, frame=frame)
+        outcome: CommandOutcome = await self._run(machine, machine.start, None, None)
+        if outcome.error is not None:
+            raise outcome.error
+        return outcome
+
+    def send(self, msg: Any) -> None:
+        """Send one message as is (for streamers built on top of the link)."""
+        self._send_all([msg])
+
+    # -- machinery ---------------------------------------------------------------------------------------------
+
+    async def _run(
+        self,
+        machine: _Machine,
+        start: Callable[[float], list[Any]],
+        progress: Progress | None,
+        stats: TransferStats | None,
+    ) -> Any:
+        if self._closed or not self._tasks:
+            raise LinkError("link is not running: use 'async with VehicleLink(...)'")
+        entry = _Active(machine=machine, done=asyncio.Event(), progress=progress, stats=stats)
+        self._active.append(entry)
+        try:
+            self._send_all(start(self._clock()))
+            await entry.done.wait()
+        except asyncio.CancelledError:
+            cancel = getattr(machine, "cancel", None)
+            if cancel is not None:
+                self._send_all(cancel(self._clock()))
+            raise
+        finally:
+            self._active.remove(entry)
+        return machine.outcome
+
+    def _send_all(self, messages: list[Any]) -> None:
+        for msg in messages:
+            self._transport.send(msg)
+
+    def _after_step(self, entry: _Active) -> None:
+        if entry.progress is not None and entry.stats is not None:
+            entry.progress(entry.stats)
+        if entry.machine.outcome is not None:
+            entry.done.set()
+
+    def _accept(self, msg: Any) -> bool:
+        kind = msg.get_type()
+        if kind not in ALLOWED_TYPES:
+            return False
+        if kind == "ADSB_VEHICLE":
+            return True
+        if self._peer is None:
+            if not is_autopilot_heartbeat(msg):
+                return False
+            self._peer = Peer(
+                own_system=self.config.system_id,
+                own_component=self.config.component_id,
+                target_system=msg.get_srcSystem(),
+                target_component=msg.get_srcComponent(),
+            )
+            self._heartbeat.target_system = self._peer.target_system
+            self._heartbeat.target_component = self._peer.target_component
+            _log.info("vehicle found: system %d component %d", self._peer.target_system, self._peer.target_component)
+        return bool(msg.get_srcSystem() == self._peer.target_system)
+
+    async def _reader(self) -> None:
+        while True:
+            try:
+                msg = await self._transport.recv()
+            except TransportClosed:
+                return
+            if not self._accept(msg):
+                continue
+            now = self._clock()
+            if msg.get_type() == "ADSB_VEHICLE":
+                self.traffic.on_message(msg, now)
+                continue
+            self._heartbeat.on_message(msg, now)
+            if self._heartbeat.last is not None:
+                self._vehicle_seen.set()
+            self._telemetry.on_message(msg, now)
+            for entry in list(self._active):
+                self._send_all(entry.machine.on_message(msg, now))
+                self._after_step(entry)
+
+    async def _ticker(self) -> None:
+        while True:
+            await asyncio.sleep(self.config.tick_s)
+            now = self._clock()
+            self._send_all(self._heartbeat.on_tick(now))
+            for entry in list(self._active):
+                self._send_all(entry.machine.on_tick(now))
+                self._after_step(entry)
