@@ -116,17 +116,34 @@ def memory_pair(
     return ground, vehicle
 
 
+_DEVICE_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:", "/dev/", "COM")
+
+
 def normalise_url(url: str) -> str:
-    """A pymavlink device string from ``url``: ``udpin://h:p`` -> ``udpin:h:p``; ``udp://:p`` -> ``udpin:0.0.0.0:p``."""
+    """A pymavlink device string from ``url``; raises ValueError for an unknown form.
+
+    ``udpin://h:p`` -> ``udpin:h:p``; ``udp://:p`` -> ``udpin:0.0.0.0:p``;
+    ``serial:///dev/ttyUSB0`` -> ``/dev/ttyUSB0``."""
     for scheme in ("udpin", "udpout", "udp", "tcpin", "tcp", "serial"):
         prefix = scheme + "://"
         if url.startswith(prefix):
             rest = url[len(prefix) :]
             if scheme == "serial":
-                return rest
+                url = rest
+                break
             if rest.startswith(":"):
                 rest = "0.0.0.0" + rest
-            return f"{'udpin' if scheme == 'udp' else scheme}:{rest}"
+            url = f"{'udpin' if scheme == 'udp' else scheme}:{rest}"
+            break
+    if not url.startswith(_DEVICE_PREFIXES):
+        raise ValueError(
+            f"unknown connection string {url!r}: use udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or /dev/..."
+        )
+    if url.startswith(("udp", "tcp")):
+        _scheme, _, address = url.partition(":")
+        host, _, port = address.rpartition(":")
+        if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+            raise ValueError(f"connection string {url!r}: expected {_scheme}:HOST:PORT")
     return url
 
 
