@@ -26,6 +26,7 @@ from vehicle_link.mission_clear import MissionClear
 from vehicle_link.mission_download import MissionDownload
 from vehicle_link.mission_item import MissionItem, MissionType
 from vehicle_link.mission_upload import MissionUpload
+from vehicle_link.offboard import OffboardStreamer, PositionTargetNed, VelocityTargetNed, enu_to_ned
 from vehicle_link.plan_file import Home, Plan, VehicleLimits, load_plan, plan_from_dict
 from vehicle_link.plan_mission import MissionOptions, enu_to_geodetic, geodetic_to_enu, mission_to_enu, plan_to_mission
 from vehicle_link.telemetry import Telemetry, TelemetrySnapshot
@@ -59,9 +60,11 @@ __all__ = [
     "MissionType",
     "MissionUpload",
     "OffboardError",
+    "OffboardStreamer",
     "Peer",
     "Plan",
     "PlanFileError",
+    "PositionTargetNed",
     "Telemetry",
     "TelemetrySnapshot",
     "Track",
@@ -75,7 +78,9 @@ __all__ = [
     "VehicleLimits",
     "VehicleLink",
     "VehicleNotFound",
+    "VelocityTargetNed",
     "enu_to_geodetic",
+    "enu_to_ned",
     "geodetic_to_enu",
     "load_plan",
     "memory_pair",

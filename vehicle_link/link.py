@@ -23,12 +23,13 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from vehicle_link.command import Command, CommandOutcome, CommandTimings
-from vehicle_link.errors import LinkError, VehicleNotFound
+from vehicle_link.errors import LinkError, LinkLost, VehicleNotFound
 from vehicle_link.heartbeat import Heartbeat, HeartbeatTimings, VehicleHeartbeat, is_autopilot_heartbeat
 from vehicle_link.mission_clear import MissionClear
 from vehicle_link.mission_download import MissionDownload
 from vehicle_link.mission_item import MissionItem, MissionType
 from vehicle_link.mission_upload import MissionUpload
+from vehicle_link.offboard import OffboardStreamer, Setpoint
 from vehicle_link.telemetry import TELEMETRY_TYPES, Telemetry, TelemetrySnapshot
 from vehicle_link.traffic import Traffic
 from vehicle_link.transfer import Peer, TransferStats, TransferTimings
@@ -46,6 +47,7 @@ ALLOWED_TYPES = TELEMETRY_TYPES | {
     "MISSION_ACK",
     "COMMAND_ACK",
     "ADSB_VEHICLE",
+    "POSITION_TARGET_LOCAL_NED",
 }
 
 Progress = Callable[[TransferStats], None]
@@ -104,6 +106,7 @@ class VehicleLink:
         self._peer: Peer | None = None
         self._closed = False
         self.last_stats: TransferStats | None = None
+        self._offboard: _Active | None = None
 
     async def __aenter__(self) -> VehicleLink:
         self.start()
@@ -208,12 +211,52 @@ class VehicleLink:
     async def command(
         self, command: int, params: Sequence[float] = (), *, as_int: bool = False, frame: int = 0
     ) -> CommandOutcome:
-        """Send a command until its final COMMAND_ACK; raises CommandError / CommandTimeout on failure."""
+        """Send a command until its final COMMAND_ACK; raises CommandError / CommandTimeout on failure.
+
+        Raises :class:`LinkLost` at once when the vehicle's heartbeat is missing."""
+        self._require_connected()
         machine = Command(command, params, peer=self.peer, timings=self.config.command, as_int=as_int, frame=frame)
         outcome: CommandOutcome = await self._run(machine, machine.start, None, None)
         if outcome.error is not None:
             raise outcome.error
         return outcome
+
+    # -- offboard ----------------------------------------------------------------------------------------------
+
+    def start_offboard(self, setpoint: Setpoint, *, rate_hz: float = 20.0) -> OffboardStreamer:
+        """Start streaming ``setpoint`` at ``rate_hz`` (then switch the vehicle to OFFBOARD by a mode command)."""
+        self._require_connected()
+        if self._offboard is not None:
+            raise LinkError("offboard streaming already running")
+        streamer = OffboardStreamer(peer=self.peer, rate_hz=rate_hz)
+        streamer.set_setpoint(setpoint, self._clock())
+        self._send_all(streamer.start(self._clock()))
+        self._offboard = _Active(machine=streamer, done=asyncio.Event())
+        self._active.append(self._offboard)
+        return streamer
+
+    def set_setpoint(self, setpoint: Setpoint) -> None:
+        """Replace the streamed setpoint (sent at once when it changed)."""
+        if self._offboard is None:
+            raise LinkError("offboard streaming is not running: call start_offboard() first")
+        streamer = self._offboard.machine
+        assert isinstance(streamer, OffboardStreamer)
+        self._send_all(streamer.set_setpoint(setpoint, self._clock()))
+
+    def stop_offboard(self) -> None:
+        """Stop streaming (PX4 fails safe after COM_OF_LOSS_T unless the mode changes first)."""
+        if self._offboard is not None:
+            streamer = self._offboard.machine
+            assert isinstance(streamer, OffboardStreamer)
+            streamer.stop()
+            self._active.remove(self._offboard)
+            self._offboard = None
+
+    def _require_connected(self) -> None:
+        now = self._clock()
+        _ = self.peer
+        if not self._heartbeat.connected(now):
+            raise LinkLost(self._heartbeat.silence_s(now))
 
     def send(self, msg: Any) -> None:
         """Send one message as is (for streamers built on top of the link)."""
