@@ -35,7 +35,7 @@ from vehicle_link.traffic import Traffic
 from vehicle_link.transfer import Peer, TransferStats, TransferTimings
 from vehicle_link.transport import Transport, TransportClosed
 
-__all__ = ["ALLOWED_TYPES", "LinkConfig", "VehicleLink"]
+__all__ = ["ALLOWED_TYPES", "PX4_MODES", "LinkConfig", "VehicleLink"]
 
 _log = logging.getLogger(__name__)
 
@@ -51,6 +51,22 @@ ALLOWED_TYPES = TELEMETRY_TYPES | {
 }
 
 Progress = Callable[[TransferStats], None]
+
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+PX4_MODES = {
+    "MANUAL": (1, 0),
+    "POSCTL": (3, 0),
+    "TAKEOFF": (4, 2),
+    "HOLD": (4, 3),
+    "MISSION": (4, 4),
+    "RTL": (4, 5),
+    "LAND": (4, 6),
+    "OFFBOARD": (6, 0),
+}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -220,6 +236,33 @@ class VehicleLink:
         if outcome.error is not None:
             raise outcome.error
         return outcome
+
+    async def arm(self, *, force: bool = False) -> CommandOutcome:
+        """MAV_CMD_COMPONENT_ARM_DISARM (400) arm; ``force`` sends the magic 21196 in param2."""
+        return await self.command(MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 21196.0 if force else 0.0))
+
+    async def disarm(self) -> CommandOutcome:
+        return await self.command(MAV_CMD_COMPONENT_ARM_DISARM, (0.0, 0.0))
+
+    async def set_px4_mode(self, mode: str) -> CommandOutcome:
+        """MAV_CMD_DO_SET_MODE (176) to a PX4 mode by name (``HOLD``, ``MISSION``, ``OFFBOARD``, ``RTL``, ...)."""
+        try:
+            main, sub = PX4_MODES[mode.upper()]
+        except KeyError:
+            raise ValueError(f"mode must be one of {sorted(PX4_MODES)}, got {mode!r}") from None
+        return await self.command(MAV_CMD_DO_SET_MODE, (1.0, float(main), float(sub)))
+
+    async def takeoff(self, *, alt_amsl_m: float = math.nan) -> CommandOutcome:
+        """MAV_CMD_NAV_TAKEOFF (22): NaN altitude = the vehicle's MIS_TAKEOFF_ALT (param7 is AMSL)."""
+        return await self.command(MAV_CMD_NAV_TAKEOFF, (math.nan,) * 6 + (alt_amsl_m,))
+
+    async def land(self) -> CommandOutcome:
+        return await self.command(MAV_CMD_NAV_LAND, (math.nan,) * 7)
+
+    async def set_message_interval(self, message_id: int, interval_s: float) -> CommandOutcome:
+        """MAV_CMD_SET_MESSAGE_INTERVAL (511); ``interval_s`` -1 stops the stream, 0 restores the default."""
+        interval_us = interval_s if interval_s in (-1.0, 0.0) else interval_s * 1e6
+        return await self.command(MAV_CMD_SET_MESSAGE_INTERVAL, (float(message_id), interval_us))
 
     # -- offboard ----------------------------------------------------------------------------------------------
 

@@ -31,6 +31,9 @@ class FakeVehicle:
     items_received: int = 0
     requests_sent: int = 0
     commands: list[int] = field(default_factory=list)
+    command_params: list[tuple[float, ...]] = field(default_factory=list)
+    setpoints: list[Any] = field(default_factory=list)
+    heartbeats_on: bool = True
     _incoming: list[Any] | None = None
     _count: int = 0
     _partner: tuple[int, int] = (0, 0)
@@ -65,7 +68,7 @@ class FakeVehicle:
         next_heartbeat = 0.0
         while True:
             now = time.monotonic()
-            if now >= next_heartbeat:
+            if now >= next_heartbeat and self.heartbeats_on:
                 next_heartbeat = now + self.heartbeat_s
                 self._send(dialect.MAVLink_heartbeat_message(2, 12, 1 | 4 | 8 | 16, 50593792, 3, 3))
             if self._incoming is not None:
@@ -142,8 +145,12 @@ class FakeVehicle:
         self.stored = []
         self._ack(0, msg.mission_type)
 
+    def _on_set_position_target_local_ned(self, msg: Any) -> None:
+        self.setpoints.append(msg)
+
     def _on_command_long(self, msg: Any) -> None:
         self.commands.append(int(msg.command))
+        self.command_params.append((msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7))
         if self.ignore_commands:
             return
         self._send(

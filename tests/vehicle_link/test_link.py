@@ -12,8 +12,10 @@ from tests.vehicle_link.fake_vehicle import FakeVehicle
 from tests.vehicle_link.plans import PLAN_300
 from tests.vehicle_link.relay import LossyRelay, free_udp_port
 from vehicle_link.command import CommandTimings
-from vehicle_link.errors import CommandTimeout, LinkError, MissionRejected, MissionTimeout, VehicleNotFound
+from vehicle_link.errors import CommandTimeout, LinkError, LinkLost, MissionRejected, MissionTimeout, VehicleNotFound
+from vehicle_link.heartbeat import HeartbeatTimings
 from vehicle_link.link import LinkConfig, VehicleLink
+from vehicle_link.offboard import PositionTargetNed
 from vehicle_link.plan_file import load_plan
 from vehicle_link.plan_mission import plan_to_mission
 from vehicle_link.transfer import TransferStats, TransferTimings
@@ -143,3 +145,36 @@ def test_link_upload_through_a_30_percent_lossy_udp_relay() -> None:
     assert [m.seq for m in stored] == list(range(120))
     assert len(back) == 120 and all(a.same_content(b) for a, b in zip(items, back, strict=True))
     assert stats.done == 120
+
+
+@pytest.mark.timeout(30)
+def test_link_commands_offboard_and_link_lost() -> None:
+    async def scenario() -> None:
+        ground, vehicle_end = memory_pair()
+        config = LinkConfig(heartbeat=HeartbeatTimings(period_s=0.1, lost_after_s=0.3))
+        async with FakeVehicle(vehicle_end, heartbeat_s=0.05) as vehicle, VehicleLink(ground, config) as link:
+            await link.wait_vehicle(timeout_s=5)
+            await link.arm()
+            await link.set_px4_mode("offboard")
+            await link.takeoff()
+            assert vehicle.commands == [400, 176, 22]
+            assert vehicle.command_params[1][:3] == (1.0, 6.0, 0.0)
+            with pytest.raises(ValueError, match="mode must be one of"):
+                await link.set_px4_mode("sport")
+            streamer = link.start_offboard(PositionTargetNed(north_m=1.0, east_m=0.0, down_m=-2.0), rate_hz=20.0)
+            await asyncio.sleep(0.5)
+            link.set_setpoint(PositionTargetNed(north_m=3.0, east_m=0.0, down_m=-2.0))
+            await asyncio.sleep(0.1)
+            link.stop_offboard()
+            received = len(vehicle.setpoints)
+            assert received == streamer.sent and received >= 5  # periodic (the exact rate is tested scripted)
+            assert vehicle.setpoints[-1].x == 3.0 and vehicle.setpoints[0].type_mask == 2552
+            await asyncio.sleep(0.1)
+            assert len(vehicle.setpoints) == received  # stopped means stopped
+            vehicle.heartbeats_on = False
+            await asyncio.sleep(0.5)
+            assert not link.connected
+            with pytest.raises(LinkLost):
+                await link.arm()
+
+    asyncio.run(scenario())
