@@ -71,11 +71,14 @@ PX4_MODES = {
 
 @dataclass(frozen=True, kw_only=True)
 class LinkConfig:
-    """Our MAVLink ids (default 245/190: never 255/190, which MAVSDK ignores) and protocol timings."""
+    """Our MAVLink ids (default 245/190: never 255/190, which MAVSDK ignores) and protocol timings.
+
+    ``download_window``: requests outstanding at once on download (1 = stop-and-wait)."""
 
     system_id: int = 245
     component_id: int = 190
     tick_s: float = 0.01
+    download_window: int = 4
     transfer: TransferTimings = field(default_factory=TransferTimings)
     command: CommandTimings = field(default_factory=CommandTimings)
     heartbeat: HeartbeatTimings = field(default_factory=HeartbeatTimings)
@@ -84,6 +87,8 @@ class LinkConfig:
         Peer(own_system=self.system_id, own_component=self.component_id)  # validates the ids
         if not (math.isfinite(self.tick_s) and 0 < self.tick_s <= 0.1):
             raise ValueError(f"tick_s must be in (0, 0.1] s, got {self.tick_s}")
+        if not 1 <= self.download_window <= 64:
+            raise ValueError(f"download_window must be in [1, 64], got {self.download_window}")
 
 
 class _Machine(Protocol):
@@ -201,7 +206,12 @@ class VehicleLink:
         progress: Progress | None = None,
     ) -> list[MissionItem]:
         """Download the vehicle's plan of ``mission_type`` (every item once and in order)."""
-        machine = MissionDownload(peer=self.peer, mission_type=mission_type, timings=timings or self.config.transfer)
+        machine = MissionDownload(
+            peer=self.peer,
+            mission_type=mission_type,
+            timings=timings or self.config.transfer,
+            window=self.config.download_window,
+        )
         outcome = await self._run_transfer(machine, progress)
         return list(outcome.items)
 

@@ -1,11 +1,13 @@
 """Mission download (ground side of the MAVLink mission protocol), as a sans-I/O state machine.
 
 Reference: https://mavlink.io/en/services/mission.html (download) and MAVSDK's
-``mavlink_mission_transfer_client.cpp``. Robust on lossy links: MISSION_REQUEST_LIST and each
-MISSION_REQUEST_INT are re-sent every ``retry_s`` until answered; duplicate and out-of-order items are dropped
-(only the next expected seq is stored, so every item is kept once and in order); the transfer gives up after
-``inactivity_timeout_s`` of silence. The final MISSION_ACK ACCEPTED is sent once: a vehicle that misses it times
-out on its own, and the items are already complete.
+``mavlink_mission_transfer_client.cpp``. Robust on lossy links: MISSION_REQUEST_LIST is re-sent every ``retry_s``
+until MISSION_COUNT arrives, each outstanding MISSION_REQUEST_INT every ``request_retry_s`` until its item arrives;
+duplicates are dropped and each seq is stored once, the result in order; the transfer gives up after
+``inactivity_timeout_s`` of silence. With ``window`` > 1 up to that many requests are outstanding at once (as
+MAVProxy pipelines five), items inside the window are kept whatever order they arrive in; items outside it are
+ignored. ``window`` 1 is strict stop-and-wait. The final MISSION_ACK ACCEPTED is sent once: a vehicle that
+misses it times out on its own, and the items are already complete.
 """
 
 from __future__ import annotations
@@ -38,8 +40,18 @@ class MissionDownload:
     """Download the vehicle's plan of ``mission_type``; ``outcome.items`` holds it when done."""
 
     def __init__(
-        self, *, peer: Peer, mission_type: int = MissionType.MISSION, timings: TransferTimings | None = None
+        self,
+        *,
+        peer: Peer,
+        mission_type: int = MissionType.MISSION,
+        timings: TransferTimings | None = None,
+        window: int = 1,
     ) -> None:
+        if not 1 <= window <= 64:
+            raise ValueError(f"window must be in [1, 64], got {window}")
+        self._window = window
+        self._pending: dict[int, MissionItem] = {}
+        self._requested_s: dict[int, float] = {}
         self._peer = peer
         self._mission_type = int(mission_type)
         self._timings = timings or TransferTimings()
@@ -91,12 +103,18 @@ class MissionDownload:
                 MissionTimeout(self._stage.value, self._timings.inactivity_timeout_s, self._mission_type), now_s
             )
             return []
-        if now_s - self._last_sent_s < self._timings.retry_s:
-            return []
-        self.stats.resends += 1
         if self._stage is _Stage.LIST:
+            if now_s - self._last_sent_s < self._timings.retry_s:
+                return []
+            self.stats.resends += 1
             return [self._send(self._list_message(), now_s)]
-        return [self._send(self._request_message(len(self._items)), now_s)]
+        late = [
+            seq
+            for seq, sent_s in self._requested_s.items()
+            if now_s - sent_s >= self._timings.request_retry_s and seq not in self._pending
+        ]
+        self.stats.resends += len(late)
+        return [self._request(seq, now_s) for seq in sorted(late)]
 
     def cancel(self, now_s: float) -> list[Any]:
         """Abort: the OPERATION_CANCELLED ACK to send (nothing if the transfer has already ended)."""
@@ -124,24 +142,39 @@ class MissionDownload:
             self._finish(None, now_s)
             return [self._send(self._ack_message(_ACCEPTED), now_s)]
         self._stage = _Stage.ITEMS
-        return [self._send(self._request_message(0), now_s)]
+        return self._fill_window(now_s)
 
     def _on_item(self, msg: Any, now_s: float) -> list[Any]:
         seq = int(msg.seq)
         expected = len(self._items)
-        if self._stage is not _Stage.ITEMS or seq != expected:
-            if seq < expected:
-                self.stats.duplicates_received += 1
-            else:
-                self.stats.ignored += 1
+        if self._stage is not _Stage.ITEMS or seq < expected or seq in self._pending:
+            self.stats.duplicates_received += 1
+            return []
+        if seq >= min(expected + self._window, self._count):
+            self.stats.ignored += 1
             return []
         self._last_heard_s = now_s
-        self._items.append(item_from_message(msg))
+        self._pending[seq] = item_from_message(msg)
+        while len(self._items) in self._pending:
+            self._requested_s.pop(len(self._items), None)
+            self._items.append(self._pending.pop(len(self._items)))
         self.stats.done = len(self._items)
         if len(self._items) < self._count:
-            return [self._send(self._request_message(len(self._items)), now_s)]
+            return self._fill_window(now_s)
         self._finish(None, now_s)
         return [self._send(self._ack_message(_ACCEPTED), now_s)]
+
+    def _fill_window(self, now_s: float) -> list[Any]:
+        """Request every seq of the window not yet requested."""
+        expected = len(self._items)
+        wanted = range(expected, min(expected + self._window, self._count))
+        return [
+            self._request(seq, now_s) for seq in wanted if seq not in self._requested_s and seq not in self._pending
+        ]
+
+    def _request(self, seq: int, now_s: float) -> Any:
+        self._requested_s[seq] = now_s
+        return self._send(self._request_message(seq), now_s)
 
     def _on_ack(self, result: int, now_s: float) -> None:
         if result == _ACCEPTED:

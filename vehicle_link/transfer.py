@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from vehicle_link.errors import MissionError
 from vehicle_link.mission_item import MissionItem, MissionType
@@ -17,16 +17,21 @@ class TransferTimings:
 
     ``retry_s``: silence after which we re-send what only we can re-send (MISSION_COUNT before the first
     request, the last item before the ACK, REQUEST_LIST / REQUEST_INT on download, CLEAR_ALL).
+    ``request_retry_s``: on download, re-request an item not received after this long (the side that drives a
+    transfer re-requests; PX4 does it after 250 ms).
     ``inactivity_timeout_s``: give up after this long without any message that belongs to the transfer
     (a deadline on silence, not a retry count, so a slow lossy link still finishes).
     """
 
     retry_s: float = 0.5
+    request_retry_s: float = 0.25
     inactivity_timeout_s: float = 5.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.retry_s) and self.retry_s > 0):
             raise ValueError(f"retry_s must be > 0, got {self.retry_s}")
+        if not (math.isfinite(self.request_retry_s) and self.request_retry_s > 0):
+            raise ValueError(f"request_retry_s must be > 0, got {self.request_retry_s}")
         if not (math.isfinite(self.inactivity_timeout_s) and self.inactivity_timeout_s > self.retry_s):
             raise ValueError(
                 f"inactivity_timeout_s must be > retry_s ({self.retry_s}), got {self.inactivity_timeout_s}"
@@ -78,7 +83,6 @@ class TransferStats:
     ignored: int = 0
     started_s: float = 0.0
     finished_s: float | None = None
-    extra: dict[str, int] = field(default_factory=dict)
 
     @property
     def duration_s(self) -> float | None:

@@ -21,7 +21,7 @@ from vehicle_link.plan_mission import plan_to_mission
 from vehicle_link.transfer import TransferStats, TransferTimings
 from vehicle_link.transport import MavutilTransport, memory_pair
 
-FAST = TransferTimings(retry_s=0.02, inactivity_timeout_s=3.0)
+FAST = TransferTimings(retry_s=0.02, request_retry_s=0.02, inactivity_timeout_s=3.0)
 
 
 def _mission(n: int | None = None) -> list[Any]:

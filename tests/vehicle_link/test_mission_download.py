@@ -152,3 +152,31 @@ def test_clear_rejected_and_timeout() -> None:
     clear.start(0.0)
     clear.on_tick(5.0)
     assert clear.outcome is not None and isinstance(clear.outcome.error, MissionTimeout)
+
+
+def test_download_pipelines_requests_within_the_window() -> None:
+    download = MissionDownload(peer=PEER, timings=TIMINGS, window=3)
+    download.start(0.0)
+    assert [m.seq for m in download.on_message(count(5), 0.1)] == [0, 1, 2]
+    assert download.on_message(item_msg(1), 0.2) == []  # kept, but 0 is still missing
+    assert download.on_message(item_msg(4), 0.2) == [] and download.stats.ignored == 1  # outside the window
+    assert [m.seq for m in download.on_message(item_msg(0), 0.3)] == [3, 4]
+    assert download.on_message(item_msg(1), 0.3) == [] and download.stats.duplicates_received == 1
+    download.on_message(item_msg(4), 0.4)
+    download.on_message(item_msg(3), 0.4)
+    out = download.on_message(item_msg(2), 0.5)
+    assert kinds(out) == ["MISSION_ACK"]
+    assert download.outcome is not None and [i.seq for i in download.outcome.items] == [0, 1, 2, 3, 4]
+
+
+def test_download_rerequests_only_the_missing_items_of_the_window() -> None:
+    download = MissionDownload(peer=PEER, timings=TIMINGS, window=4)
+    download.start(0.0)
+    download.on_message(count(4), 0.0)
+    download.on_message(item_msg(1), 0.1)
+    download.on_message(item_msg(3), 0.1)
+    assert download.on_tick(0.2) == []
+    assert [m.seq for m in download.on_tick(0.25)] == [0, 2]
+    assert download.stats.resends == 2
+    with pytest.raises(ValueError, match="window"):
+        MissionDownload(peer=PEER, window=0)
