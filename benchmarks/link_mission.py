@@ -10,7 +10,9 @@ Cases (loopback UDP, ephemeral ports; the vehicle is the PX4-like test vehicle `
 * ``lossy``: 500 items through a relay dropping 30 % of datagrams each way (ACKs included, plus 5 % duplicates and
   10 % reordered), production timings: ground re-send 0.5 s, inactivity deadline 5 s, vehicle re-request 0.25 s;
 * ``lossy-fast``: the same with the vehicle re-requesting after 0.05 s;
-* ``clean``: 10 000 items on a clean link.
+* ``clean``: 10 000 items on a clean link;
+* ``virtual``: the ``lossy`` case in virtual time (``tests/vehicle_link/virtual_net.py``, no sockets), one line per
+  seed with the virtual duration: what the transfer costs at production timings without waiting for it.
 
 Each run uploads, then downloads through the same link and checks the stored mission is identical, every item
 received once and in order.
@@ -25,8 +27,11 @@ from dataclasses import dataclass
 
 from tests.vehicle_link.fake_vehicle import FakeVehicle
 from tests.vehicle_link.relay import LossyRelay, free_udp_port
+from tests.vehicle_link.scripted import PEER
 from tests.vehicle_link.scripted import items as make_items
-from vehicle_link import TransferTimings, VehicleLink
+from tests.vehicle_link.vehicle_model import VehicleModel
+from tests.vehicle_link.virtual_net import VirtualNet
+from vehicle_link import MissionUpload, TransferTimings, VehicleLink
 from vehicle_link.transport import MavutilTransport
 
 PRODUCTION = TransferTimings(retry_s=0.5, inactivity_timeout_s=5.0)
@@ -75,14 +80,27 @@ async def _run(case: Case, seed: int) -> str:
         )
 
 
+def _virtual(seed: int) -> str:
+    vehicle = VehicleModel(rerequest_s=0.25)
+    upload = MissionUpload(make_items(500), peer=PEER, timings=PRODUCTION)
+    net = VirtualNet(loss=0.3, duplicate=0.05, reorder=0.1, seed=seed)
+    end_s = net.run(upload, vehicle)
+    ok = upload.outcome is not None and upload.outcome.ok and vehicle.items_received == 500
+    return f"items 500 loss 30% (virtual time): upload {end_s:.1f} s, ok {ok}, dropped {net.dropped}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
-    parser.add_argument("--case", choices=[*CASES, "all"], default="all")
+    parser.add_argument("--case", choices=[*CASES, "virtual", "all"], default="all")
     parser.add_argument("--runs", type=int, default=1)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
-    names = list(CASES) if args.case == "all" else [args.case]
+    names = [*CASES, "virtual"] if args.case == "all" else [args.case]
     for name in names:
+        if name == "virtual":
+            for run in range(max(args.runs, 10)):
+                print(f"virtual run {run + 1}: {_virtual(args.seed + run)}", flush=True)
+            continue
         for run in range(args.runs):
             try:
                 line = asyncio.run(_run(CASES[name], args.seed + run))
