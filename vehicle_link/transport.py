@@ -166,7 +166,7 @@ class MavutilTransport:
         self.url = url
         device = normalise_url(url)
         conn = mavutil.mavlink_connection(
-            device, baud=baud, source_system=system_id, source_component=component_id, autoreconnect=True
+            device, baud=baud, source_system=system_id, source_component=component_id, autoreconnect=False
         )
         # one dialect and MAVLink 2 always, independent of mavutil's global dialect and the MAVLINK20 variable
         conn.mav = dialect.MAVLink(conn, srcSystem=system_id, srcComponent=component_id)
@@ -182,12 +182,25 @@ class MavutilTransport:
         self._conn = conn
         self._inbox = _Inbox()
         self._loop: asyncio.AbstractEventLoop | None = None
+        self._poll: asyncio.TimerHandle | None = None
+        # UDP keeps one socket: the loop watches it. TCP-in swaps its fd on accept and serial may not be
+        # selectable, so those are polled every ``poll_s``.
+        self._watch_fd = isinstance(conn, mavutil.mavudp)
+        self.poll_s = 0.002
         self.bad_data = 0
 
     def _attach(self) -> None:
         if self._loop is None and not self._inbox.closed:
             self._loop = asyncio.get_running_loop()
-            self._loop.add_reader(self._conn.fd, self._on_readable)
+            if self._watch_fd:
+                self._loop.add_reader(self._conn.fd, self._on_readable)
+            else:
+                self._poll = self._loop.call_later(self.poll_s, self._poll_once)
+
+    def _poll_once(self) -> None:
+        self._on_readable()
+        if self._loop is not None and not self._inbox.closed:
+            self._poll = self._loop.call_later(self.poll_s, self._poll_once)
 
     def _on_readable(self) -> None:
         for _ in range(256):  # bounded, so one busy socket cannot starve the loop
@@ -219,6 +232,8 @@ class MavutilTransport:
         if self._inbox.closed:
             return
         self._inbox.close()
-        if self._loop is not None and not self._loop.is_closed():
+        if self._poll is not None:
+            self._poll.cancel()
+        elif self._loop is not None and not self._loop.is_closed():
             self._loop.remove_reader(self._conn.fd)
         self._conn.close()

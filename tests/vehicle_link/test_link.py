@@ -178,3 +178,18 @@ def test_link_commands_offboard_and_link_lost() -> None:
                 await link.arm()
 
     asyncio.run(scenario())
+
+
+@pytest.mark.timeout(30)
+def test_link_over_tcp() -> None:
+    async def scenario() -> int:
+        port = free_udp_port()  # a free TCP port is as likely; the OS picks it
+        ground = MavutilTransport(f"tcpin:127.0.0.1:{port}")
+        vehicle_end = MavutilTransport(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
+        async with FakeVehicle(vehicle_end) as vehicle, VehicleLink(ground) as link:
+            await link.wait_vehicle(timeout_s=10)
+            await link.upload_mission(_mission(50))
+            assert len(await link.download_mission()) == 50
+            return len(vehicle.stored)
+
+    assert asyncio.run(scenario()) == 50
