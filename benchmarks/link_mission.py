@@ -11,6 +11,8 @@ Cases (loopback UDP, ephemeral ports; the vehicle is the PX4-like test vehicle `
   10 % reordered), production timings: ground re-send 0.5 s, inactivity deadline 5 s, vehicle re-request 0.25 s;
 * ``lossy-fast``: the same with the vehicle re-requesting after 0.05 s;
 * ``clean``: 10 000 items on a clean link;
+* ``rates``: 20 items, 10 uploads each at 10 %, 30 % and 50 % loss each way, production timings (the figure
+  ``../shared/VEHICLE.md`` gives for MAVSDK 4.1: 8/10 at 10 %, 3/10 at 30 %);
 * ``virtual``: the ``lossy`` case in virtual time (``tests/vehicle_link/virtual_net.py``, no sockets), one line per
   seed with the virtual duration: what the transfer costs at production timings without waiting for it.
 
@@ -89,14 +91,29 @@ def _virtual(seed: int) -> str:
     return f"items 500 loss 30% (virtual time): upload {end_s:.1f} s, ok {ok}, dropped {net.dropped}"
 
 
+def _rates(runs: int, seed: int) -> None:
+    for loss in (0.1, 0.3, 0.5):
+        case = Case(items=20, loss=loss, vehicle_rerequest_s=0.25)
+        results = []
+        for run in range(runs):
+            try:
+                results.append("False" not in asyncio.run(_run(case, seed + run)))  # stored, once, read back
+            except Exception:  # a failed upload is a data point here
+                results.append(False)
+        print(f"rates: 20 items at {loss:.0%} loss each way: {sum(results)}/{runs} uploads verified", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
-    parser.add_argument("--case", choices=[*CASES, "virtual", "all"], default="all")
+    parser.add_argument("--case", choices=[*CASES, "virtual", "rates", "all"], default="all")
     parser.add_argument("--runs", type=int, default=1)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
-    names = [*CASES, "virtual"] if args.case == "all" else [args.case]
+    names = [*CASES, "virtual", "rates"] if args.case == "all" else [args.case]
     for name in names:
+        if name == "rates":
+            _rates(max(args.runs, 10), args.seed)
+            continue
         if name == "virtual":
             for run in range(max(args.runs, 10)):
                 print(f"virtual run {run + 1}: {_virtual(args.seed + run)}", flush=True)
