@@ -106,6 +106,7 @@ class _Active:
     done: asyncio.Event
     progress: Progress | None = None
     stats: TransferStats | None = None
+    failure: BaseException | None = None
 
 
 class VehicleLink:
@@ -332,21 +333,35 @@ class VehicleLink:
             self._send_all(start(self._clock()))
             await entry.done.wait()
         except asyncio.CancelledError:
-            cancel = getattr(machine, "cancel", None)
-            if cancel is not None:
-                self._send_all(cancel(self._clock()))
+            self._cancel(machine)
             raise
         finally:
             self._active.remove(entry)
+        if entry.failure is not None:
+            self._cancel(machine)
+            raise LinkError(f"internal error in {type(machine).__name__}: {entry.failure}") from entry.failure
         return machine.outcome
+
+    def _cancel(self, machine: _Machine) -> None:
+        cancel = getattr(machine, "cancel", None)
+        if cancel is not None:
+            self._send_all(cancel(self._clock()))
 
     def _send_all(self, messages: list[Any]) -> None:
         for msg in messages:
             self._transport.send(msg)
 
-    def _after_step(self, entry: _Active) -> None:
-        if entry.progress is not None and entry.stats is not None:
-            entry.progress(entry.stats)
+    def _step(self, entry: _Active, feed: Callable[..., list[Any]], *args: Any) -> None:
+        """Feed one machine; a bug in it (or in a progress callback) ends its call, never the reader or ticker."""
+        try:
+            self._send_all(feed(*args))
+            if entry.progress is not None and entry.stats is not None:
+                entry.progress(entry.stats)
+        except Exception as error:
+            _log.exception("protocol step failed")
+            entry.failure = error
+            entry.done.set()
+            return
         if entry.machine.outcome is not None:
             entry.done.set()
 
@@ -387,8 +402,7 @@ class VehicleLink:
                 self._vehicle_seen.set()
             self._telemetry.on_message(msg, now)
             for entry in list(self._active):
-                self._send_all(entry.machine.on_message(msg, now))
-                self._after_step(entry)
+                self._step(entry, entry.machine.on_message, msg, now)
 
     async def _ticker(self) -> None:
         while True:
@@ -396,5 +410,4 @@ class VehicleLink:
             now = self._clock()
             self._send_all(self._heartbeat.on_tick(now))
             for entry in list(self._active):
-                self._send_all(entry.machine.on_tick(now))
-                self._after_step(entry)
+                self._step(entry, entry.machine.on_tick, now)

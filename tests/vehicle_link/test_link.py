@@ -193,3 +193,20 @@ def test_link_over_tcp() -> None:
             return len(vehicle.stored)
 
     assert asyncio.run(scenario()) == 50
+
+
+@pytest.mark.timeout(30)
+def test_link_a_failing_progress_callback_ends_the_call_not_the_link() -> None:
+    def broken(_stats: TransferStats) -> None:
+        raise RuntimeError("display broke")
+
+    async def scenario() -> None:
+        ground, vehicle_end = memory_pair()
+        async with FakeVehicle(vehicle_end), VehicleLink(ground) as link:
+            await link.wait_vehicle(timeout_s=5)
+            with pytest.raises(LinkError, match="display broke"):
+                await link.upload_mission(_mission(3), progress=broken)
+            await link.upload_mission(_mission(3))  # the link still works
+            assert len(await link.download_mission()) == 3
+
+    asyncio.run(scenario())

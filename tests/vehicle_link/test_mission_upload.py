@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.vehicle_link.scripted import PEER, ack, items, kinds, request, unrelated
 from vehicle_link.errors import MissionCancelled, MissionProtocolError, MissionRejected, MissionTimeout
@@ -224,3 +226,43 @@ def test_upload_cannot_start_twice() -> None:
     upload.start(0.0)
     with pytest.raises(RuntimeError):
         upload.start(0.1)
+
+
+_EVENTS = st.lists(
+    st.one_of(
+        st.tuples(st.just("request"), st.integers(0, 6)),
+        st.tuples(st.just("unrelated"), st.integers(0, len(unrelated()) - 1)),
+        st.tuples(st.just("ack"), st.sampled_from([0, 0, 0, 4, 15])),
+        st.tuples(st.just("tick"), st.floats(0.0, 2.0)),
+    ),
+    max_size=40,
+)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(events=_EVENTS)
+def test_upload_invariants_under_any_message_sequence(events: list[tuple[str, float]]) -> None:
+    """Whatever arrives: replies carry the requested seq, success needs the last item sent and an ACCEPTED ACK,
+    nothing is sent after the end, and silence for the deadline always ends the transfer."""
+    n = 4
+    upload = _upload(n)
+    upload.start(0.0)
+    now, last_requested, noise = 0.0, False, unrelated()
+    for kind, value in events:
+        ended_before = upload.outcome is not None
+        if kind == "request":
+            out = upload.on_message(request(int(value)), now)
+            assert [m.seq for m in out] == ([int(value)] if int(value) < n and not ended_before else [])
+            last_requested |= int(value) == n - 1 and not ended_before
+        elif kind == "unrelated":
+            assert upload.on_message(noise[int(value)], now) == []
+        elif kind == "ack":
+            assert upload.on_message(ack(int(value)), now) == []
+            if upload.outcome is not None and upload.outcome.ok and not ended_before:
+                assert last_requested and value == 0
+        else:
+            now += value
+            out = upload.on_tick(now)
+            assert not (ended_before and out)
+    upload.on_tick(now + 5.0)
+    assert upload.outcome is not None
