@@ -16,8 +16,24 @@ from vehicle_link.errors import CommandError, CommandTimeout, LinkError
 from vehicle_link.mavlink import dialect, is_from, is_to_us
 from vehicle_link.transfer import Peer
 
-__all__ = ["Command", "CommandOutcome", "CommandTimings"]
+__all__ = ["PX4_MODES", "Command", "CommandOutcome", "CommandTimings"]
 
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+# PX4 (main mode, sub mode) for MAV_CMD_DO_SET_MODE, see ../shared/VEHICLE.md
+PX4_MODES = {
+    "MANUAL": (1, 0),
+    "POSCTL": (3, 0),
+    "TAKEOFF": (4, 2),
+    "HOLD": (4, 3),
+    "MISSION": (4, 4),
+    "RTL": (4, 5),
+    "LAND": (4, 6),
+    "OFFBOARD": (6, 0),
+}
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_IN_PROGRESS = 5
 

@@ -22,7 +22,17 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from vehicle_link.command import Command, CommandOutcome, CommandTimings
+from vehicle_link.command import (
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_DO_SET_MODE,
+    MAV_CMD_NAV_LAND,
+    MAV_CMD_NAV_TAKEOFF,
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    PX4_MODES,
+    Command,
+    CommandOutcome,
+    CommandTimings,
+)
 from vehicle_link.errors import LinkError, LinkLost, VehicleNotFound
 from vehicle_link.heartbeat import Heartbeat, HeartbeatTimings, VehicleHeartbeat, is_autopilot_heartbeat
 from vehicle_link.mission_clear import MissionClear
@@ -35,7 +45,7 @@ from vehicle_link.traffic import Traffic
 from vehicle_link.transfer import Peer, TransferStats, TransferTimings
 from vehicle_link.transport import Transport, TransportClosed
 
-__all__ = ["ALLOWED_TYPES", "PX4_MODES", "LinkConfig", "VehicleLink"]
+__all__ = ["ALLOWED_TYPES", "LinkConfig", "VehicleLink"]
 
 _log = logging.getLogger(__name__)
 
@@ -51,22 +61,6 @@ ALLOWED_TYPES = TELEMETRY_TYPES | {
 }
 
 Progress = Callable[[TransferStats], None]
-
-MAV_CMD_NAV_LAND = 21
-MAV_CMD_NAV_TAKEOFF = 22
-MAV_CMD_DO_SET_MODE = 176
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-PX4_MODES = {
-    "MANUAL": (1, 0),
-    "POSCTL": (3, 0),
-    "TAKEOFF": (4, 2),
-    "HOLD": (4, 3),
-    "MISSION": (4, 4),
-    "RTL": (4, 5),
-    "LAND": (4, 6),
-    "OFFBOARD": (6, 0),
-}
 
 
 @dataclass(frozen=True, kw_only=True)
