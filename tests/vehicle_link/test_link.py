@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import itertools
+import math
 from typing import Any
 
 import pytest
@@ -15,6 +16,7 @@ from vehicle_link.command import CommandTimings
 from vehicle_link.errors import CommandTimeout, LinkError, LinkLost, MissionRejected, MissionTimeout, VehicleNotFound
 from vehicle_link.heartbeat import HeartbeatTimings
 from vehicle_link.link import LinkConfig, VehicleLink
+from vehicle_link.mavlink import dialect
 from vehicle_link.offboard import PositionTargetNed
 from vehicle_link.plan_file import load_plan
 from vehicle_link.plan_mission import plan_to_mission
@@ -208,5 +210,31 @@ def test_link_a_failing_progress_callback_ends_the_call_not_the_link() -> None:
                 await link.upload_mission(_mission(3), progress=broken)
             await link.upload_mission(_mission(3))  # the link still works
             assert len(await link.download_mission()) == 3
+
+    asyncio.run(scenario())
+
+
+@pytest.mark.timeout(30)
+def test_link_only_the_allowlist_from_the_vehicle_changes_state() -> None:
+    def inject(ground: Any, msg: Any, system_id: int) -> None:
+        ground._deliver(bytes(msg.pack(dialect.MAVLink(None, srcSystem=system_id, srcComponent=1))))
+
+    def position(lat_dege7: int) -> Any:
+        return dialect.MAVLink_global_position_int_message(0, lat_dege7, 85455940, 498000, 10000, 0, 0, 0, 0)
+
+    async def scenario() -> None:
+        ground, vehicle_end = memory_pair()
+        async with FakeVehicle(vehicle_end, heartbeat_s=30.0), VehicleLink(ground) as link:
+            inject(ground, position(100), 1)  # before the vehicle's heartbeat: ignored
+            await link.wait_vehicle(timeout_s=5)
+            await asyncio.sleep(0.02)
+            assert math.isnan(link.telemetry.lat_deg)
+            inject(ground, position(473977420), 1)
+            inject(ground, position(123), 7)  # another system
+            inject(ground, dialect.MAVLink_heartbeat_message(2, 12, 129, 393216, 4, 3), 7)
+            await asyncio.sleep(0.05)
+            snap = link.telemetry
+            assert snap.lat_deg == pytest.approx(47.397742) and snap.mode == "HOLD" and not snap.armed
+            assert link.peer.target_system == 1
 
     asyncio.run(scenario())
