@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.vehicle_link.plans import PLAN_300, plan_dict
+from tests.vehicle_link.plans import PLAN_300, make_plan_dict, plan_dict
 from vehicle_link.errors import PlanFileError
 from vehicle_link.plan_file import Home, load_plan, plan_from_dict
 from vehicle_link.plan_mission import (
@@ -134,3 +134,8 @@ def test_plan_file_unreadable_or_not_json(tmp_path: Path) -> None:
         load_plan(bad)
     with pytest.raises(PlanFileError, match="must be a JSON object"):
         plan_from_dict([1, 2])
+
+
+def test_fixtures_come_from_the_generator() -> None:
+    assert plan_dict(PLAN_300) == make_plan_dict(300)
+    assert plan_dict() == make_plan_dict(6)
