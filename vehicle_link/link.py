@@ -123,6 +123,7 @@ class VehicleLink:
         self._closed = False
         self.last_stats: TransferStats | None = None
         self._offboard: _Active | None = None
+        self._was_connected = False
 
     async def __aenter__(self) -> VehicleLink:
         self.start()
@@ -398,10 +399,20 @@ class VehicleLink:
             for entry in list(self._active):
                 self._step(entry, entry.machine.on_message, msg, now)
 
+    def _watch_link(self, now: float) -> None:
+        connected = self._heartbeat.connected(now)
+        if self._peer is not None and connected != self._was_connected:
+            if connected:
+                _log.info("vehicle heartbeat (re)gained")
+            else:
+                _log.warning("link lost: no heartbeat for %.1f s", self._heartbeat.silence_s(now))
+        self._was_connected = connected
+
     async def _ticker(self) -> None:
         while True:
             await asyncio.sleep(self.config.tick_s)
             now = self._clock()
             self._send_all(self._heartbeat.on_tick(now))
+            self._watch_link(now)
             for entry in list(self._active):
                 self._step(entry, entry.machine.on_tick, now)

@@ -10,6 +10,7 @@ Reference: https://mavlink.io/en/messages/common.html#SET_POSITION_TARGET_LOCAL_
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -25,6 +26,8 @@ __all__ = [
     "enu_to_ned",
     "plan_enu_to_vehicle_ned",
 ]
+
+_log = logging.getLogger(__name__)
 
 MAV_FRAME_LOCAL_NED = 1
 TYPE_MASK_POSITION_YAW = 2552  # ignore velocity, acceleration, yaw rate (as MAVSDK)
@@ -155,6 +158,7 @@ class OffboardStreamer:
             self.longest_gap_s = max(self.longest_gap_s, gap)
             if gap > self._stall_after_s:
                 self.stalls += 1
+                _log.warning("offboard stream stalled: %.3f s between setpoints (period %.3f s)", gap, self.period_s)
         self._last_sent_s = now_s
         self.sent += 1
         assert self._setpoint is not None  # start() refuses to stream without one
