@@ -11,6 +11,8 @@ from typing import Any
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 PLAN_300 = FIXTURES / "plan-300.json"
 PLAN_6 = FIXTURES / "plan-6.json"
+# written by `msf-gcs plan scenarios/paper-map4.json` (planners on main at b2279fb): the real producer's output
+PLAN_MAP4_REAL = FIXTURES / "plan-map4-msf-mtpo.json"
 
 
 def plan_dict(path: Path = PLAN_6) -> dict[str, Any]:

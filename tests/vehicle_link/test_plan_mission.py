@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.vehicle_link.plans import PLAN_300, make_plan_dict, plan_dict
+from tests.vehicle_link.plans import PLAN_300, PLAN_MAP4_REAL, make_plan_dict, plan_dict
 from vehicle_link.errors import PlanFileError
 from vehicle_link.plan_file import Home, load_plan, plan_from_dict
 from vehicle_link.plan_mission import (
@@ -139,3 +139,12 @@ def test_plan_file_unreadable_or_not_json(tmp_path: Path) -> None:
 def test_fixtures_come_from_the_generator() -> None:
     assert plan_dict(PLAN_300) == make_plan_dict(300)
     assert plan_dict() == make_plan_dict(6)
+
+
+def test_a_plan_written_by_msf_gcs_plan_converts_and_round_trips() -> None:
+    plan = load_plan(PLAN_MAP4_REAL)
+    assert plan.status == "exact" and plan.scenario_name == "paper-map4" and len(plan.path_enu_m) >= 2
+    items = plan_to_mission(plan)
+    assert [i.command for i in items].count(16) == len(plan.path_enu_m) - 1
+    for got, want in zip(mission_to_enu(items, plan.home), plan.path_enu_m, strict=True):
+        assert abs(got[0] - want[0]) <= _QUANTUM_M and abs(got[1] - want[1]) <= _QUANTUM_M and got[2] == want[2]
