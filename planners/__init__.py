@@ -3,6 +3,8 @@
 numpy, scipy and numba only: no I/O beyond reading a scenario file, no printing, no plotting.
 """
 
+from planners.metrics import PathMetrics, normalised_costs
+from planners.pipeline import PLANNERS, PipelineParams, PlanResult, PlanStatus, plan
 from planners.scenario import (
     Bounds,
     Box,
@@ -18,15 +20,22 @@ from planners.scenario import (
 )
 
 __all__ = [
+    "PLANNERS",
     "Bounds",
     "Box",
     "Cylinder",
     "DynamicObstacle",
     "Home",
     "Obstacle",
+    "PathMetrics",
+    "PipelineParams",
+    "PlanResult",
+    "PlanStatus",
     "Scenario",
     "Sphere",
     "VehicleLimits",
     "load_scenario",
+    "normalised_costs",
+    "plan",
     "scenario_to_dict",
 ]

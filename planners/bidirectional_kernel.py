@@ -1,0 +1,123 @@
+"""numba kernel of the bidirectional A* search with average potentials.
+
+Follows NOTES.md (Sec. 2.2), not the paper's eq. 5: front-to-end average potentials (Ikeda et al. 1994; Goldberg
+and Harrelson, "Computing the shortest path: A* search meets graph theory", SODA 2005)
+``p_f(v) = (h_t(v) - h_s(v)) / 2`` and ``p_r = -p_f`` with Euclidean ``h_t`` (to the goal) and ``h_s`` (to the
+start); keys are ``g + p``. ``mu`` is the best ``g_f(v) + g_r(v)`` over nodes labelled by both sides (updated
+whenever either side improves a label), and the search stops when ``key_f(top_f) + key_r(top_r) >= mu``:
+the potentials sum to zero, so this is bidirectional Dijkstra's rule on the reduced costs, and the path is
+optimal. The side with the smaller top key is expanded. Keys are rounded to 1e-9 m so that equally short paths
+tie, and ties prefer nodes nearer the straight start-goal segment (smaller ``h_s + h_t``): of several optimal
+grid paths this keeps the one that prunes shortest (measured 38.3 m against 40.3 m on one climb). Meeting
+nodes tie the same way. Either queue
+running empty ends the search. The g-values of both sides live in flat arrays, so meeting tests are O(1).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+from numba import njit
+
+from planners.search_kernels import distance, expand_grid, expand_virtual, position, trace
+
+__all__ = ["bidirectional_kernel"]
+
+FOUND = 0
+NO_PATH = 1
+BUDGET = 2
+
+
+@njit(cache=True, inline="always")
+def _potential(pv, start_pt, goal_pt):
+    return 0.5 * (distance(pv, goal_pt) - distance(pv, start_pt))
+
+
+@njit(cache=True, inline="always")
+def _quantise(key):
+    """Keys rounded to 1e-9 m, so that equal-cost paths summed in another order tie exactly."""
+    return math.floor(key * 1e9 + 0.5) * 1e-9
+
+
+@njit(cache=True)
+def _clean(heap, closed):
+    """Drop stale entries (closed nodes) from the top of a heap."""
+    while len(heap) > 0 and closed[heap[0][2]] != 0:
+        heapq.heappop(heap)
+
+
+@njit(cache=True)
+def _join(parent_f, parent_r, meet, start, goal):
+    """Node ids S..meet from the forward tree, then meet..G from the reverse tree."""
+    head = trace(parent_f, meet, start)
+    tail = trace(parent_r, meet, goal)[::-1]
+    out = np.empty(head.shape[0] + tail.shape[0] - 1, dtype=np.int64)
+    out[: head.shape[0]] = head
+    out[head.shape[0] :] = tail[1:]
+    return out
+
+
+@njit(cache=True)
+def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions):
+    """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
+    shape, moves, move_len, origin, res, clearance = grid
+    start_link, goal_link, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    n_grid = clearance.shape[0]
+    start, goal = n_grid, n_grid + 1
+    g = (np.full(n_grid + 2, math.inf), np.full(n_grid + 2, math.inf))
+    parent = (np.full(n_grid + 2, -1, dtype=np.int64), np.full(n_grid + 2, -1, dtype=np.int64))
+    closed = (np.zeros(n_grid + 2, dtype=np.uint8), np.zeros(n_grid + 2, dtype=np.uint8))
+    width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
+    out_v = np.empty(width, dtype=np.int64)
+    out_c = np.empty(width)
+    pu = np.empty(3)
+    pv = np.empty(3)
+    g[0][start] = 0.0
+    g[1][goal] = 0.0
+    p0 = _potential(start_pt, start_pt, goal_pt)
+    heaps = ([(p0, 0.0, np.int64(start))], [(p0, 0.0, np.int64(goal))])
+    mu = math.inf
+    meet = -1
+    meet_detour = math.inf
+    expansions = 0
+    while True:
+        _clean(heaps[0], closed[0])
+        _clean(heaps[1], closed[1])
+        if len(heaps[0]) == 0 or len(heaps[1]) == 0 or heaps[0][0][0] + heaps[1][0][0] >= mu:
+            break
+        if expansions >= max_expansions:
+            return BUDGET, np.empty(0, dtype=np.int64), expansions
+        side = 0 if heaps[0][0][0] <= heaps[1][0][0] else 1
+        sign = 1.0 if side == 0 else -1.0
+        _, _, u = heapq.heappop(heaps[side])
+        gs, go, cs = g[side], g[1 - side], closed[side]
+        cs[u] = 1
+        expansions += 1
+        if u >= n_grid:
+            count = expand_virtual(
+                u, gs, cs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+            )
+        else:
+            count = expand_grid(
+                u, gs, cs, out_v, out_c, shape, moves, move_len, origin, res, clearance, r, start_link,
+                goal_link, geo, pu, pv,
+            )  # fmt: skip
+        for q in range(count):
+            v = out_v[q]
+            cost = gs[u] + out_c[q]
+            gs[v] = cost
+            parent[side][v] = u
+            position(v, n_grid, shape, origin, res, start_pt, goal_pt, pv)
+            detour = distance(pv, start_pt) + distance(pv, goal_pt)
+            heapq.heappush(heaps[side], (_quantise(cost + sign * _potential(pv, start_pt, goal_pt)), detour, v))
+            if go[v] < math.inf:
+                through = cost + go[v]
+                if through < mu - 1e-9 or (through < mu + 1e-9 and detour < meet_detour):
+                    mu = min(mu, through)
+                    meet = v
+                    meet_detour = detour
+    if meet < 0:
+        return NO_PATH, np.empty(0, dtype=np.int64), expansions
+    return FOUND, _join(parent[0], parent[1], meet, start, goal), expansions

@@ -1,0 +1,244 @@
+"""Exact distances from points and segments to the true obstacle shapes (numba kernels).
+
+Obstacles are packed into flat arrays so the kernels stay free of Python objects:
+
+- ``kinds[i]``: ``BOX``, ``CYLINDER`` or ``SPHERE``;
+- ``params[i, :]``: box ``(xmin, ymin, zmin, xmax, ymax, zmax)``, cylinder ``(cx, cy, radius, zmin, zmax, -)``,
+  sphere ``(cx, cy, cz, radius, -, -)``, all ENU metres;
+- ``aabbs[i, :]``: the axis-aligned bounding box ``(xmin, ymin, zmin, xmax, ymax, zmax)``.
+
+Distances are Euclidean, from the query to the closed solid (zero inside). Segment-box and segment-sphere
+distances are closed-form (the squared distance to a box along a segment is piecewise quadratic between the
+points where a coordinate crosses a face plane). Segment-cylinder distance minimises the distance to a convex
+set along the segment, a convex function of the segment parameter, by golden-section search to 1e-12 of the
+parameter: exact to rounding, and never a sampling of points.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from planners.scenario import Box, Cylinder, Obstacle
+
+__all__ = [
+    "BOX",
+    "CYLINDER",
+    "SPHERE",
+    "pack_obstacles",
+    "point_distance",
+    "segment_distance",
+]
+
+BOX = 0
+CYLINDER = 1
+SPHERE = 2
+
+_GOLDEN = 0.6180339887498949
+
+
+def pack_obstacles(
+    obstacles: tuple[Obstacle, ...],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Pack scenario obstacles into ``(kinds, params, aabbs)`` arrays for the kernels."""
+    count = len(obstacles)
+    kinds = np.zeros(count, dtype=np.int64)
+    params = np.zeros((count, 6), dtype=np.float64)
+    aabbs = np.zeros((count, 6), dtype=np.float64)
+    for i, o in enumerate(obstacles):
+        if isinstance(o, Box):
+            kinds[i] = BOX
+            params[i] = (*o.min_enu_m, *o.max_enu_m)
+            aabbs[i] = params[i]
+        elif isinstance(o, Cylinder):
+            kinds[i] = CYLINDER
+            cx, cy = o.center_en_m
+            params[i] = (cx, cy, o.radius_m, o.z_min_m, o.z_max_m, 0.0)
+            aabbs[i] = (cx - o.radius_m, cy - o.radius_m, o.z_min_m, cx + o.radius_m, cy + o.radius_m, o.z_max_m)
+        else:
+            kinds[i] = SPHERE
+            params[i] = (*o.center_enu_m, o.radius_m, 0.0, 0.0)
+            r = o.radius_m
+            c = o.center_enu_m
+            aabbs[i] = (c[0] - r, c[1] - r, c[2] - r, c[0] + r, c[1] + r, c[2] + r)
+    return kinds, params, aabbs
+
+
+@njit(cache=True, inline="always")
+def _point_box(px: float, py: float, pz: float, p: npt.NDArray[np.float64]) -> float:
+    dx = max(p[0] - px, 0.0, px - p[3])
+    dy = max(p[1] - py, 0.0, py - p[4])
+    dz = max(p[2] - pz, 0.0, pz - p[5])
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, inline="always")
+def _point_cylinder(px: float, py: float, pz: float, p: npt.NDArray[np.float64]) -> float:
+    radial = max(math.hypot(px - p[0], py - p[1]) - p[2], 0.0)
+    vertical = max(p[3] - pz, 0.0, pz - p[4])
+    return math.hypot(radial, vertical)
+
+
+@njit(cache=True, inline="always")
+def _point_sphere(px: float, py: float, pz: float, p: npt.NDArray[np.float64]) -> float:
+    dx, dy, dz = px - p[0], py - p[1], pz - p[2]
+    return max(math.sqrt(dx * dx + dy * dy + dz * dz) - float(p[3]), 0.0)
+
+
+@njit(cache=True, inline="always")
+def point_distance(px: float, py: float, pz: float, kind: int, p: npt.NDArray[np.float64]) -> float:
+    """Distance (m) from the point to one obstacle's solid (0 inside)."""
+    if kind == BOX:
+        return _point_box(px, py, pz, p)
+    if kind == CYLINDER:
+        return _point_cylinder(px, py, pz, p)
+    return _point_sphere(px, py, pz, p)
+
+
+@njit(cache=True, inline="always")
+def _axis_term(a: float, d: float, lo: float, hi: float, tm: float) -> tuple[float, float, float]:
+    """Coefficients of one axis's squared excess ``qa t^2 + qb t + qc`` on an interval holding ``tm``."""
+    x = a + tm * d
+    if x < lo:
+        off = a - lo
+    elif x > hi:
+        off = a - hi
+    else:
+        return 0.0, 0.0, 0.0
+    return d * d, 2.0 * d * off, off * off
+
+
+@njit(cache=True, inline="always")
+def _box_sq_on_interval(
+    a: npt.NDArray[np.float64], dx: float, dy: float, dz: float, p: npt.NDArray[np.float64], t0: float, t1: float
+) -> float:
+    """Minimum over t in [t0, t1] of the squared distance from a + t d to the box.
+
+    On the interval each axis is wholly below, inside or above the box's slab (tested at the midpoint), so the
+    squared distance is one quadratic ``qa t^2 + qb t + qc``, minimised in closed form.
+    """
+    tm = 0.5 * (t0 + t1)
+    ax, bx, cx = _axis_term(a[0], dx, p[0], p[3], tm)
+    ay, by, cy = _axis_term(a[1], dy, p[1], p[4], tm)
+    az, bz, cz = _axis_term(a[2], dz, p[2], p[5], tm)
+    qa = ax + ay + az
+    qb = bx + by + bz
+    qc = cx + cy + cz
+    if qa > 0.0:
+        t = min(max(-qb / (2.0 * qa), t0), t1)
+    elif qb > 0.0:
+        t = t0
+    else:
+        t = t1
+    return max(qa * t * t + qb * t + qc, 0.0)
+
+
+@njit(cache=True, inline="always")
+def _insert(cuts: npt.NDArray[np.float64], n: int, t: float) -> int:
+    """Insert ``t`` into the sorted prefix ``cuts[:n]`` when it lies strictly inside (0, 1)."""
+    if not 0.0 < t < 1.0:
+        return n
+    i = n
+    while i > 0 and cuts[i - 1] > t:
+        cuts[i] = cuts[i - 1]
+        i -= 1
+    cuts[i] = t
+    return n + 1
+
+
+@njit(cache=True, inline="always")
+def _segment_box(
+    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], p: npt.NDArray[np.float64], cuts: npt.NDArray[np.float64]
+) -> float:
+    dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    cuts[0] = 0.0
+    n = 1
+    if dx != 0.0:
+        n = _insert(cuts, n, (p[0] - a[0]) / dx)
+        n = _insert(cuts, n, (p[3] - a[0]) / dx)
+    if dy != 0.0:
+        n = _insert(cuts, n, (p[1] - a[1]) / dy)
+        n = _insert(cuts, n, (p[4] - a[1]) / dy)
+    if dz != 0.0:
+        n = _insert(cuts, n, (p[2] - a[2]) / dz)
+        n = _insert(cuts, n, (p[5] - a[2]) / dz)
+    cuts[n] = 1.0
+    n += 1
+    best = _box_sq_on_interval(a, dx, dy, dz, p, cuts[0], cuts[1])
+    for i in range(1, n - 1):
+        if cuts[i + 1] > cuts[i]:
+            best = min(best, _box_sq_on_interval(a, dx, dy, dz, p, cuts[i], cuts[i + 1]))
+    return math.sqrt(best)
+
+
+@njit(cache=True, inline="always")
+def _segment_sphere(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], p: npt.NDArray[np.float64]) -> float:
+    dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    dd = dx * dx + dy * dy + dz * dz
+    t = 0.0
+    if dd > 0.0:
+        t = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy + (p[2] - a[2]) * dz) / dd
+        t = min(max(t, 0.0), 1.0)
+    return _point_sphere(a[0] + t * dx, a[1] + t * dy, a[2] + t * dz, p)
+
+
+@njit(cache=True, inline="always")
+def _segment_cylinder(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], p: npt.NDArray[np.float64]) -> float:
+    d0, d1, d2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    lo = 0.0
+    hi = 1.0
+    x1 = hi - _GOLDEN * (hi - lo)
+    x2 = lo + _GOLDEN * (hi - lo)
+    f1 = _point_cylinder(a[0] + x1 * d0, a[1] + x1 * d1, a[2] + x1 * d2, p)
+    f2 = _point_cylinder(a[0] + x2 * d0, a[1] + x2 * d1, a[2] + x2 * d2, p)
+    while hi - lo > 1e-12:
+        if f1 <= f2:
+            hi = x2
+            x2 = x1
+            f2 = f1
+            x1 = hi - _GOLDEN * (hi - lo)
+            f1 = _point_cylinder(a[0] + x1 * d0, a[1] + x1 * d1, a[2] + x1 * d2, p)
+        else:
+            lo = x1
+            x1 = x2
+            f1 = f2
+            x2 = lo + _GOLDEN * (hi - lo)
+            f2 = _point_cylinder(a[0] + x2 * d0, a[1] + x2 * d1, a[2] + x2 * d2, p)
+        if f1 == 0.0 or f2 == 0.0:
+            return 0.0
+    ends = min(_point_cylinder(a[0], a[1], a[2], p), _point_cylinder(b[0], b[1], b[2], p))
+    return min(f1, f2, ends)
+
+
+@njit(cache=True, inline="always")
+def segment_distance(
+    a: npt.NDArray[np.float64],
+    b: npt.NDArray[np.float64],
+    kind: int,
+    p: npt.NDArray[np.float64],
+    scratch: npt.NDArray[np.float64],
+) -> float:
+    """Exact distance (m) from the closed segment ``a``-``b`` to one obstacle's solid (0 if they touch).
+
+    ``scratch`` is a work array of at least 8 floats (kept by the caller, so the kernel allocates nothing).
+    """
+    if kind == BOX:
+        return _segment_box(a, b, p, scratch)
+    if kind == CYLINDER:
+        return _segment_cylinder(a, b, p)
+    return _segment_sphere(a, b, p)
+
+
+@njit(cache=True, inline="always")
+def segment_aabb_gap(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], box: npt.NDArray[np.float64]) -> float:
+    """A lower bound on the segment-obstacle distance: the gap between their bounding boxes."""
+    gap2 = 0.0
+    for k in range(3):
+        lo = min(a[k], b[k])
+        hi = max(a[k], b[k])
+        g = max(box[k] - hi, 0.0, lo - box[k + 3])
+        gap2 += g * g
+    return math.sqrt(gap2)

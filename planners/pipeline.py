@@ -1,0 +1,235 @@
+"""The planning pipeline and the registry of named planners (the static part of MSF-MTPO, paper Sec. 6).
+
+``plan(scenario, planner="msf-mtpo", **params)`` builds the world model, runs the grid search, the
+inflection-point correction and the tangent-circle smoothing that the named planner enables, verifies the
+result against the true obstacle shapes and the vehicle limits, and returns a ``PlanResult``. Failure to find a
+path is a status value; bad parameters raise ``ValueError`` naming the parameter.
+
+Registered planners (one pipeline, different stages on; see ``PLANNERS``):
+
+- ``msf-mtpo``: bidirectional A* with the adaptive neighbourhood, DP pruning (then corner sliding),
+  tangent-circle smoothing;
+- ``astar``: plain A* (26 moves), the raw grid path;
+- ``bidir-astar``: bidirectional A*, the raw grid path;
+- ``astar-greedy``: plain A* followed by the paper's greedy pruning (the baseline of the acceptance check).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, fields, replace
+from enum import Enum
+from typing import Any
+
+import numpy as np
+
+from planners.inflection import PruneParams, prune_path, slide_vertices
+from planners.metrics import PathMetrics, measure_path
+from planners.scenario import Scenario
+from planners.search import SearchOutcome, SearchParams, grid_search
+from planners.tangent_smoothing import SmoothParams, smooth_path
+from planners.world import CollisionChecker, Points3, build_world
+
+__all__ = ["PLANNERS", "PipelineParams", "PlanResult", "PlanStatus", "plan"]
+
+
+class PlanStatus(Enum):
+    """Outcome of a planning request (OMPL's ``PlannerStatus``, reduced to what this pipeline can report)."""
+
+    EXACT = "exact"
+    NO_PATH = "no_path"
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
+    BUDGET_EXHAUSTED = "budget_exhausted"
+
+
+@dataclass(frozen=True, kw_only=True)
+class PipelineParams:
+    """Which stages run, and their parameters.
+
+    Attributes
+    ----------
+    neighbourhood, bidirectional, max_expansions
+        Grid search (see ``SearchParams``).
+    prune
+        ``"dp"``, ``"greedy"`` or ``"none"``.
+    prune_candidates, length_slack
+        See ``PruneParams``.
+    slide
+        After DP pruning, slide corners along their legs to shorten the path (``slide_vertices``).
+    smooth
+        Run tangent-circle smoothing.
+    lam, scale_m, arc_step_deg, max_shrinks
+        Smoothing (see ``SmoothParams``); ``arc_step_deg`` is capped by the vehicle's ``max_turn_deg``.
+    """
+
+    neighbourhood: int = 26
+    bidirectional: bool = True
+    max_expansions: int = 50_000_000
+    prune: str = "dp"
+    prune_candidates: str = "turns"
+    length_slack: float = 0.01
+    slide: bool = True
+    smooth: bool = True
+    lam: float = 1.0
+    scale_m: float = 1.0
+    arc_step_deg: float = 10.0
+    max_shrinks: int = 4
+
+    def __post_init__(self) -> None:
+        if self.prune not in ("dp", "greedy", "none"):
+            raise ValueError(f"prune: must be 'dp', 'greedy' or 'none', got {self.prune!r}")
+        for name in ("bidirectional", "slide", "smooth"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
+        self.search_params()
+        self.prune_params()
+        self.smooth_params(180.0)
+
+    def search_params(self) -> SearchParams:
+        return SearchParams(
+            neighbourhood=self.neighbourhood, bidirectional=self.bidirectional, max_expansions=self.max_expansions
+        )
+
+    def prune_params(self) -> PruneParams:
+        return PruneParams(
+            method=self.prune if self.prune != "none" else "dp",
+            candidates=self.prune_candidates,
+            length_slack=self.length_slack,
+        )
+
+    def smooth_params(self, max_turn_deg: float) -> SmoothParams:
+        return SmoothParams(
+            lam=self.lam,
+            scale_m=self.scale_m,
+            arc_step_deg=min(self.arc_step_deg, max_turn_deg),
+            max_shrinks=self.max_shrinks,
+        )
+
+
+PLANNERS: dict[str, PipelineParams] = {
+    "msf-mtpo": PipelineParams(),
+    "astar": PipelineParams(bidirectional=False, prune="none", smooth=False),
+    "bidir-astar": PipelineParams(bidirectional=True, prune="none", smooth=False),
+    "astar-greedy": PipelineParams(bidirectional=False, prune="greedy", smooth=False),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanResult:
+    """A plan: the flyable path, its stages, metrics and timings (ENU metres, ms)."""
+
+    planner: str
+    status: PlanStatus
+    path_enu_m: Points3
+    waypoints_enu_m: Points3
+    stages: dict[str, Points3]
+    metrics: PathMetrics | None
+    timing_ms: dict[str, float]
+    expansions: int
+    violations: tuple[str, ...] = field(default=())
+
+    @property
+    def ok(self) -> bool:
+        return self.status is PlanStatus.EXACT
+
+
+def _params_for(planner: str, overrides: dict[str, Any]) -> PipelineParams:
+    if planner not in PLANNERS:
+        raise ValueError(f"planner: unknown planner {planner!r} (known: {', '.join(sorted(PLANNERS))})")
+    known = {f.name for f in fields(PipelineParams)}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ValueError(f"{unknown[0]}: unknown parameter (known: {', '.join(sorted(known))})")
+    return replace(PLANNERS[planner], **overrides)
+
+
+def _violations(path: Points3, checker: CollisionChecker, scenario: Scenario, metrics: PathMetrics) -> list[str]:
+    """Independent end check of the flyable path: bounds, clearance against true shapes, pitch, turn."""
+    found = []
+    w = checker.world
+    if np.any(path < w.origin_m - 1e-9) or np.any(path > w.upper_m + 1e-9):
+        found.append("path leaves the bounds")
+    if metrics.min_clearance_m < scenario.vehicle.r_safe_m - 1e-6:
+        found.append(f"clearance {metrics.min_clearance_m:.3f} m < r_safe {scenario.vehicle.r_safe_m:g} m")
+    if metrics.max_pitch_deg > scenario.vehicle.max_pitch_deg + 1e-6:
+        found.append(f"pitch {metrics.max_pitch_deg:.2f} deg > max_pitch_deg {scenario.vehicle.max_pitch_deg:g}")
+    if metrics.max_vertex_turn_deg > scenario.vehicle.max_turn_deg + 1e-6:
+        found.append(f"turn {metrics.max_vertex_turn_deg:.2f} deg > max_turn_deg {scenario.vehicle.max_turn_deg:g}")
+    return found
+
+
+def _failed(planner: str, status: PlanStatus, timing: dict[str, float], expansions: int) -> PlanResult:
+    empty = np.empty((0, 3))
+    return PlanResult(
+        planner=planner,
+        status=status,
+        path_enu_m=empty,
+        waypoints_enu_m=empty,
+        stages={"search": empty, "pruned": empty, "smoothed": empty},
+        metrics=None,
+        timing_ms=timing,
+        expansions=expansions,
+    )
+
+
+class _Clock:
+    def __init__(self) -> None:
+        self.timing: dict[str, float] = {}
+        self._last = time.perf_counter()
+        self._first = self._last
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.timing[name] = (now - self._last) * 1e3
+        self._last = now
+
+    def total(self) -> dict[str, float]:
+        self.timing["total"] = (time.perf_counter() - self._first) * 1e3
+        return self.timing
+
+
+def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanResult:
+    """Plan a flyable path for the scenario with a registered planner; ``params`` override its defaults."""
+    settings = _params_for(planner, params)
+    clock = _Clock()
+    longest = math.sqrt(3.0) if settings.neighbourhood == 26 else math.sqrt(12.0)
+    checker = CollisionChecker(build_world(scenario, longest_move_cells=longest))
+    clock.lap("world")
+    start = np.asarray(scenario.start_enu_m, dtype=np.float64)
+    goal = np.asarray(scenario.goal_enu_m, dtype=np.float64)
+    if not checker.is_valid(start):
+        return _failed(planner, PlanStatus.INVALID_START, clock.total(), 0)
+    if not checker.is_valid(goal):
+        return _failed(planner, PlanStatus.INVALID_GOAL, clock.total(), 0)
+    found = grid_search(checker, start, goal, settings.search_params())
+    clock.lap("search")
+    if found.outcome is not SearchOutcome.FOUND:
+        status = PlanStatus.NO_PATH if found.outcome is SearchOutcome.NO_PATH else PlanStatus.BUDGET_EXHAUSTED
+        return _failed(planner, status, clock.total(), found.expansions)
+    raw = found.path_enu_m
+    pruned = raw if settings.prune == "none" else prune_path(raw, checker, settings.prune_params())
+    if settings.prune == "dp" and settings.slide:
+        pruned = slide_vertices(pruned, checker)
+    clock.lap("prune")
+    smoothed = (
+        smooth_path(pruned, checker, settings.smooth_params(scenario.vehicle.max_turn_deg))
+        if settings.smooth
+        else pruned
+    )
+    clock.lap("smooth")
+    metrics = measure_path(smoothed, pruned, checker, expansions=found.expansions)
+    violations = _violations(smoothed, checker, scenario, metrics)
+    clock.lap("verify")
+    return PlanResult(
+        planner=planner,
+        status=PlanStatus.EXACT,
+        path_enu_m=smoothed,
+        waypoints_enu_m=pruned,
+        stages={"search": raw, "pruned": pruned, "smoothed": smoothed},
+        metrics=metrics,
+        timing_ms=clock.total(),
+        expansions=found.expansions,
+        violations=tuple(violations),
+    )

@@ -1,0 +1,155 @@
+"""numba kernels of inflection-point correction: the visibility test and the two pruning rules."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from planners.world_kernels import segment_free
+
+__all__ = ["dp_prune_kernel", "greedy_prune_kernel", "visible"]
+
+_EPS = 1e-9
+
+
+@njit(cache=True)
+def visible(a, b, r, tan_pitch, origin, res, geo):
+    """The straight segment is flyable: climb angle within the limit and the capsule free (exact)."""
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    dz = abs(b[2] - a[2])
+    if dz > tan_pitch * math.hypot(b[0] - a[0], b[1] - a[1]) + _EPS:
+        return False
+    return segment_free(a, b, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)
+
+
+@njit(cache=True)
+def greedy_prune_kernel(points, r, tan_pitch, origin, res, geo):
+    """Indices kept by the paper's rule (Sec. 3): extend from the current point while the segment is
+    flyable; on the first failure the previous point becomes the current one and is kept."""
+    n = points.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    keep[0] = 0
+    count = 1
+    current = 0
+    i = 1
+    while i < n:
+        if i == current + 1 or visible(points[current], points[i], r, tan_pitch, origin, res, geo):
+            i += 1
+        else:
+            current = i - 1
+            keep[count] = current
+            count += 1
+    keep[count] = n - 1
+    return keep[: count + 1]
+
+
+@njit(cache=True)
+def _visibility(points, r, tan_pitch, origin, res, geo):
+    """``vis[i, j]`` for i < j: the segment between path vertices i and j is flyable."""
+    n = points.shape[0]
+    vis = np.zeros((n, n), dtype=np.bool_)
+    for j in range(1, n):
+        vis[j - 1, j] = True
+        for i in range(j - 1):
+            vis[i, j] = visible(points[i], points[j], r, tan_pitch, origin, res, geo)
+    return vis
+
+
+@njit(cache=True)
+def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
+    """Indices of the flyable sub-polyline with the fewest segments among those at most ``1 + length_slack``
+    times as long as the shortest one, shortest among equals (``length_slack = inf``: fewest, then shortest).
+
+    A dynamic programme over the vertex-visibility graph in path order (NOTES.md, Sec. 3): ``best[k, j]`` is
+    the shortest length reaching vertex j with exactly k segments. Consecutive vertices are always visible
+    (they are the input path's own segments), so every vertex is reachable.
+    """
+    n = points.shape[0]
+    vis = _visibility(points, r, tan_pitch, origin, res, geo)
+    best = np.full((n, n), math.inf)
+    prev = np.full((n, n), -1, dtype=np.int64)
+    best[0, 0] = 0.0
+    for j in range(1, n):
+        for i in range(j):
+            if not vis[i, j]:
+                continue
+            d = math.sqrt(
+                (points[j, 0] - points[i, 0]) ** 2
+                + (points[j, 1] - points[i, 1]) ** 2
+                + (points[j, 2] - points[i, 2]) ** 2
+            )
+            for k in range(1, j + 1):
+                cand = best[k - 1, i] + d
+                if cand < best[k, j]:
+                    best[k, j] = cand
+                    prev[k, j] = i
+    shortest = np.min(best[:, n - 1])
+    k = 1
+    while best[k, n - 1] > shortest * (1.0 + length_slack) + 1e-9:
+        k += 1
+    out = np.empty(k + 1, dtype=np.int64)
+    v = n - 1
+    for q in range(k, -1, -1):
+        out[q] = v
+        v = prev[q, v]
+    return out
+
+
+@njit(cache=True)
+def _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, check_prev, check_next):
+    """Move vertex i towards ``target`` by the largest bisected fraction that keeps the checked segments to its
+    neighbours flyable; return the distance moved."""
+    v = points[i].copy()
+    lo = 0.0
+    hi = 1.0
+    u = np.empty(3)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        u[:] = v + mid * (target - v)
+        ok = True
+        if check_prev:
+            ok = visible(points[i - 1], u, r, tan_pitch, origin, res, geo)
+        if ok and check_next:
+            ok = visible(u, points[i + 1], r, tan_pitch, origin, res, geo)
+        if ok:
+            lo = mid
+        else:
+            hi = mid
+    if lo == 0.0:
+        return 0.0
+    points[i] = v + lo * (target - v)
+    return lo * math.sqrt(np.sum((target - v) ** 2))
+
+
+@njit(cache=True)
+def _chord_point(a, b, v):
+    """The point of segment a-b closest to v."""
+    d = b - a
+    dd = np.sum(d * d)
+    t = 0.0 if dd == 0.0 else min(max(np.sum((v - a) * d) / dd, 0.0), 1.0)
+    return a + t * d
+
+
+@njit(cache=True)
+def slide_kernel(points, r, tan_pitch, origin, res, geo, passes, iterations):
+    """Shorten a flyable polyline in place by moving interior vertices (keeps the count and the end points).
+
+    Each sweep moves every vertex (1) towards the nearest point of the chord between its neighbours and then
+    (2, 3) along each of its legs, each time by the largest bisected fraction that keeps both adjacent segments
+    flyable. Every move is towards a point where the two segments are no longer than before (the sum of the
+    distances to the neighbours is convex), so the path never gets longer. Sweeps stop when nothing moves
+    more than 1 mm.
+    """
+    n = points.shape[0]
+    for _ in range(passes):
+        moved = 0.0
+        for i in range(1, n - 1):
+            target = _chord_point(points[i - 1], points[i + 1], points[i])
+            moved += _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, True, True)
+            moved += _try_move(points, i, points[i - 1].copy(), r, tan_pitch, origin, res, geo, iterations, False, True)
+            moved += _try_move(points, i, points[i + 1].copy(), r, tan_pitch, origin, res, geo, iterations, True, False)
+        if moved < 1e-3:
+            break
+    return points

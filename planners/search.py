@@ -1,0 +1,144 @@
+"""Grid search front end: joins the exact start and goal to the grid and runs A* or bidirectional A*.
+
+Start and goal are arbitrary points. Each is joined by checked segments (capsule and pitch, through the collision
+checker) to every free grid node within a small radius, so the returned path begins and ends exactly at them.
+The radius grows under a tight pitch limit, since a node one layer up must then be far enough away horizontally.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.astar_kernel import astar_kernel
+from planners.bidirectional_kernel import bidirectional_kernel
+from planners.neighbourhood import NEIGHBOURHOODS, move_set
+from planners.world import CollisionChecker, Points3, pitch_ok
+
+__all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
+
+
+class SearchOutcome(Enum):
+    FOUND = 0
+    NO_PATH = 1
+    BUDGET_EXHAUSTED = 2
+
+
+@dataclass(frozen=True, kw_only=True)
+class SearchParams:
+    """Parameters of the grid search.
+
+    Attributes
+    ----------
+    neighbourhood
+        26 or 98 moves (see ``planners.neighbourhood``).
+    bidirectional
+        Bidirectional A* with average potentials instead of plain A*.
+    max_expansions
+        Budget of node expansions before the search gives up with ``BUDGET_EXHAUSTED``.
+    """
+
+    neighbourhood: int = 26
+    bidirectional: bool = True
+    max_expansions: int = 50_000_000
+
+    def __post_init__(self) -> None:
+        if self.neighbourhood not in NEIGHBOURHOODS:
+            raise ValueError(f"neighbourhood: must be one of {NEIGHBOURHOODS}, got {self.neighbourhood!r}")
+        if isinstance(self.max_expansions, bool) or not isinstance(self.max_expansions, int) or self.max_expansions < 1:
+            raise ValueError(f"max_expansions: must be an integer >= 1, got {self.max_expansions!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SearchResult:
+    """Outcome of one grid search: the path from the exact start to the exact goal, ENU metres."""
+
+    outcome: SearchOutcome
+    path_enu_m: Points3
+    cost_m: float
+    expansions: int
+
+
+def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    """Flat ids of the grid nodes near ``point`` that are free and within the linking radius."""
+    w = checker.world
+    res = w.resolution_m
+    tan_pitch = w.tan_pitch
+    reach_xy = float(np.max(np.hypot(moves[:, 0], moves[:, 1]))) * res
+    reach_xy = max(2.0 * res, reach_xy + res, (1.5 * res / tan_pitch + res) if tan_pitch > 0 else 0.0)
+    reach_z = 1.5 * res
+    local = (point - w.origin_m) / res
+    lo = np.maximum(np.floor(local - np.array([reach_xy, reach_xy, reach_z]) / res), 0).astype(np.int64)
+    hi = np.minimum(np.ceil(local + np.array([reach_xy, reach_xy, reach_z]) / res), w.shape - 1).astype(np.int64)
+    axes = [np.arange(lo[k], hi[k] + 1) for k in range(3)]
+    idx = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    flat = (idx[:, 0] * w.shape[1] + idx[:, 1]) * w.shape[2] + idx[:, 2]
+    pos = w.node_position(idx)
+    delta = pos - point
+    horizontal = np.hypot(delta[:, 0], delta[:, 1])
+    keep = (
+        (w.clearance_m[flat] >= w.r_safe_m - 1e-9)
+        & (horizontal <= reach_xy + 1e-9)
+        & (np.abs(delta[:, 2]) <= tan_pitch * horizontal + 1e-9)
+    )
+    return np.asarray(flat[keep])
+
+
+def _links(
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    flat = _link_candidates(checker, point, moves)
+    w = checker.world
+    shape = w.shape
+    idx = np.stack([flat // (shape[1] * shape[2]), (flat // shape[2]) % shape[1], flat % shape[2]], axis=-1)
+    pos = w.node_position(idx)
+    free = checker.segments_free(np.repeat(point[None, :], len(flat), axis=0), pos)
+    cost = np.linalg.norm(pos - point, axis=1)
+    return np.asarray(flat[free], dtype=np.int64), np.asarray(cost[free], dtype=np.float64)
+
+
+def grid_search(
+    checker: CollisionChecker, start_enu_m: Points3, goal_enu_m: Points3, params: SearchParams
+) -> SearchResult:
+    """Shortest grid path (Euclidean costs) from the exact start to the exact goal under the move set."""
+    w = checker.world
+    start = np.asarray(start_enu_m, dtype=np.float64)
+    goal = np.asarray(goal_enu_m, dtype=np.float64)
+    moves = move_set(params.neighbourhood, w.max_pitch_deg)
+    move_len = np.linalg.norm(moves, axis=1) * w.resolution_m
+    n_grid = int(np.prod(w.shape))
+    start_nodes, start_node_cost = _links(checker, start, moves)
+    goal_nodes, goal_node_cost = _links(checker, goal, moves)
+    start_cost = np.full(n_grid, math.inf)
+    start_cost[start_nodes] = start_node_cost
+    goal_cost = np.full(n_grid, math.inf)
+    goal_cost[goal_nodes] = goal_node_cost
+    direct = float(np.linalg.norm(goal - start))
+    direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
+    direct_cost = direct if direct_ok else math.inf
+    grid = (w.shape, moves, move_len, w.origin_m, w.resolution_m, w.clearance_m)
+    links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)
+    kernel = bidirectional_kernel if params.bidirectional else astar_kernel
+    status, nodes, expansions = kernel(
+        grid, links, checker.geo(), w.r_safe_m, start, goal, np.int64(params.max_expansions)
+    )
+    outcome = SearchOutcome(int(status))
+    if outcome is not SearchOutcome.FOUND:
+        return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
+    path = _node_positions(checker, nodes, start, goal)
+    cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
+
+
+def _node_positions(checker: CollisionChecker, nodes: npt.NDArray[np.int64], start: Points3, goal: Points3) -> Points3:
+    w = checker.world
+    int(np.prod(w.shape))
+    inner = nodes[1:-1]
+    idx = np.stack(
+        [inner // (w.shape[1] * w.shape[2]), (inner // w.shape[2]) % w.shape[1], inner % w.shape[2]], axis=-1
+    )
+    return np.vstack([start[None, :], w.node_position(idx).reshape(-1, 3), goal[None, :]])

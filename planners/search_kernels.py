@@ -1,0 +1,193 @@
+"""numba kernels shared by the grid searches: node positions, the move test and the expansion of one node.
+
+The search graph is the grid (node ``(i * ny + j) * nz + k``) plus two virtual nodes, ``S = N`` at the exact
+start point and ``G = N + 1`` at the exact goal point, joined to nearby grid nodes by checked segments (and to
+each other when the straight segment is flyable). Edge costs are Euclidean lengths. A move is tested lazily, only
+when it would improve the neighbour's cost: first the neighbour's clearance, then the clearance-field proof, and
+only then the exact capsule test against the true shapes.
+
+The kernels take plain arrays, not tuples of arrays: passing tuples through the hot calls measured about twice
+as slow. The searches receive three tuples and unpack them once:
+``grid = (shape, moves, move_len, origin, res, clearance)``,
+``links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
+``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from planners.geometry import segment_aabb_gap, segment_distance
+from planners.world_kernels import segment_free
+
+__all__ = ["clearance_proves_free", "distance", "expand_grid", "expand_virtual", "move_free", "position", "trace"]
+
+_EPS = 1e-9
+
+
+@njit(cache=True, inline="always")
+def position(v, n_grid, shape, origin, res, start_pt, goal_pt, out):
+    """Write the ENU position of node ``v`` into ``out``."""
+    if v == n_grid:
+        out[:] = start_pt
+    elif v == n_grid + 1:
+        out[:] = goal_pt
+    else:
+        ny, nz = shape[1], shape[2]
+        out[0] = origin[0] + (v // (ny * nz)) * res
+        out[1] = origin[1] + ((v // nz) % ny) * res
+        out[2] = origin[2] + (v % nz) * res
+
+
+@njit(cache=True, inline="always")
+def distance(a, b):
+    """Euclidean distance between two 3-vectors."""
+    dx = a[0] - b[0]
+    dy = a[1] - b[1]
+    dz = a[2] - b[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, inline="always")
+def clearance_proves_free(cu, cv, length, r):
+    """The capsule of radius ``r`` about a segment lies in the union of the balls of radii ``cu``, ``cv`` about
+    its end points (which no obstacle enters), so the segment is free.
+
+    For a point at axial position x on the segment, its distance to the boundary of the union of the two balls is
+    its distance to their intersection circle, ``sqrt((x - x0)^2 + rho^2)`` with
+    ``x0 = (L^2 + cu^2 - cv^2) / (2 L)`` and ``rho^2 = cu^2 - x0^2``; the minimum over the segment is ``rho``
+    when ``0 <= x0 <= L`` and the end clearance otherwise. The tolerance matches the exact test's.
+    """
+    if cu + cv <= length:
+        return False
+    x0 = (length * length + cu * cu - cv * cv) / (2.0 * length)
+    if x0 < 0.0 or x0 > length:
+        return min(cu, cv) >= r - _EPS
+    return cu * cu - x0 * x0 >= (r - _EPS) * (r - _EPS)
+
+
+@njit(cache=True, inline="always")
+def _unit_cell(i, d, cells):
+    """The cell that holds a unit move along one axis from node index ``i`` with step ``d`` in {-1, 0, 1}."""
+    c = i - 1 if d < 0 else i
+    return min(max(c, 0), cells - 1)
+
+
+@njit(cache=True)
+def _cell_segment_free(cell, pu, pv, r, cell_start, cell_items, kinds, params, aabbs, scratch):
+    """Every obstacle listed in ``cell`` keeps ``r`` from the segment (exact)."""
+    for q in range(cell_start[cell], cell_start[cell + 1]):
+        o = cell_items[q]
+        if segment_aabb_gap(pu, pv, aabbs[o]) >= r:
+            continue
+        if segment_distance(pu, pv, kinds[o], params[o], scratch) < r - _EPS:
+            return False
+    return True
+
+
+@njit(cache=True)
+def move_free(i, j, k, di, dj, dk, pu, pv, r, origin, res, geo):
+    """Exact swept-capsule test of the move ``(di, dj, dk)`` from node ``(i, j, k)`` at ``pu`` to ``pv``.
+
+    A unit move lies in one closed cell (the one on its side of each axis it steps along), so that cell's list
+    holds every obstacle it can come within ``r`` of; longer moves walk the cells (Amanatides-Woo).
+    """
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    if abs(di) <= 1 and abs(dj) <= 1 and abs(dk) <= 1:
+        ci = _unit_cell(i, di, cells[0])
+        cj = _unit_cell(j, dj, cells[1])
+        ck = _unit_cell(k, dk, cells[2])
+        cell = (ci * cells[1] + cj) * cells[2] + ck
+        return _cell_segment_free(cell, pu, pv, r, cell_start, cell_items, kinds, params, aabbs, scratch)
+    return segment_free(pu, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)
+
+
+@njit(cache=True, inline="always")
+def _add(v, c, gu, g, closed, out_v, out_c, n):
+    if closed[v] == 0 and gu + c < g[v]:
+        out_v[n] = v
+        out_c[n] = c
+        return n + 1
+    return n
+
+
+@njit(cache=True)
+def expand_virtual(u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost):
+    """Neighbours of a virtual node (``S = n_grid`` or ``G = n_grid + 1``) that the edge improves."""
+    gu = g[u]
+    n = 0
+    if u == n_grid:
+        nodes, costs, other = start_nodes, start_cost, n_grid + 1
+    else:
+        nodes, costs, other = goal_nodes, goal_cost, n_grid
+    for q in range(nodes.shape[0]):
+        n = _add(nodes[q], costs[q], gu, g, closed, out_v, out_c, n)
+    if direct_cost < math.inf:
+        n = _add(other, direct_cost, gu, g, closed, out_v, out_c, n)
+    return n
+
+
+@njit(cache=True)
+def expand_grid(
+    u, g, closed, out_v, out_c, shape, moves, move_len, origin, res, clearance, r, start_link, goal_link, geo, pu, pv
+):
+    """Neighbours of grid node ``u`` that the move improves and whose move is flyable.
+
+    Writes ``(neighbour, edge cost)`` pairs into ``out_v``/``out_c`` and returns their count; ``start_link`` and
+    ``goal_link`` hold each node's edge cost to S and G (``inf`` when not joined). Tests run cheapest first:
+    bounds, closed, neighbour clearance, cost improvement, the clearance-field proof, the exact capsule test.
+    """
+    n_grid = clearance.shape[0]
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    i = u // (ny * nz)
+    j = (u // nz) % ny
+    k = u % nz
+    pu[0] = origin[0] + i * res
+    pu[1] = origin[1] + j * res
+    pu[2] = origin[2] + k * res
+    cu = clearance[u]
+    gu = g[u]
+    n = 0
+    for m in range(moves.shape[0]):
+        di, dj, dk = moves[m, 0], moves[m, 1], moves[m, 2]
+        ii, jj, kk = i + di, j + dj, k + dk
+        if ii < 0 or jj < 0 or kk < 0 or ii >= nx or jj >= ny or kk >= nz:
+            continue
+        v = (ii * ny + jj) * nz + kk
+        cv = clearance[v]
+        if closed[v] != 0 or cv < r - _EPS or gu + move_len[m] >= g[v]:
+            continue
+        if not clearance_proves_free(cu, cv, move_len[m], r):
+            pv[0] = origin[0] + ii * res
+            pv[1] = origin[1] + jj * res
+            pv[2] = origin[2] + kk * res
+            if not move_free(i, j, k, di, dj, dk, pu, pv, r, origin, res, geo):
+                continue
+        out_v[n] = v
+        out_c[n] = move_len[m]
+        n += 1
+    if start_link[u] < math.inf:
+        n = _add(n_grid, start_link[u], gu, g, closed, out_v, out_c, n)
+    if goal_link[u] < math.inf:
+        n = _add(n_grid + 1, goal_link[u], gu, g, closed, out_v, out_c, n)
+    return n
+
+
+@njit(cache=True)
+def trace(parent, last, first):
+    """Node ids from ``first`` to ``last`` following ``parent`` links back from ``last``."""
+    count = 1
+    v = last
+    while v != first:
+        v = parent[v]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    v = last
+    for q in range(count - 1, -1, -1):
+        out[q] = v
+        if q > 0:
+            v = parent[v]
+    return out

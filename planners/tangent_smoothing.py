@@ -1,0 +1,146 @@
+"""Local tangent-circle smoothing (paper Sec. 4) in 3-D: a circular fillet at each corner of the pruned path.
+
+Corrections adopted from NOTES.md (Sec. 4):
+
+- the bisector of eq. 13 is normalised;
+- eq. 15 (x = alpha^lambda) mixes radians and metres and is unbounded: the tangent length is
+  ``x = min(s * alpha^lambda, l_in / 2, l_out / 2)`` with ``s`` in metres per radian^lambda, so neighbouring
+  fillets never overlap; ``r = x tan(alpha / 2)``, the centre lies ``r / sin(alpha / 2)`` along the bisector,
+  and the arc spans ``pi - alpha`` (the fillet of Beard and McLain, "Small Unmanned Aircraft", 2012, ch. 11);
+- the arc is drawn in the plane of the two legs from T1 = p - x u_in to T2 = p + x u_out by Rodrigues rotation
+  about ``u_in x u_out`` (eqs. 19-21 are 2-D);
+- the arc cuts the corner, which pruning never checked: its chords are checked against r_safe and the pitch
+  limit, and on failure x is halved (``max_shrinks`` times) before the corner is kept as it is.
+
+Here alpha is the interior angle at the corner (pi minus the turn). The arc is split into chords of at most
+``arc_step_deg`` of turn, so no vertex of the result turns by more than that.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.world import CollisionChecker, Points3
+
+__all__ = ["SmoothParams", "fillet_points", "smooth_path"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SmoothParams:
+    """Parameters of tangent-circle smoothing.
+
+    Attributes
+    ----------
+    lam
+        Smoothing exponent lambda of eq. 15 (x grows as alpha^lambda).
+    scale_m
+        Scale s of the tangent length, metres per radian^lambda.
+    arc_step_deg
+        Largest turn of one chord of an arc, degrees (capped by the vehicle's ``max_turn_deg`` by the pipeline).
+    max_shrinks
+        How many times a colliding fillet is halved before the corner is kept.
+    """
+
+    lam: float = 1.0
+    scale_m: float = 1.0
+    arc_step_deg: float = 10.0
+    max_shrinks: int = 4
+
+    def __post_init__(self) -> None:
+        for name in ("lam", "scale_m", "arc_step_deg"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+        if self.arc_step_deg > 90.0:
+            raise ValueError(f"arc_step_deg: must be <= 90, got {self.arc_step_deg!r}")
+        if isinstance(self.max_shrinks, bool) or not isinstance(self.max_shrinks, int) or self.max_shrinks < 0:
+            raise ValueError(f"max_shrinks: must be an integer >= 0, got {self.max_shrinks!r}")
+
+
+def _rotate(
+    vectors: npt.NDArray[np.float64], axis: npt.NDArray[np.float64], angles: npt.NDArray[np.float64]
+) -> Points3:
+    """Rodrigues rotation of one vector (shape (3,)) about a unit axis by each angle."""
+    v = vectors
+    cos = np.cos(angles)[:, None]
+    sin = np.sin(angles)[:, None]
+    return np.asarray(v * cos + np.cross(axis, v) * sin + axis * np.dot(axis, v) * (1.0 - cos))
+
+
+def fillet_points(
+    p_prev: Points3, corner: Points3, p_next: Points3, tangent_m: float, arc_step_deg: float
+) -> Points3 | None:
+    """Points T1, arc interior, T2 of the fillet with tangent length ``tangent_m`` (``None`` if collinear)."""
+    leg_in = corner - p_prev
+    leg_out = p_next - corner
+    u_in = leg_in / np.linalg.norm(leg_in)
+    u_out = leg_out / np.linalg.norm(leg_out)
+    normal = np.cross(u_in, u_out)
+    sin_turn = float(np.linalg.norm(normal))
+    turn = math.atan2(sin_turn, float(np.dot(u_in, u_out)))
+    if sin_turn < 1e-9 or turn < 1e-9:
+        return None
+    alpha = math.pi - turn
+    radius = tangent_m * math.tan(alpha / 2.0)
+    bisector = -u_in + u_out
+    bisector /= np.linalg.norm(bisector)
+    centre = corner + bisector * (radius / math.sin(alpha / 2.0))
+    t1 = corner - tangent_m * u_in
+    chords = max(1, math.ceil(turn / math.radians(arc_step_deg) - 1e-9))
+    angles = np.linspace(0.0, turn, chords + 1)
+    arc = centre + _rotate(t1 - centre, normal / sin_turn, angles)
+    arc[-1] = corner + tangent_m * u_out
+    return arc
+
+
+def _tangent_length(p_prev: Points3, corner: Points3, p_next: Points3, params: SmoothParams) -> float:
+    leg_in = corner - p_prev
+    leg_out = p_next - corner
+    cos = float(np.dot(leg_in, leg_out) / (np.linalg.norm(leg_in) * np.linalg.norm(leg_out)))
+    alpha = math.pi - math.acos(min(max(cos, -1.0), 1.0))
+    return min(
+        float(params.scale_m * alpha**params.lam), float(np.linalg.norm(leg_in)) / 2, float(np.linalg.norm(leg_out)) / 2
+    )
+
+
+def _arc_ok(arc: Points3, checker: CollisionChecker) -> bool:
+    a, b = arc[:-1], arc[1:]
+    dz = np.abs(b[:, 2] - a[:, 2])
+    horizontal = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+    tan_pitch = checker.world.tan_pitch
+    if math.isfinite(tan_pitch) and np.any(dz > tan_pitch * horizontal + 1e-9):
+        return False
+    return bool(np.all(checker.segments_free(a, b)))
+
+
+def smooth_path(path_enu_m: Points3, checker: CollisionChecker, params: SmoothParams) -> Points3:
+    """Replace each corner of the polyline by a checked circular fillet; end points are kept exactly."""
+    path = np.asarray(path_enu_m, dtype=np.float64)
+    if len(path) <= 2:
+        return path.copy()
+    pieces: list[Points3] = [path[:1]]
+    for i in range(1, len(path) - 1):
+        p_prev, corner, p_next = path[i - 1], path[i], path[i + 1]
+        tangent = _tangent_length(p_prev, corner, p_next, params)
+        piece = corner[None, :]
+        for _ in range(params.max_shrinks + 1):
+            arc = fillet_points(p_prev, corner, p_next, tangent, params.arc_step_deg)
+            if arc is None:
+                break
+            if _arc_ok(arc, checker):
+                piece = arc
+                break
+            tangent /= 2.0
+        pieces.append(piece)
+    pieces.append(path[-1:])
+    out = np.vstack(pieces)
+    step = np.linalg.norm(np.diff(out, axis=0), axis=1)
+    keep = np.concatenate([[True], step > 1e-9])
+    keep[-1] = True
+    out = out[keep]
+    out[0], out[-1] = path[0], path[-1]
+    return np.asarray(out)

@@ -1,0 +1,253 @@
+"""numba kernels of the world model: clearance field, broad phase, exact segment tests.
+
+The broad phase is a uniform grid of cells of the planning resolution. Each obstacle is listed (CSR arrays) in
+every cell that its bounding box, grown by the clearance, touches. A segment query walks the cells the segment
+crosses with the Amanatides-Woo traversal ("A fast voxel traversal algorithm for ray tracing", Eurographics 1987)
+and computes the exact distance to each listed obstacle once (a stamp array removes repeats). Any point of the
+segment within ``r`` of an obstacle lies in that obstacle's grown box, so in a listed cell the walk visits: the
+test is exact, not a sampling.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from planners.geometry import point_distance, segment_aabb_gap, segment_distance
+
+__all__ = [
+    "build_broadphase",
+    "clearance_field",
+    "min_segment_clearance",
+    "segment_free",
+    "segments_free",
+]
+
+_EPS = 1e-9
+
+
+@njit(cache=True)
+def clearance_field(
+    origin: npt.NDArray[np.float64],
+    res: float,
+    shape: npt.NDArray[np.int64],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    aabbs: npt.NDArray[np.float64],
+    cap_m: float,
+) -> npt.NDArray[np.float64]:
+    """Exact distance from every grid node to the nearest obstacle, capped at ``cap_m`` (flat, C order)."""
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    out = np.full(nx * ny * nz, cap_m)
+    for o in range(kinds.shape[0]):
+        lo = np.empty(3, dtype=np.int64)
+        hi = np.empty(3, dtype=np.int64)
+        for k in range(3):
+            lo[k] = max(math.ceil((aabbs[o, k] - cap_m - origin[k]) / res - _EPS), 0)
+            hi[k] = min(math.floor((aabbs[o, k + 3] + cap_m - origin[k]) / res + _EPS), shape[k] - 1)
+        for i in range(lo[0], hi[0] + 1):
+            x = origin[0] + i * res
+            for j in range(lo[1], hi[1] + 1):
+                y = origin[1] + j * res
+                base = (i * ny + j) * nz
+                for kk in range(lo[2], hi[2] + 1):
+                    d = point_distance(x, y, origin[2] + kk * res, kinds[o], params[o])
+                    if d < out[base + kk]:
+                        out[base + kk] = d
+    return out
+
+
+@njit(cache=True)
+def build_broadphase(
+    origin: npt.NDArray[np.float64],
+    res: float,
+    cells: npt.NDArray[np.int64],
+    aabbs: npt.NDArray[np.float64],
+    grow_m: float,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int32]]:
+    """CSR lists ``(cell_start, cell_items)`` of the obstacles whose grown box touches each cell."""
+    cx, cy, cz = cells[0], cells[1], cells[2]
+    count = np.zeros(cx * cy * cz + 1, dtype=np.int64)
+    ranges = np.empty((aabbs.shape[0], 6), dtype=np.int64)
+    for o in range(aabbs.shape[0]):
+        for k in range(3):
+            lo = math.floor((aabbs[o, k] - grow_m - origin[k]) / res)
+            hi = math.floor((aabbs[o, k + 3] + grow_m - origin[k]) / res)
+            ranges[o, k] = min(max(lo, 0), cells[k] - 1)
+            ranges[o, k + 3] = min(max(hi, 0), cells[k] - 1)
+        for i in range(ranges[o, 0], ranges[o, 3] + 1):
+            for j in range(ranges[o, 1], ranges[o, 4] + 1):
+                for k in range(ranges[o, 2], ranges[o, 5] + 1):
+                    count[(i * cy + j) * cz + k + 1] += 1
+    start = np.cumsum(count)
+    items = np.empty(start[-1], dtype=np.int32)
+    fill = start[:-1].copy()
+    for o in range(aabbs.shape[0]):
+        for i in range(ranges[o, 0], ranges[o, 3] + 1):
+            for j in range(ranges[o, 1], ranges[o, 4] + 1):
+                for k in range(ranges[o, 2], ranges[o, 5] + 1):
+                    c = (i * cy + j) * cz + k
+                    items[fill[c]] = o
+                    fill[c] += 1
+    return start, items
+
+
+@njit(cache=True, inline="always")
+def _cell_of(x: float, origin: float, res: float, cells: int) -> int:
+    return min(max(math.floor((x - origin) / res), 0), cells - 1)
+
+
+@njit(cache=True, inline="always")
+def _walk_setup(a: float, b: float, origin: float, res: float, cells: int) -> tuple[int, int, int, float, float]:
+    """Amanatides-Woo set-up on one axis: ``(cell, end cell, step, t_max, t_delta)``."""
+    c = _cell_of(a, origin, res, cells)
+    end = _cell_of(b, origin, res, cells)
+    d = b - a
+    if d > 0.0:
+        return c, end, 1, (origin + (c + 1) * res - a) / d, res / d
+    if d < 0.0:
+        return c, end, -1, (origin + c * res - a) / d, -res / d
+    return c, end, 0, math.inf, math.inf
+
+
+@njit(cache=True, inline="always")
+def _cell_clear(
+    cell: int,
+    a: npt.NDArray[np.float64],
+    b: npt.NDArray[np.float64],
+    r_m: float,
+    cell_start: npt.NDArray[np.int64],
+    cell_items: npt.NDArray[np.int32],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    aabbs: npt.NDArray[np.float64],
+    stamps: npt.NDArray[np.int64],
+    tag: int,
+    scratch: npt.NDArray[np.float64],
+) -> bool:
+    """The segment keeps ``r_m`` from every obstacle listed in ``cell`` not yet seen by this query."""
+    for q in range(cell_start[cell], cell_start[cell + 1]):
+        o = cell_items[q]
+        if stamps[o] == tag:
+            continue
+        stamps[o] = tag
+        if segment_aabb_gap(a, b, aabbs[o]) >= r_m:
+            continue
+        if segment_distance(a, b, kinds[o], params[o], scratch) < r_m - _EPS:
+            return False
+    return True
+
+
+@njit(cache=True)
+def segment_free(
+    a: npt.NDArray[np.float64],
+    b: npt.NDArray[np.float64],
+    r_m: float,
+    origin: npt.NDArray[np.float64],
+    res: float,
+    cells: npt.NDArray[np.int64],
+    cell_start: npt.NDArray[np.int64],
+    cell_items: npt.NDArray[np.int32],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    aabbs: npt.NDArray[np.float64],
+    stamps: npt.NDArray[np.int64],
+    scratch: npt.NDArray[np.float64],
+) -> bool:
+    """True when every point of the segment keeps at least ``r_m`` from every obstacle (exact).
+
+    ``stamps`` is scratch of one int per obstacle; its slot ``-1`` past the obstacles holds the query counter.
+    ``scratch`` is a work array of 8 floats. Nothing is allocated, so the search can call this per move.
+    """
+    stamps[-1] += 1
+    tag = stamps[-1]
+    cx, ex, sx, tx, dx = _walk_setup(a[0], b[0], origin[0], res, cells[0])
+    cy, ey, sy, ty, dy = _walk_setup(a[1], b[1], origin[1], res, cells[1])
+    cz, ez, sz, tz, dz = _walk_setup(a[2], b[2], origin[2], res, cells[2])
+    ny, nz = cells[1], cells[2]
+    for _ in range(cells[0] + cells[1] + cells[2] + 3):
+        cell = (cx * ny + cy) * nz + cz
+        if not _cell_clear(cell, a, b, r_m, cell_start, cell_items, kinds, params, aabbs, stamps, tag, scratch):
+            return False
+        if cx == ex and cy == ey and cz == ez:
+            break
+        if tx <= ty and tx <= tz:
+            if tx > 1.0:
+                break
+            cx += sx
+            tx += dx
+            if cx < 0 or cx >= cells[0]:
+                break
+        elif ty <= tz:
+            if ty > 1.0:
+                break
+            cy += sy
+            ty += dy
+            if cy < 0 or cy >= cells[1]:
+                break
+        else:
+            if tz > 1.0:
+                break
+            cz += sz
+            tz += dz
+            if cz < 0 or cz >= cells[2]:
+                break
+    return True
+
+
+@njit(cache=True)
+def min_segment_clearance(
+    points: npt.NDArray[np.float64],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    aabbs: npt.NDArray[np.float64],
+) -> tuple[float, int, int]:
+    """Exact minimum distance from the polyline to all obstacles: ``(distance_m, segment, obstacle)``.
+
+    Bounding-box gaps prune obstacles that cannot beat the best distance so far. ``(inf, -1, -1)`` when there
+    are no obstacles.
+    """
+    best = math.inf
+    best_seg = -1
+    best_obs = -1
+    scratch = np.empty(8)
+    for s in range(points.shape[0] - 1):
+        a = points[s]
+        b = points[s + 1]
+        for o in range(kinds.shape[0]):
+            if segment_aabb_gap(a, b, aabbs[o]) >= best:
+                continue
+            d = segment_distance(a, b, kinds[o], params[o], scratch)
+            if d < best:
+                best = d
+                best_seg = s
+                best_obs = o
+    return best, best_seg, best_obs
+
+
+@njit(cache=True)
+def segments_free(
+    a: npt.NDArray[np.float64],
+    b: npt.NDArray[np.float64],
+    r_m: float,
+    origin: npt.NDArray[np.float64],
+    res: float,
+    cells: npt.NDArray[np.int64],
+    cell_start: npt.NDArray[np.int64],
+    cell_items: npt.NDArray[np.int32],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    aabbs: npt.NDArray[np.float64],
+    stamps: npt.NDArray[np.int64],
+    scratch: npt.NDArray[np.float64],
+) -> npt.NDArray[np.bool_]:
+    """``segment_free`` for each row pair ``a[i]``-``b[i]``."""
+    out = np.empty(a.shape[0], dtype=np.bool_)
+    for i in range(a.shape[0]):
+        out[i] = segment_free(
+            a[i], b[i], r_m, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
+        )
+    return out

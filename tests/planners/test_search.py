@@ -1,0 +1,165 @@
+"""Grid searches: optimal costs against an independent Dijkstra (scipy.sparse.csgraph), end points, no-path."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from msf_gcs import worlds
+from planners import load_scenario
+from planners.neighbourhood import move_set
+from planners.search import SearchOutcome, SearchParams, _links, grid_search
+from planners.world import CollisionChecker, build_world, pitch_ok
+
+
+def _small_world(seed: int, max_pitch_deg: float = 45.0) -> dict[str, Any]:
+    rng = np.random.default_rng(seed)
+    obstacles: list[dict[str, Any]] = []
+    for _ in range(14):
+        c = rng.uniform([1, 1, 0], [11, 11, 5])
+        kind = rng.integers(3)
+        if kind == 0:
+            obstacles.append({"type": "box", "min": (c - 0.6).tolist(), "max": (c + rng.uniform(0.2, 1.2, 3)).tolist()})
+        elif kind == 1:
+            obstacles.append({"type": "cylinder", "center": c[:2].tolist(), "radius": 0.6, "z_min": 0, "z_max": c[2]})
+        else:
+            obstacles.append({"type": "sphere", "center": c.tolist(), "radius": float(rng.uniform(0.3, 1.0))})
+    start, goal = [0.3, 0.4, 0.7], [11.6, 11.7, 5.2]
+    obstacles = [o for o in obstacles if _clear(o, start) and _clear(o, goal)]
+    return {
+        "format": "msf-scenario/1",
+        "bounds": {"min": [0, 0, 0], "max": [12, 12, 6]},
+        "start": start,
+        "goal": goal,
+        "home": {"lat_deg": 47.0, "lon_deg": 8.0},
+        "vehicle": {"max_pitch_deg": max_pitch_deg},
+        "obstacles": obstacles,
+    }
+
+
+def _clear(o: dict[str, Any], p: list[float]) -> bool:
+    """The obstacle leaves the point at least 0.8 m of clearance (the loader checks r_safe = 0.8 here)."""
+    doc = {
+        "format": "msf-scenario/1",
+        "bounds": {"min": [0, 0, 0], "max": [12, 12, 6]},
+        "start": p,
+        "goal": p,
+        "home": {"lat_deg": 0.0, "lon_deg": 0.0},
+        "vehicle": {"radius_m": 0.8, "safety_margin_m": 0.0},
+        "obstacles": [o],
+    }
+    try:
+        load_scenario(doc)
+    except ValueError:
+        return False
+    return True
+
+
+def _dijkstra_cost(checker: CollisionChecker, start: np.ndarray, goal: np.ndarray, neighbourhood: int) -> float:
+    """Shortest S-G cost over the explicit graph: every grid move checked by the exact capsule test."""
+    w = checker.world
+    moves = move_set(neighbourhood, w.max_pitch_deg)
+    shape = w.shape
+    n = int(np.prod(shape))
+    idx = np.stack(np.meshgrid(*[np.arange(s) for s in shape], indexing="ij"), axis=-1).reshape(-1, 3)
+    valid = w.clearance_m >= w.r_safe_m - 1e-9
+    rows, cols, costs = [], [], []
+    for move in moves:
+        target = idx + move
+        inside = np.all((target >= 0) & (target < shape), axis=1)
+        src = np.nonzero(inside)[0]
+        dst = (target[inside, 0] * shape[1] + target[inside, 1]) * shape[2] + target[inside, 2]
+        keep = valid[src] & valid[dst]
+        src, dst = src[keep], dst[keep]
+        free = checker.segments_free(w.node_position(idx[src]), w.node_position(idx[dst]))
+        rows.extend(src[free])
+        cols.extend(dst[free])
+        costs.extend([float(np.linalg.norm(move)) * w.resolution_m] * int(free.sum()))
+    for point, virtual in ((start, n), (goal, n + 1)):
+        nodes, node_cost = _links(checker, point, moves)
+        rows.extend([virtual] * len(nodes) + list(nodes))
+        cols.extend(list(nodes) + [virtual] * len(nodes))
+        costs.extend(list(node_cost) * 2)
+    if pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal):
+        rows.append(n)
+        cols.append(n + 1)
+        costs.append(float(np.linalg.norm(goal - start)))
+    graph = coo_matrix((costs, (rows, cols)), shape=(n + 2, n + 2)).tocsr()
+    return float(dijkstra(graph, directed=True, indices=n)[n + 1])
+
+
+@pytest.mark.parametrize("neighbourhood", [26, 98])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_searches_are_optimal_against_dijkstra(seed: int, neighbourhood: int) -> None:
+    scenario = load_scenario(_small_world(seed, max_pitch_deg=45.0 if seed % 2 == 0 else 25.0))
+    checker = CollisionChecker(build_world(scenario, longest_move_cells=math.sqrt(12.0)))
+    start, goal = np.array(scenario.start_enu_m), np.array(scenario.goal_enu_m)
+    reference = _dijkstra_cost(checker, start, goal, neighbourhood)
+    assert math.isfinite(reference)
+    for bidirectional in (False, True):
+        result = grid_search(
+            checker, start, goal, SearchParams(neighbourhood=neighbourhood, bidirectional=bidirectional)
+        )
+        assert result.outcome is SearchOutcome.FOUND
+        assert result.cost_m == pytest.approx(reference, rel=1e-9)
+        np.testing.assert_array_equal(result.path_enu_m[0], start)
+        np.testing.assert_array_equal(result.path_enu_m[-1], goal)
+        assert checker.check_path(result.path_enu_m)
+        assert result.expansions > 0
+
+
+@pytest.mark.parametrize("bidirectional", [False, True])
+def test_enclosed_goal_is_no_path(bidirectional: bool) -> None:
+    scenario = load_scenario(worlds.enclosed_goal())
+    checker = CollisionChecker(build_world(scenario))
+    result = grid_search(
+        checker,
+        np.array(scenario.start_enu_m),
+        np.array(scenario.goal_enu_m),
+        SearchParams(bidirectional=bidirectional),
+    )
+    assert result.outcome is SearchOutcome.NO_PATH
+    assert len(result.path_enu_m) == 0
+    # The search ends by exhausting a finite graph, not a timeout: it expands at most every free node.
+    assert result.expansions <= int(np.sum(checker.world.clearance_m >= checker.r_safe_m)) + 2
+
+
+def test_bidirectional_stops_early_on_an_enclosed_goal() -> None:
+    """The reverse queue empties inside the room, so the bidirectional search expands far fewer nodes."""
+    scenario = load_scenario(worlds.enclosed_goal())
+    checker = CollisionChecker(build_world(scenario))
+    s, g = np.array(scenario.start_enu_m), np.array(scenario.goal_enu_m)
+    one = grid_search(checker, s, g, SearchParams(bidirectional=False))
+    two = grid_search(checker, s, g, SearchParams(bidirectional=True))
+    assert two.expansions < one.expansions / 2
+
+
+def test_budget_is_a_status() -> None:
+    scenario = load_scenario(worlds.u_trap())
+    checker = CollisionChecker(build_world(scenario))
+    result = grid_search(
+        checker, np.array(scenario.start_enu_m), np.array(scenario.goal_enu_m), SearchParams(max_expansions=50)
+    )
+    assert result.outcome is SearchOutcome.BUDGET_EXHAUSTED
+    assert result.expansions == 50
+
+
+def test_search_params_validate() -> None:
+    with pytest.raises(ValueError, match="neighbourhood"):
+        SearchParams(neighbourhood=8)
+    with pytest.raises(ValueError, match="max_expansions"):
+        SearchParams(max_expansions=0)
+
+
+def test_move_sets() -> None:
+    assert len(move_set(26, 90.0)) == 26
+    assert len(move_set(98, 90.0)) == 98
+    assert not any(m[2] != 0 and m[0] == 0 and m[1] == 0 for m in move_set(26, 45.0))
+    tight = move_set(26, 10.0)
+    pitches = np.degrees(np.arctan2(np.abs(tight[:, 2]), np.hypot(tight[:, 0], tight[:, 1])))
+    assert np.all(pitches <= 10.0 + 1e-9) and np.any(tight[:, 2] != 0)

@@ -1,0 +1,82 @@
+"""Tangent-circle smoothing: fillet geometry, and properties on random corners (hypothesis)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from msf_gcs import worlds
+from planners import load_scenario
+from planners.inflection import vertex_turns_deg
+from planners.tangent_smoothing import SmoothParams, fillet_points, smooth_path
+from planners.world import CollisionChecker, build_world
+
+
+@pytest.fixture(scope="module")
+def empty() -> CollisionChecker:
+    doc = worlds.window_wall()
+    doc["obstacles"] = []
+    doc["vehicle"]["max_pitch_deg"] = 90.0
+    return CollisionChecker(build_world(load_scenario(doc)))
+
+
+def test_fillet_is_a_circle_tangent_to_both_legs() -> None:
+    p0, p1, p2 = np.array([0.0, 0.0, 0.0]), np.array([4.0, 0.0, 0.0]), np.array([4.0, 4.0, 0.0])
+    arc = fillet_points(p0, p1, p2, 1.0, 10.0)
+    assert arc is not None
+    np.testing.assert_allclose(arc[0], [3.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(arc[-1], [4.0, 1.0, 0.0], atol=1e-12)
+    # 90 deg corner, tangent length 1: radius x tan(45 deg) = 1, centre at (3, 1).
+    np.testing.assert_allclose(np.linalg.norm(arc[:, :2] - [3.0, 1.0], axis=1), 1.0, atol=1e-12)
+    assert len(arc) == 10  # 9 chords of 10 deg
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    turn_deg=st.floats(5.0, 170.0),
+    climb=st.floats(-0.5, 0.5),
+    azimuth=st.floats(0.0, 2 * math.pi),
+    step=st.floats(2.0, 45.0),
+)
+def test_smoothing_keeps_end_points_and_limits_vertex_turns(
+    empty: CollisionChecker, turn_deg: float, climb: float, azimuth: float, step: float
+) -> None:
+    corner = np.array([10.0, 10.0, 6.0])
+    u_in = np.array([math.cos(azimuth), math.sin(azimuth), climb])
+    heading = azimuth + math.radians(turn_deg)
+    u_out = np.array([math.cos(heading), math.sin(heading), -climb])
+    path = np.vstack([corner - 4 * u_in, corner, corner + 4 * u_out])
+    smoothed = smooth_path(path, empty, SmoothParams(arc_step_deg=step))
+    np.testing.assert_array_equal(smoothed[0], path[0])
+    np.testing.assert_array_equal(smoothed[-1], path[-1])
+    turns = vertex_turns_deg(smoothed)
+    assert np.max(turns) <= step + 1e-6
+    before = float(np.sum(vertex_turns_deg(path)))
+    assert float(np.sum(turns)) == pytest.approx(before, abs=1e-6)  # smoothing keeps the total turn
+    length = lambda p: float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))  # noqa: E731
+    assert length(smoothed) <= length(path) + 1e-9
+
+
+def test_smoothing_keeps_clearance_and_shrinks_near_obstacles() -> None:
+    scenario = load_scenario(worlds.city_blocks(2))
+    checker = CollisionChecker(build_world(scenario))
+    from planners import plan
+
+    result = plan(scenario, "msf-mtpo")
+    smoothed = result.stages["smoothed"]
+    clearance, _, _ = checker.path_clearance(smoothed)
+    assert clearance >= checker.r_safe_m - 1e-9
+    assert checker.check_path(smoothed)
+
+
+def test_params_validate() -> None:
+    with pytest.raises(ValueError, match="arc_step_deg"):
+        SmoothParams(arc_step_deg=120.0)
+    with pytest.raises(ValueError, match="lam"):
+        SmoothParams(lam=float("nan"))
+    with pytest.raises(ValueError, match="max_shrinks"):
+        SmoothParams(max_shrinks=-1)

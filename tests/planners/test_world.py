@@ -1,0 +1,89 @@
+"""World model: the exact segment test, the clearance field and the clearance proof against python-fcl."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from msf_gcs import worlds
+from planners import load_scenario
+from planners.search_kernels import clearance_proves_free
+from planners.world import CollisionChecker, build_world
+from tests.planners.fcl_oracle import segment_obstacle_distance
+
+
+@pytest.fixture(scope="module")
+def forest() -> CollisionChecker:
+    return CollisionChecker(build_world(load_scenario(worlds.cylinder_forest(3, count=40))))
+
+
+def _oracle_clearance(checker: CollisionChecker, a: np.ndarray, b: np.ndarray, scenario_obstacles: tuple) -> float:
+    return min(segment_obstacle_distance(a, b, o) for o in scenario_obstacles)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_segment_free_agrees_with_fcl(seed: int) -> None:
+    scenario = load_scenario(worlds.city_blocks(seed))
+    checker = CollisionChecker(build_world(scenario))
+    rng = np.random.default_rng(seed)
+    high = np.asarray(scenario.bounds.max_enu_m)
+    agree_free = agree_blocked = 0
+    for _ in range(400):
+        a = rng.uniform(0, high)
+        b = a + rng.normal(0, 4.0, size=3)
+        b = np.clip(b, 0, high)
+        truth = _oracle_clearance(checker, a, b, scenario.obstacles)
+        if abs(truth - checker.r_safe_m) < 1e-3:
+            continue  # too close to the threshold for fcl's tolerance to decide
+        free = checker.segment_free(a, b)
+        assert free == (truth >= checker.r_safe_m), (a, b, truth)
+        agree_free += free
+        agree_blocked += not free
+    assert agree_free > 50 and agree_blocked > 50
+
+
+def test_clearance_field_is_exact_at_nodes(forest: CollisionChecker) -> None:
+    w = forest.world
+    rng = np.random.default_rng(2)
+    cap = float(np.max(w.clearance_m))
+    for flat in rng.integers(0, len(w.clearance_m), size=200):
+        idx = np.array([flat // (w.shape[1] * w.shape[2]), (flat // w.shape[2]) % w.shape[1], flat % w.shape[2]])
+        true = forest.clearance(w.node_position(idx))
+        assert w.clearance_m[flat] == pytest.approx(min(true, cap), abs=1e-9)
+
+
+def test_path_clearance_names_the_nearest_obstacle() -> None:
+    scenario = load_scenario(worlds.city_blocks(5))
+    checker = CollisionChecker(build_world(scenario))
+    path = np.array([[0.5, 0.5, 2.0], [20.0, 9.0, 6.0], [45.0, 45.0, 28.0]])
+    distance, segment, obstacle = checker.path_clearance(path)
+    truth = [
+        [segment_obstacle_distance(path[s], path[s + 1], o) for o in scenario.obstacles] for s in range(len(path) - 1)
+    ]
+    best = min(min(row) for row in truth)
+    assert distance == pytest.approx(best, abs=1e-4)
+    assert truth[segment][obstacle] == pytest.approx(distance, abs=1e-4)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    cu=st.floats(0.0, 3.0),
+    cv=st.floats(0.0, 3.0),
+    length=st.floats(0.05, 3.5),
+    r=st.floats(0.05, 1.0),
+    t=st.floats(0.0, 1.0),
+    angle=st.floats(0.0, 2 * math.pi),
+)
+def test_clearance_proof_is_sound(cu: float, cv: float, length: float, r: float, t: float, angle: float) -> None:
+    """Whenever the proof says free, no point at distance < r from the segment escapes both end balls."""
+    if not clearance_proves_free(cu, cv, length, r):
+        return
+    # The point of the capsule most likely to escape: on the segment at parameter t, offset r sideways.
+    q = np.array([t * length, r * 0.999 * math.cos(angle), r * 0.999 * math.sin(angle)])
+    in_a = np.linalg.norm(q) < cu
+    in_b = np.linalg.norm(q - np.array([length, 0.0, 0.0])) < cv
+    assert in_a or in_b
