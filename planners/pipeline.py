@@ -149,7 +149,7 @@ def _violations(path: Points3, checker: CollisionChecker, scenario: Scenario, me
     """Independent end check of the flyable path: bounds, clearance against true shapes, pitch, turn."""
     found = []
     w = checker.world
-    if np.any(path < w.origin_m - 1e-9) or np.any(path > w.upper_m + 1e-9):
+    if np.any(path < w.lower_m - 1e-9) or np.any(path > w.upper_m + 1e-9):
         found.append("path leaves the bounds")
     if metrics.min_clearance_m < scenario.vehicle.r_safe_m - 1e-6:
         found.append(f"clearance {metrics.min_clearance_m:.3f} m < r_safe {scenario.vehicle.r_safe_m:g} m")

@@ -87,7 +87,7 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
                     prev[k, j] = i
     shortest = np.min(best[:, n - 1])
     k = 1
-    while best[k, n - 1] > shortest * (1.0 + length_slack) + 1e-9:
+    while not (best[k, n - 1] < math.inf and best[k, n - 1] <= shortest * (1.0 + length_slack) + 1e-9):
         k += 1
     out = np.empty(k + 1, dtype=np.int64)
     v = n - 1

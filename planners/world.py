@@ -1,8 +1,11 @@
 """The world model and the collision checker every planner sees geometry through (OMPL's ``StateValidityChecker``
 and ``MotionValidator`` in one object).
 
-- Grid nodes sit at ``bounds.min + index * resolution_m``; a node is free when its exact distance to every true
-  obstacle is at least ``r_safe`` (= vehicle radius + safety margin).
+- Grid nodes sit at the cell centres, ``bounds.min + (index + 1/2) * resolution_m`` (``node_offset``); a node is
+  free when its exact distance to every true obstacle is at least ``r_safe`` (= vehicle radius + safety margin).
+  Cell centres matter on maps whose obstacles sit on the metre grid, like the paper's: a node on a box face is
+  blocked, while a node between two boxes one cell apart is free (measured on paper-map4: 72.4 m against 80.2 m
+  for the plain A* path with nodes at the cell corners).
 - ``check_motion(a, b)`` is the swept-capsule test: every point of the segment keeps ``r_safe`` from every true
   obstacle (exact, see ``world_kernels``) and the climb or dive angle is at most ``max_pitch_deg`` (paper eq. 34).
 - The node clearance field (exact, capped) lets the search accept most short moves without a segment query:
@@ -35,9 +38,15 @@ Points3 = npt.NDArray[np.float64]
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class World:
-    """Grid, packed obstacles, broad phase and clearance field of one scenario (read-only arrays)."""
+    """Grid, packed obstacles, broad phase and clearance field of one scenario (read-only arrays).
+
+    ``origin_m`` is the position of node (0, 0, 0) and the corner of broad-phase cell (0, 0, 0); ``lower_m`` and
+    ``upper_m`` are the bounds. Broad-phase indices are clamped to the grid, so points between the bounds and
+    the outer nodes fall in the outer cells, where the obstacles near them are listed too.
+    """
 
     origin_m: npt.NDArray[np.float64]
+    lower_m: npt.NDArray[np.float64]
     upper_m: npt.NDArray[np.float64]
     resolution_m: float
     shape: npt.NDArray[np.int64]
@@ -60,18 +69,22 @@ class World:
         return np.asarray(self.origin_m + np.asarray(index, dtype=np.float64) * self.resolution_m)
 
 
-def build_world(scenario: Scenario, *, longest_move_cells: float = math.sqrt(3.0)) -> World:
+def build_world(scenario: Scenario, *, longest_move_cells: float = math.sqrt(3.0), node_offset: float = 0.5) -> World:
     """Build the world model of a scenario (grid, broad phase, clearance field).
 
     The clearance field only has to resolve distances up to ``r_safe`` plus half the longest move to prove moves
     free, so it is capped there (``longest_move_cells`` in grid cells: sqrt(3) for 26 moves, sqrt(12) for 98).
+    ``node_offset`` places the nodes within their cells, in cells (0.5: centres; 0: corners).
     """
-    origin = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
+    if not 0.0 <= node_offset < 1.0:
+        raise ValueError(f"node_offset: must be in [0, 1), got {node_offset!r}")
+    lower = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
     upper = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
     res = scenario.resolution_m
+    origin = lower + node_offset * res
     extent = upper - origin
-    shape = (np.floor(extent / res + 1e-9) + 1).astype(np.int64)
-    cells = np.maximum(np.ceil(extent / res - 1e-9), 1).astype(np.int64)
+    shape = np.maximum(np.floor(extent / res + 1e-9) + 1, 1).astype(np.int64)
+    cells = np.maximum(shape - 1, 1).astype(np.int64)
     kinds, params, aabbs = pack_obstacles(scenario.obstacles)
     r_safe = scenario.vehicle.r_safe_m
     cap = r_safe + 0.5 * longest_move_cells * res + 0.01
@@ -79,6 +92,7 @@ def build_world(scenario: Scenario, *, longest_move_cells: float = math.sqrt(3.0
     cell_start, cell_items = build_broadphase(origin, res, cells, aabbs, r_safe + 1e-6)
     return World(
         origin_m=origin,
+        lower_m=lower,
         upper_m=upper,
         resolution_m=res,
         shape=shape,
@@ -115,7 +129,7 @@ class CollisionChecker:
 
     def in_bounds(self, point: npt.NDArray[np.float64]) -> bool:
         w = self.world
-        return bool(np.all(point >= w.origin_m - 1e-9) and np.all(point <= w.upper_m + 1e-9))
+        return bool(np.all(point >= w.lower_m - 1e-9) and np.all(point <= w.upper_m + 1e-9))
 
     def clearance(self, point: npt.NDArray[np.float64]) -> float:
         """Exact distance (m) from a point to the nearest obstacle (``inf`` with none)."""

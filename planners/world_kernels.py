@@ -177,24 +177,27 @@ def segment_free(
         if tx <= ty and tx <= tz:
             if tx > 1.0:
                 break
-            cx += sx
-            tx += dx
-            if cx < 0 or cx >= cells[0]:
-                break
+            if 0 <= cx + sx < cells[0]:
+                cx += sx
+                tx += dx
+            else:
+                tx = math.inf  # the rest of the segment lies beyond the outer cell, which lists it (clamped)
         elif ty <= tz:
             if ty > 1.0:
                 break
-            cy += sy
-            ty += dy
-            if cy < 0 or cy >= cells[1]:
-                break
+            if 0 <= cy + sy < cells[1]:
+                cy += sy
+                ty += dy
+            else:
+                ty = math.inf
         else:
             if tz > 1.0:
                 break
-            cz += sz
-            tz += dz
-            if cz < 0 or cz >= cells[2]:
-                break
+            if 0 <= cz + sz < cells[2]:
+                cz += sz
+                tz += dz
+            else:
+                tz = math.inf
     return True
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -39,10 +41,10 @@ def _length(path: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
 
 
-@pytest.mark.parametrize("method", ["dp", "greedy"])
+@pytest.mark.parametrize(("method", "slack"), [("dp", 0.01), ("dp", 0.0), ("dp", math.inf), ("greedy", 0.0)])
 @pytest.mark.parametrize("candidates", ["turns", "all"])
-def test_pruned_path_properties(searched: list, method: str, candidates: str) -> None:
-    params = PruneParams(method=method, candidates=candidates)
+def test_pruned_path_properties(searched: list, method: str, slack: float, candidates: str) -> None:
+    params = PruneParams(method=method, candidates=candidates, length_slack=slack)
     for checker, raw in searched:
         pruned = prune_path(raw, checker, params)
         np.testing.assert_array_equal(pruned[0], raw[0])
@@ -54,19 +56,19 @@ def test_pruned_path_properties(searched: list, method: str, candidates: str) ->
 
 def test_dp_never_has_more_turns_than_greedy(searched: list) -> None:
     for checker, raw in searched:
-        dp = prune_path(raw, checker, PruneParams(method="dp", candidates="all"))
+        dp = prune_path(raw, checker, PruneParams(method="dp", candidates="all", length_slack=math.inf))
         greedy = prune_path(raw, checker, PruneParams(method="greedy", candidates="all"))
         assert len(dp) <= len(greedy)
 
 
-@pytest.mark.parametrize(("name", "dp_turns", "greedy_turns"), [("paper-map5", 5, 7), ("paper-map6", 13, 14)])
+@pytest.mark.parametrize(("name", "dp_turns", "greedy_turns"), [("paper-map4", 8, 9), ("paper-map5", 11, 12)])
 def test_dp_beats_greedy_on_paper_maps(scenario_dir, name: str, dp_turns: int, greedy_turns: int) -> None:  # type: ignore[no-untyped-def]
     """Measured on the plain A* path: the paper's greedy rule keeps turning points the DP removes."""
     scenario = load_scenario(scenario_dir / f"{name}.json")
     checker = CollisionChecker(build_world(scenario))
     s, g = np.array(scenario.start_enu_m), np.array(scenario.goal_enu_m)
     raw = grid_search(checker, s, g, SearchParams(bidirectional=False)).path_enu_m
-    assert len(prune_path(raw, checker, PruneParams(method="dp"))) - 2 == dp_turns
+    assert len(prune_path(raw, checker, PruneParams(method="dp", length_slack=math.inf))) - 2 == dp_turns
     assert len(prune_path(raw, checker, PruneParams(method="greedy"))) - 2 == greedy_turns
 
 
@@ -98,3 +100,15 @@ def test_params_validate() -> None:
         PruneParams(method="best")
     with pytest.raises(ValueError, match="candidates"):
         PruneParams(candidates="some")
+
+
+def test_slide_vertices_shortens_and_stays_flyable(searched: list) -> None:
+    from planners.inflection import slide_vertices
+
+    for checker, raw in searched:
+        pruned = prune_path(raw, checker, PruneParams())
+        slid = slide_vertices(pruned, checker)
+        assert slid.shape == pruned.shape
+        np.testing.assert_array_equal(slid[[0, -1]], pruned[[0, -1]])
+        assert _length(slid) <= _length(pruned) + 1e-9
+        assert checker.check_path(slid)

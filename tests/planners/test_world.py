@@ -25,16 +25,20 @@ def _oracle_clearance(checker: CollisionChecker, a: np.ndarray, b: np.ndarray, s
     return min(segment_obstacle_distance(a, b, o) for o in scenario_obstacles)
 
 
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("seed", [0, 1, 2])
 def test_segment_free_agrees_with_fcl(seed: int) -> None:
+    """Random segments, half of them hugging the bounds (where the grid's outer cells are clamped)."""
     scenario = load_scenario(worlds.city_blocks(seed))
     checker = CollisionChecker(build_world(scenario))
     rng = np.random.default_rng(seed)
     high = np.asarray(scenario.bounds.max_enu_m)
     agree_free = agree_blocked = 0
-    for _ in range(400):
+    for i in range(400):
         a = rng.uniform(0, high)
         b = a + rng.normal(0, 4.0, size=3)
+        if i % 2:
+            a[i % 3] = rng.uniform(0.0, 0.6)
+            b[(i + 1) % 3] = high[(i + 1) % 3] - rng.uniform(0.0, 0.6)
         b = np.clip(b, 0, high)
         truth = _oracle_clearance(checker, a, b, scenario.obstacles)
         if abs(truth - checker.r_safe_m) < 1e-3:
