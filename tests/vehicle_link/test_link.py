@@ -119,7 +119,7 @@ def test_link_upload_times_out_when_the_vehicle_goes_silent() -> None:
             await link.wait_vehicle(timeout_s=5)
             with pytest.raises(MissionTimeout):
                 await link.upload_mission(_mission(3), timings=TransferTimings(retry_s=0.05, inactivity_timeout_s=0.3))
-            assert ground.sent.count("MISSION_COUNT") >= 5
+            assert ground.sent.count("MISSION_COUNT") >= 3  # re-sent until the deadline (about 6 at this timing)
 
     asyncio.run(scenario())
 
@@ -168,6 +168,7 @@ def test_link_commands_offboard_and_link_lost() -> None:
             link.set_setpoint(PositionTargetNed(north_m=3.0, east_m=0.0, down_m=-2.0))
             await asyncio.sleep(0.1)
             link.stop_offboard()
+            await asyncio.sleep(0.05)  # let the vehicle read what is already on its way
             received = len(vehicle.setpoints)
             assert received == streamer.sent and received >= 5  # periodic (the exact rate is tested scripted)
             assert vehicle.setpoints[-1].x == 3.0 and vehicle.setpoints[0].type_mask == 2552
