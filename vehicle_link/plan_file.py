@@ -90,10 +90,19 @@ class Plan:
     bounds_max_enu_m: Point3
     scenario_name: str
     raw: dict[str, Any]
+    violations: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.path_enu_m:
             raise PlanFileError(f"path_enu_m: empty (plan status {self.status!r}): nothing to fly")
+
+    def unflyable_reason(self) -> str | None:
+        """Why this plan should not be flown (status other than ``exact``, or limit violations), else None."""
+        if self.status != "exact":
+            return f"status: {self.status!r}, only 'exact' plans are flown"
+        if self.violations:
+            return f"violations: {len(self.violations)}, first: {self.violations[0]}"
+        return None
 
 
 def load_plan(path: str | Path) -> Plan:
@@ -129,6 +138,7 @@ def plan_from_dict(data: Any) -> Plan:
         bounds_max_enu_m=_point(bounds.get("max"), "scenario.bounds.max"),
         scenario_name=str(scenario.get("name", "")),
         raw=data,
+        violations=_strings(data.get("violations", []), "violations"),
     )
 
 
@@ -139,6 +149,12 @@ def _field(obj: dict[str, Any], name: str, kind: type, prefix: str = "") -> Any:
     if not isinstance(value, kind):
         raise PlanFileError(f"{prefix}{name}: must be a JSON {'object' if kind is dict else 'string'}")
     return value
+
+
+def _strings(value: Any, name: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise PlanFileError(f"{name}: must be a list of strings")
+    return tuple(value)
 
 
 def _number(obj: dict[str, Any], name: str, prefix: str) -> float:

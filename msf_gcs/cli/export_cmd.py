@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from msf_gcs.cli.common import fail
-from msf_gcs.cli.mission_cmd import add_mission_options, mission_options
-from vehicle_link import PlanFileError, load_plan, plan_to_mission, to_qgc_plan_text, to_wpl_text
+from msf_gcs.cli.mission_cmd import add_mission_options, read_mission
+from vehicle_link import to_qgc_plan_text, to_wpl_text
 
 __all__ = ["register"]
 
@@ -23,12 +23,10 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        plan = load_plan(args.plan)
-        items = plan_to_mission(plan, mission_options(args))
-    except (PlanFileError, ValueError) as error:
-        fail(str(error))
+    loaded = read_mission(args)
+    if loaded is None:
         return 2
+    plan, items = loaded
     text = to_qgc_plan_text(plan, items) if args.format == "qgc-plan" else to_wpl_text(items)
     try:
         Path(args.out).write_text(text, encoding="utf-8")

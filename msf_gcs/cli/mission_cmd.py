@@ -25,6 +25,7 @@ from vehicle_link import (
     MavutilTransport,
     MissionItem,
     MissionOptions,
+    Plan,
     PlanFileError,
     TransferStats,
     TransferTimings,
@@ -33,7 +34,7 @@ from vehicle_link import (
     plan_to_mission,
 )
 
-__all__ = ["add_mission_options", "mission_options", "register"]
+__all__ = ["add_mission_options", "mission_options", "read_mission", "register"]
 
 _OK, _FAILED, _INVALID = 0, 1, 2
 _COMMAND_NAMES = {16: "WAYPOINT", 21: "LAND", 22: "TAKEOFF", 178: "DO_CHANGE_SPEED"}
@@ -44,6 +45,22 @@ def add_mission_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--acceptance-radius-m", type=float, default=None, help="default: vehicle.safety_margin_m")
     parser.add_argument("--no-speed-item", action="store_true", help="leave out the DO_CHANGE_SPEED item")
     parser.add_argument("--land", action="store_true", help="end with NAV_LAND below the last point")
+    parser.add_argument("--force", action="store_true", help="accept a plan that is not exact or has violations")
+
+
+def read_mission(args: argparse.Namespace) -> tuple[Plan, list[MissionItem]] | None:
+    """The plan and its mission, or None after reporting the problem (bad file, unflyable plan) in one line."""
+    try:
+        plan = load_plan(args.plan)
+        items = plan_to_mission(plan, mission_options(args))
+    except (PlanFileError, ValueError) as error:
+        fail(str(error))
+        return None
+    reason = plan.unflyable_reason()
+    if reason is not None and not args.force:
+        fail(f"{args.plan}: {reason} (--force to use it anyway)")
+        return None
+    return plan, items
 
 
 def mission_options(args: argparse.Namespace) -> MissionOptions:
@@ -127,12 +144,10 @@ def _describe(item: MissionItem) -> str:
 
 
 def run_upload(args: argparse.Namespace) -> int:
-    try:
-        plan = load_plan(args.plan)
-        items = plan_to_mission(plan, mission_options(args))
-    except (PlanFileError, ValueError) as error:
-        fail(str(error))
+    loaded = read_mission(args)
+    if loaded is None:
         return _INVALID
+    _plan, items = loaded
 
     async def job(link: VehicleLink) -> int:
         started = time.monotonic()

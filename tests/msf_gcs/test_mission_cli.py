@@ -15,7 +15,7 @@ from pymavlink import mavwp
 
 from msf_gcs.cli import main
 from tests.vehicle_link.fake_vehicle import FakeVehicle
-from tests.vehicle_link.plans import PLAN_6, PLAN_300
+from tests.vehicle_link.plans import PLAN_6, PLAN_300, plan_dict
 from tests.vehicle_link.relay import free_udp_port
 from vehicle_link.transport import MavutilTransport
 
@@ -107,3 +107,22 @@ def test_export_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     with pytest.raises(SystemExit) as info:
         main(["export", str(PLAN_6), "--format", "kml", "--out", str(tmp_path / "x")])
     assert info.value.code == 2
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [("status", "budget_exhausted", "only 'exact' plans are flown"), ("violations", ["pitch 50 deg"], "pitch 50")],
+)
+def test_unflyable_plans_need_force(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], field: str, value: object, message: str
+) -> None:
+    data = plan_dict(PLAN_6)
+    data[field] = value
+    source = tmp_path / "plan.json"
+    source.write_text(json.dumps(data))
+    out = tmp_path / "m.waypoints"
+    assert main(["export", str(source), "--format", "wpl", "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err and not out.exists()
+    assert main(["export", str(source), "--format", "wpl", "--out", str(out), "--force"]) == 0
+    url = f"udpin:127.0.0.1:{free_udp_port()}"
+    assert main(["mission", "upload", str(source), "--vehicle", url]) == 2

@@ -115,6 +115,7 @@ _DELETE = object()
         ("scenario.bounds", _DELETE, "scenario.bounds: missing"),
         ("scenario", "x", "scenario: must be a JSON object"),
         ("planner", 3, "planner: must be a JSON string"),
+        ("violations", "none", "violations: must be a list of strings"),
     ],
 )
 def test_plan_file_errors_name_the_field(dotted: str, value: Any, message: str) -> None:
