@@ -2,8 +2,8 @@
 
 Follows NOTES.md (Sec. 2.2), not the paper's eq. 5: front-to-end average potentials (Ikeda et al. 1994; Goldberg
 and Harrelson, "Computing the shortest path: A* search meets graph theory", SODA 2005)
-``p_f(v) = (h_t(v) - h_s(v)) / 2`` and ``p_r = -p_f`` with Euclidean ``h_t`` (to the goal) and ``h_s`` (to the
-start); keys are ``g + p``. ``mu`` is the best ``g_f(v) + g_r(v)`` over nodes labelled by both sides (updated
+``p_f(v) = (h_t(v) - h_s(v)) / 2`` and ``p_r = -p_f`` with ``h_t`` (to the goal) and ``h_s`` (to the start)
+the Euclidean or octile bounds of ``search_kernels.heuristic``; keys are ``g + p``. ``mu`` is the best ``g_f(v) + g_r(v)`` over nodes labelled by both sides (updated
 whenever either side improves a label), and the search stops when ``key_f(top_f) + key_r(top_r) >= mu``:
 the potentials sum to zero, so this is bidirectional Dijkstra's rule on the reduced costs, and the path is
 optimal. The side with the smaller top key is expanded. Keys are rounded to 1e-9 m so that equally short paths
@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.search_kernels import distance, expand_grid, expand_virtual, position, trace
+from planners.search_kernels import distance, expand_grid, expand_virtual, heuristic, position, trace
 
 __all__ = ["bidirectional_kernel"]
 
@@ -31,8 +31,8 @@ BUDGET = 2
 
 
 @njit(cache=True, inline="always")
-def _potential(pv, start_pt, goal_pt):
-    return 0.5 * (distance(pv, goal_pt) - distance(pv, start_pt))
+def _potential(pv, start_pt, goal_pt, delta_start, delta_goal):
+    return 0.5 * (heuristic(pv, goal_pt, delta_goal) - heuristic(pv, start_pt, delta_start))
 
 
 @njit(cache=True, inline="always")
@@ -60,9 +60,10 @@ def _join(parent_f, parent_r, meet, start, goal):
 
 
 @njit(cache=True)
-def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions):
+def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
     shape, moves, move_len, origin, res, clearance = grid
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
     start_link, goal_link, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
@@ -76,7 +77,7 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions)
     pv = np.empty(3)
     g[0][start] = 0.0
     g[1][goal] = 0.0
-    p0 = _potential(start_pt, start_pt, goal_pt)
+    p0 = _potential(start_pt, start_pt, goal_pt, delta_start, delta_goal)
     heaps = ([(p0, 0.0, np.int64(start))], [(p0, 0.0, np.int64(goal))])
     mu = math.inf
     meet = -1
@@ -102,7 +103,7 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions)
         else:
             count = expand_grid(
                 u, gs, cs, out_v, out_c, shape, moves, move_len, origin, res, clearance, r, start_link,
-                goal_link, geo, pu, pv,
+                goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
             )  # fmt: skip
         for q in range(count):
             v = out_v[q]
@@ -111,7 +112,10 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions)
             parent[side][v] = u
             position(v, n_grid, shape, origin, res, start_pt, goal_pt, pv)
             detour = distance(pv, start_pt) + distance(pv, goal_pt)
-            heapq.heappush(heaps[side], (_quantise(cost + sign * _potential(pv, start_pt, goal_pt)), detour, v))
+            heapq.heappush(
+                heaps[side],
+                (_quantise(cost + sign * _potential(pv, start_pt, goal_pt, delta_start, delta_goal)), detour, v),
+            )
             if go[v] < math.inf:
                 through = cost + go[v]
                 if through < mu - 1e-9 or (through < mu + 1e-9 and detour < meet_detour):

@@ -17,7 +17,7 @@ import numpy.typing as npt
 from planners.astar_kernel import astar_kernel
 from planners.bidirectional_kernel import bidirectional_kernel
 from planners.neighbourhood import NEIGHBOURHOODS, move_set
-from planners.world import CollisionChecker, Points3, pitch_ok
+from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
 
@@ -122,9 +122,12 @@ def grid_search(
     direct_cost = direct if direct_ok else math.inf
     grid = (w.shape, moves, move_len, w.origin_m, w.resolution_m, w.clearance_m)
     links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)
+    unit = bool(np.all(np.abs(moves) <= 1))
+    delta_start = _octile_slack(w, start, start_nodes) if unit else -1.0
+    delta_goal = _octile_slack(w, goal, goal_nodes) if unit else -1.0
     kernel = bidirectional_kernel if params.bidirectional else astar_kernel
     status, nodes, expansions = kernel(
-        grid, links, checker.geo(), w.r_safe_m, start, goal, np.int64(params.max_expansions)
+        grid, links, checker.geo(), w.r_safe_m, start, goal, np.int64(params.max_expansions), delta_start, delta_goal
     )
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
@@ -132,6 +135,20 @@ def grid_search(
     path = _node_positions(checker, nodes, start, goal)
     cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
     return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
+
+
+def _octile_slack(world: World, point: Points3, nodes: npt.NDArray[np.int64]) -> float:
+    """The largest excess of the octile distance over the link length among the links of ``point``.
+
+    With it, ``octile(v, point) - slack`` is an admissible heuristic over links too (``heuristic``).
+    """
+    if len(nodes) == 0:
+        return 0.0
+    shape = world.shape
+    idx = np.stack([nodes // (shape[1] * shape[2]), (nodes // shape[2]) % shape[1], nodes % shape[2]], axis=-1)
+    d = np.sort(np.abs(world.node_position(idx) - point), axis=1)
+    octile = d[:, 2] + (math.sqrt(2.0) - 1.0) * d[:, 1] + (math.sqrt(3.0) - math.sqrt(2.0)) * d[:, 0]
+    return float(max(np.max(octile - np.linalg.norm(d, axis=1)), 0.0))
 
 
 def _node_positions(checker: CollisionChecker, nodes: npt.NDArray[np.int64], start: Points3, goal: Points3) -> Points3:

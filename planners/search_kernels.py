@@ -6,8 +6,8 @@ each other when the straight segment is flyable). Edge costs are Euclidean lengt
 when it would improve the neighbour's cost: first the neighbour's clearance, then the clearance-field proof, and
 only then the exact capsule test against the true shapes.
 
-The kernels take plain arrays, not tuples of arrays: passing tuples through the hot calls measured about twice
-as slow. The searches receive three tuples and unpack them once:
+The hot kernels take plain arrays, not tuples of arrays: passing tuples through the hot calls measured about
+twice as slow. The searches receive three tuples and unpack them once:
 ``grid = (shape, moves, move_len, origin, res, clearance)``,
 ``links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
@@ -23,7 +23,17 @@ from numba import njit
 from planners.geometry import segment_aabb_gap, segment_distance
 from planners.world_kernels import segment_free
 
-__all__ = ["clearance_proves_free", "distance", "expand_grid", "expand_virtual", "move_free", "position", "trace"]
+__all__ = [
+    "clearance_proves_free",
+    "distance",
+    "expand_grid",
+    "expand_virtual",
+    "heuristic",
+    "move_free",
+    "octile",
+    "position",
+    "trace",
+]
 
 _EPS = 1e-9
 
@@ -49,6 +59,34 @@ def distance(a, b):
     dy = a[1] - b[1]
     dz = a[2] - b[2]
     return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, inline="always")
+def octile(a, b):
+    """The 26-neighbourhood grid distance between two points (exact for unobstructed 26-move paths):
+    ``d1 + (sqrt 2 - 1) d2 + (sqrt 3 - sqrt 2) d3`` for the sorted absolute coordinate differences."""
+    x = abs(a[0] - b[0])
+    y = abs(a[1] - b[1])
+    z = abs(a[2] - b[2])
+    hi = max(x, y, z)
+    lo = min(x, y, z)
+    mid = x + y + z - hi - lo
+    return hi + 0.41421356237309515 * mid + 0.31783724519578205 * lo
+
+
+@njit(cache=True, inline="always")
+def heuristic(p, target, delta):
+    """Admissible, consistent cost-to-go estimate from ``p`` to the exact ``target``.
+
+    ``delta < 0``: Euclidean distance. ``delta >= 0`` (unit 26-move sets only): also the octile distance less
+    ``delta``, the largest amount by which the octile distance from a linked node to the target exceeds that
+    link's length. Octile is a norm that equals every unit move's length, so ``octile(v, t) - delta`` bounds
+    the cost through any link from below; the larger of two consistent bounds is consistent.
+    """
+    e = distance(p, target)
+    if delta < 0.0:
+        return e
+    return max(e, octile(p, target) - delta)
 
 
 @njit(cache=True, inline="always")
@@ -89,13 +127,14 @@ def _cell_segment_free(cell, pu, pv, r, cell_start, cell_items, kinds, params, a
 
 
 @njit(cache=True)
-def move_free(i, j, k, di, dj, dk, pu, pv, r, origin, res, geo):
+def move_free(
+    i, j, k, di, dj, dk, pu, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
+):
     """Exact swept-capsule test of the move ``(di, dj, dk)`` from node ``(i, j, k)`` at ``pu`` to ``pv``.
 
     A unit move lies in one closed cell (the one on its side of each axis it steps along), so that cell's list
     holds every obstacle it can come within ``r`` of; longer moves walk the cells (Amanatides-Woo).
     """
-    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
     if abs(di) <= 1 and abs(dj) <= 1 and abs(dk) <= 1:
         ci = _unit_cell(i, di, cells[0])
         cj = _unit_cell(j, dj, cells[1])
@@ -131,9 +170,8 @@ def expand_virtual(u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, 
 
 
 @njit(cache=True)
-def expand_grid(
-    u, g, closed, out_v, out_c, shape, moves, move_len, origin, res, clearance, r, start_link, goal_link, geo, pu, pv
-):
+def expand_grid(u, g, closed, out_v, out_c, shape, moves, move_len, origin, res, clearance, r, start_link, goal_link,
+                cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv):  # fmt: skip
     """Neighbours of grid node ``u`` that the move improves and whose move is flyable.
 
     Writes ``(neighbour, edge cost)`` pairs into ``out_v``/``out_c`` and returns their count; ``start_link`` and
@@ -164,7 +202,8 @@ def expand_grid(
             pv[0] = origin[0] + ii * res
             pv[1] = origin[1] + jj * res
             pv[2] = origin[2] + kk * res
-            if not move_free(i, j, k, di, dj, dk, pu, pv, r, origin, res, geo):
+            if not move_free(i, j, k, di, dj, dk, pu, pv, r, origin, res, cells, cell_start, cell_items, kinds,
+                             params, aabbs, stamps, scratch):  # fmt: skip
                 continue
         out_v[n] = v
         out_c[n] = move_len[m]

@@ -61,14 +61,17 @@ class SmoothParams:
             raise ValueError(f"max_shrinks: must be an integer >= 0, got {self.max_shrinks!r}")
 
 
-def _rotate(
-    vectors: npt.NDArray[np.float64], axis: npt.NDArray[np.float64], angles: npt.NDArray[np.float64]
-) -> Points3:
+def _cross(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Cross product of two 3-vectors (numpy's ``cross`` costs microseconds of argument handling)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _rotate(vector: npt.NDArray[np.float64], axis: npt.NDArray[np.float64], angles: npt.NDArray[np.float64]) -> Points3:
     """Rodrigues rotation of one vector (shape (3,)) about a unit axis by each angle."""
-    v = vectors
     cos = np.cos(angles)[:, None]
     sin = np.sin(angles)[:, None]
-    return np.asarray(v * cos + np.cross(axis, v) * sin + axis * np.dot(axis, v) * (1.0 - cos))
+    along = axis * float(axis @ vector)
+    return np.asarray(vector * cos + _cross(axis, vector) * sin + along * (1.0 - cos))
 
 
 def fillet_points(
@@ -77,17 +80,17 @@ def fillet_points(
     """Points T1, arc interior, T2 of the fillet with tangent length ``tangent_m`` (``None`` if collinear)."""
     leg_in = corner - p_prev
     leg_out = p_next - corner
-    u_in = leg_in / np.linalg.norm(leg_in)
-    u_out = leg_out / np.linalg.norm(leg_out)
-    normal = np.cross(u_in, u_out)
-    sin_turn = float(np.linalg.norm(normal))
-    turn = math.atan2(sin_turn, float(np.dot(u_in, u_out)))
+    u_in = leg_in / math.sqrt(float(leg_in @ leg_in))
+    u_out = leg_out / math.sqrt(float(leg_out @ leg_out))
+    normal = _cross(u_in, u_out)
+    sin_turn = math.sqrt(float(normal @ normal))
+    turn = math.atan2(sin_turn, float(u_in @ u_out))
     if sin_turn < 1e-9 or turn < 1e-9:
         return None
     alpha = math.pi - turn
     radius = tangent_m * math.tan(alpha / 2.0)
-    bisector = -u_in + u_out
-    bisector /= np.linalg.norm(bisector)
+    bisector = u_out - u_in
+    bisector /= math.sqrt(float(bisector @ bisector))
     centre = corner + bisector * (radius / math.sin(alpha / 2.0))
     t1 = corner - tangent_m * u_in
     chords = max(1, math.ceil(turn / math.radians(arc_step_deg) - 1e-9))
@@ -100,11 +103,11 @@ def fillet_points(
 def _tangent_length(p_prev: Points3, corner: Points3, p_next: Points3, params: SmoothParams) -> float:
     leg_in = corner - p_prev
     leg_out = p_next - corner
-    cos = float(np.dot(leg_in, leg_out) / (np.linalg.norm(leg_in) * np.linalg.norm(leg_out)))
+    l_in = math.sqrt(float(leg_in @ leg_in))
+    l_out = math.sqrt(float(leg_out @ leg_out))
+    cos = float(leg_in @ leg_out) / (l_in * l_out)
     alpha = math.pi - math.acos(min(max(cos, -1.0), 1.0))
-    return min(
-        float(params.scale_m * alpha**params.lam), float(np.linalg.norm(leg_in)) / 2, float(np.linalg.norm(leg_out)) / 2
-    )
+    return min(float(params.scale_m * alpha**params.lam), l_in / 2, l_out / 2)
 
 
 def _arc_ok(arc: Points3, checker: CollisionChecker) -> bool:
