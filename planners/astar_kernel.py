@@ -1,8 +1,9 @@
 """numba kernel of the unidirectional A* search (Hart, Nilsson and Raphael, 1968) over the grid graph.
 
 Euclidean heuristic to the exact goal point, or for unit 26-move sets the tighter octile bound
-(``search_kernels.heuristic``); both admissible and consistent. Ties are broken towards the smaller heuristic. Closed nodes are final, so stale heap entries (a node pushed again with a lower
-cost) are skipped on pop; numba's ``heapq`` over tuples measured faster here than an indexed heap.
+(``search_kernels.heuristic``); both admissible and consistent. Ties are broken towards the smaller heuristic.
+Closed nodes are final, so stale heap entries (a node pushed again with a lower cost) are skipped on pop;
+numba's ``heapq`` over tuples measured faster here than an indexed heap.
 """
 
 from __future__ import annotations
