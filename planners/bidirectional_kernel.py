@@ -4,13 +4,13 @@ Follows NOTES.md (Sec. 2.2), not the paper's eq. 5: front-to-end average potenti
 and Harrelson, "Computing the shortest path: A* search meets graph theory", SODA 2005)
 ``p_f(v) = (h_t(v) - h_s(v)) / 2`` and ``p_r = -p_f`` with ``h_t`` (to the goal) and ``h_s`` (to the start)
 the Euclidean or octile bounds of ``search_kernels.heuristic``; keys are ``g + p``. ``mu`` is the best
-``g_f(v) + g_r(v)`` over nodes labelled by both sides (updated whenever either side improves a label), and the search stops when ``key_f(top_f) + key_r(top_r) >= mu``:
-the potentials sum to zero, so this is bidirectional Dijkstra's rule on the reduced costs, and the path is
-optimal. The side with the smaller top key is expanded. Keys are rounded to 1e-9 m so that equally short paths
-tie, and ties prefer nodes nearer the straight start-goal segment (smaller ``h_s + h_t``): of several optimal
-grid paths this keeps the one that prunes shortest (measured 38.3 m against 40.3 m on one climb). Meeting
-nodes tie the same way. Either queue
-running empty ends the search. The g-values of both sides live in flat arrays, so meeting tests are O(1).
+``g_f(v) + g_r(v)`` over nodes labelled by both sides (updated whenever either side improves a label), and the
+search stops when ``key_f(top_f) + key_r(top_r) >= mu``: the potentials sum to zero, so this is bidirectional
+Dijkstra's rule on the reduced costs, and the path is optimal. The side with the smaller top key is expanded.
+Keys are rounded to 1e-9 m so that equally short paths tie, and ties prefer nodes nearer the straight
+start-goal segment (smaller ``h_s + h_t``): of several optimal grid paths this keeps the one that prunes
+shortest (measured 38.3 m against 40.3 m on one climb). Meeting nodes tie the same way. Either queue running
+empty ends the search. The g-values of both sides live in flat arrays, so meeting tests are O(1).
 """
 
 from __future__ import annotations
