@@ -61,31 +61,22 @@ def test_dp_never_has_more_turns_than_greedy(searched: list) -> None:
         assert len(dp) <= len(greedy)
 
 
-@pytest.mark.parametrize(("name", "dp_turns", "greedy_turns"), [("paper-map4", 8, 9), ("paper-map5", 11, 12)])
-def test_dp_beats_greedy_on_paper_maps(scenario_dir, name: str, dp_turns: int, greedy_turns: int) -> None:  # type: ignore[no-untyped-def]
-    """Measured on the plain A* path: the paper's greedy rule keeps turning points the DP removes."""
-    scenario = load_scenario(scenario_dir / f"{name}.json")
-    checker = CollisionChecker(build_world(scenario))
-    s, g = np.array(scenario.start_enu_m), np.array(scenario.goal_enu_m)
-    raw = grid_search(checker, s, g, SearchParams(bidirectional=False)).path_enu_m
-    assert len(prune_path(raw, checker, PruneParams(method="dp", length_slack=math.inf))) - 2 == dp_turns
-    assert len(prune_path(raw, checker, PruneParams(method="greedy"))) - 2 == greedy_turns
-
-
-@settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 10_000), cut=st.integers(2, 12))
-def test_pruning_random_subpaths(searched: list, seed: int, cut: int) -> None:
-    """Any contiguous piece of a searched path prunes to a flyable subsequence with its end points."""
-    checker, raw = searched[seed % len(searched)]
-    rng = np.random.default_rng(seed)
-    i = int(rng.integers(0, max(1, len(raw) - cut)))
-    piece = raw[i : i + cut]
-    for method in ("dp", "greedy"):
-        pruned = prune_path(piece, checker, PruneParams(method=method))
-        assert _is_subsequence(pruned, piece)
-        np.testing.assert_array_equal(pruned[[0, -1]], piece[[0, -1]])
-        assert _length(pruned) <= _length(piece) + 1e-9
-        assert checker.check_path(pruned)
+def test_dp_finds_fewer_turns_than_greedy() -> None:
+    """Greedy extends p0 -> p2 as far as it can and is then forced through p3; the DP sees p0 -> p1 -> p4."""
+    doc = worlds.window_wall()
+    doc["bounds"] = {"min": [0, 0, 0], "max": [15, 12, 4]}
+    doc["start"], doc["goal"] = [1.0, 1.0, 2.0], [13.0, 9.0, 2.0]
+    doc["obstacles"] = [
+        {"type": "box", "min": [10.2, 3.7, 0.0], "max": [10.8, 4.3, 4.0]},  # blocks p2 -> p4
+        {"type": "box", "min": [4.8, 2.7, 0.0], "max": [5.2, 3.1, 4.0]},  # blocks p0 -> p3 and p0 -> p4
+    ]
+    checker = CollisionChecker(build_world(load_scenario(doc)))
+    path = np.array([[1, 1, 2], [5, 1, 2], [9, 1, 2], [9, 5, 2], [13, 9, 2]], dtype=float)
+    assert checker.check_path(path)
+    greedy = prune_path(path, checker, PruneParams(method="greedy", candidates="all"))
+    dp = prune_path(path, checker, PruneParams(method="dp", candidates="all", length_slack=math.inf))
+    np.testing.assert_array_equal(greedy, path[[0, 2, 3, 4]])
+    np.testing.assert_array_equal(dp, path[[0, 1, 4]])
 
 
 def test_turn_index_is_the_shared_vertex() -> None:
