@@ -1,0 +1,82 @@
+"""Per-mode guidance for the modes other than MISSION: Hold (and reposition), Takeoff, Land, RTL, Offboard.
+
+Each returns a desired NED velocity and a phase ("takeoff", "landing", "cruise", "hold") that decides whether the
+pitch limit applies (it does not in "takeoff" and "landing", which are vertical) and the reported landed state.
+
+RTL: fly to the point above home at the return altitude ``max(current, RTL_RETURN_ALT)`` (capped below the
+bounds' ceiling by the vehicle's clearance), on a straight line when that is within the pitch limit, otherwise by
+the helical climb of ``sim.guidance``; then a vertical descent to touchdown.
+
+Offboard (SET_POSITION_TARGET_LOCAL_NED, LOCAL_NED): a position setpoint is flown to at up to ``MPC_XY_VEL_MAX``
+(through ``goto_velocity``, so a target straight above is reached by a helix within the pitch limit); a velocity
+setpoint is passed to the model, which clips it to the limits (a purely vertical velocity request therefore gives
+no vertical motion: climbing needs horizontal motion within ``max_pitch_deg``). Position targets are clamped into
+the bounds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from sim.guidance import goto_velocity
+from sim.vehicle import VehicleParams
+
+__all__ = ["Setpoint", "hold_velocity", "land_velocity", "offboard_velocity", "rtl_velocity", "takeoff_velocity"]
+
+FloatArray = npt.NDArray[np.float64]
+ARRIVED_M = 0.15
+
+
+@dataclass(frozen=True, kw_only=True)
+class Setpoint:
+    """A parsed offboard setpoint (NED about the spawn point); ``None`` fields are ignored by the type mask."""
+
+    pos_ned_m: tuple[float, float, float] | None
+    vel_ned_mps: tuple[float, float, float] | None
+    yaw_rad: float | None
+    received_s: float
+
+
+def takeoff_velocity(pos: FloatArray, target_down_m: float, speed_mps: float, params: VehicleParams) -> FloatArray:
+    """Vertical climb (or descent) at the current horizontal position."""
+    return goto_velocity(pos, np.array([pos[0], pos[1], target_down_m]), speed_mps, params, vertical_ok=True)
+
+
+def land_velocity(pos: FloatArray, over_ne_m: FloatArray, speed_mps: float, params: VehicleParams) -> FloatArray:
+    """Vertical descent over ``over_ne_m`` at ``speed_mps`` (never slower than 0.3 m/s, so touchdown happens)."""
+    vel = goto_velocity(pos, np.array([over_ne_m[0], over_ne_m[1], 0.0]), speed_mps, params, vertical_ok=True)
+    return np.array([vel[0], vel[1], max(vel[2], min(0.3, speed_mps))])
+
+
+def hold_velocity(pos: FloatArray, target: FloatArray, speed_mps: float, params: VehicleParams) -> FloatArray:
+    return goto_velocity(pos, target, speed_mps, params)
+
+
+def rtl_velocity(
+    pos: FloatArray, return_down_m: float, landing: bool, speeds_mps: tuple[float, float], params: VehicleParams
+) -> tuple[FloatArray, bool]:
+    """RTL: return above home (NED origin) at the return altitude, then land vertically.
+
+    Returns the desired velocity and whether the vertical landing phase has begun (it begins once the vehicle is
+    within ``ARRIVED_M`` of home horizontally and stays begun).
+    """
+    cruise_mps, land_mps = speeds_mps
+    if landing or math.hypot(pos[0], pos[1]) <= ARRIVED_M:
+        return land_velocity(pos, np.zeros(2), land_mps, params), True
+    return goto_velocity(pos, np.array([0.0, 0.0, return_down_m]), cruise_mps, params), False
+
+
+def offboard_velocity(
+    pos: FloatArray, setpoint: Setpoint | None, speed_mps: float, params: VehicleParams
+) -> FloatArray:
+    if setpoint is None:
+        return np.zeros(3)
+    if setpoint.pos_ned_m is not None:
+        return goto_velocity(pos, np.asarray(setpoint.pos_ned_m), speed_mps, params)
+    if setpoint.vel_ned_mps is not None:
+        return np.asarray(setpoint.vel_ned_mps, dtype=np.float64)
+    return np.zeros(3)

@@ -1,0 +1,145 @@
+"""Guidance laws: turn a target (point, mission leg, climb) into a desired velocity for ``sim.vehicle.step``.
+
+All pure functions on NED numpy vectors. The vehicle model enforces the limits whatever guidance asks; guidance
+only asks for things the model can deliver so the flown track stays close to the intended one:
+
+- ``goto_velocity``: straight to a point, braking with ``sqrt(2 a d)`` and a proportional tail, so a point is
+  reached without overshoot. Gain ``<= yaw_rate / 2`` so the turn radius ``v / yaw_rate`` shrinks faster than the
+  distance and the vehicle cannot orbit its target.
+- A target steeper than the pitch limit (for example straight above, in offboard, RTL or reposition) is reached
+  by a **helical climb**: the vehicle circles the target's vertical axis at radius ``>= 1.3 v / yaw_rate`` while
+  climbing or descending at 95 % of the pitch limit, then approaches along a slope within the limit. Pitch,
+  speed and yaw rate are never exceeded; the price is a helix of a few metres' radius, which the operator must
+  leave room for (documented in ``sim/README.md``).
+- ``leg_velocity``: carrot chasing along the mission leg with a speed schedule that brakes for upcoming corners
+  (corner speed ``yaw_rate * r_accept / tan(turn / 2)`` and ``yaw_rate * leg / turn``) and for the final stop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from sim.vehicle import VehicleParams
+
+__all__ = ["corner_speed_mps", "goto_velocity", "leg_velocity"]
+
+FloatArray = npt.NDArray[np.float64]
+
+BRAKE_FRACTION = 0.6  # of max_accel used to plan braking, leaving margin for turning
+STEEP_MARGIN_RAD = math.radians(3.0)
+
+
+def _gain(params: VehicleParams) -> float:
+    return min(1.0, 0.5 * params.max_yaw_rate_rad_s)
+
+
+def _approach_speed(
+    distance_m: float, speed_mps: float, end_speed_mps: float, params: VehicleParams, gain: float | None = None
+) -> float:
+    brake = BRAKE_FRACTION * params.max_accel_mps2
+    tail = end_speed_mps + (_gain(params) if gain is None else gain) * distance_m
+    return min(speed_mps, math.sqrt(end_speed_mps**2 + 2.0 * brake * distance_m), tail)
+
+
+def _helix_velocity(pos: FloatArray, target: FloatArray, speed_mps: float, params: VehicleParams) -> FloatArray:
+    """Circle the target's vertical axis while climbing/descending within the pitch limit."""
+    radius_m = max(1.0, 1.3 * speed_mps / params.max_yaw_rate_rad_s)
+    offset = pos[:2] - target[:2]
+    distance = float(np.hypot(offset[0], offset[1]))
+    radial = offset / distance if distance > 1e-6 else np.array([1.0, 0.0])
+    tangential = np.array([-radial[1], radial[0]])
+    pull = min(max((radius_m - distance) / radius_m, -1.0), 1.0)
+    direction = tangential * math.sqrt(1.0 - pull * pull) + radial * pull
+    slope = 0.95 * params.pitch_slope
+    horizontal = speed_mps / math.sqrt(1.0 + slope * slope)
+    dz = float(target[2] - pos[2])
+    vertical = math.copysign(min(slope * horizontal, _approach_speed(abs(dz), speed_mps, 0.0, params)), dz)
+    return np.array([direction[0] * horizontal, direction[1] * horizontal, vertical])
+
+
+def goto_velocity(
+    pos_ned_m: FloatArray,
+    target_ned_m: FloatArray,
+    speed_mps: float,
+    params: VehicleParams,
+    *,
+    vertical_ok: bool = False,
+) -> FloatArray:
+    """Desired velocity to reach ``target_ned_m`` and stop there, at up to ``speed_mps``."""
+    error = np.asarray(target_ned_m, dtype=np.float64) - pos_ned_m
+    distance = float(np.linalg.norm(error))
+    if distance < 1e-6:
+        return np.zeros(3)
+    horizontal = math.hypot(error[0], error[1])
+    steep = math.atan2(abs(error[2]), horizontal) > params.max_pitch_rad - STEEP_MARGIN_RAD
+    if not vertical_ok and steep and params.max_pitch_rad < math.pi / 2 and abs(error[2]) > 0.05:
+        return _helix_velocity(np.asarray(pos_ned_m), np.asarray(target_ned_m), speed_mps, params)
+    # vertical phases cannot orbit their target, so they may close in faster
+    gain = 2.0 if vertical_ok else None
+    return error / distance * _approach_speed(distance, speed_mps, 0.0, params, gain)
+
+
+def corner_speed_mps(
+    before: FloatArray, corner: FloatArray, after: FloatArray, accept_radius_m: float, params: VehicleParams
+) -> float:
+    """Largest speed at ``corner`` that the course-rate limit lets the vehicle turn onto the next leg with."""
+    leg_in, leg_out = corner - before, after - corner
+    len_in, len_out = float(np.linalg.norm(leg_in)), float(np.linalg.norm(leg_out))
+    if len_in < 1e-6 or len_out < 1e-6:
+        return math.inf
+    cos_turn = float(np.dot(leg_in, leg_out)) / (len_in * len_out)
+    turn = math.acos(min(max(cos_turn, -1.0), 1.0))
+    if turn < 1e-6:
+        return math.inf
+    rate = params.max_yaw_rate_rad_s
+    return min(rate * max(accept_radius_m, 0.2) / math.tan(min(turn, 3.0) / 2.0), rate * min(len_in, len_out) / turn)
+
+
+def leg_velocity(
+    pos_ned_m: FloatArray,
+    route_ned_m: Sequence[FloatArray],
+    speed_mps: float,
+    accept_radius_m: float,
+    params: VehicleParams,
+    *,
+    stop_at_end: bool = True,
+) -> FloatArray:
+    """Desired velocity along ``route_ned_m`` = [leg start, current waypoint, following waypoints...].
+
+    The vehicle chases a carrot on the current leg (lookahead ``max(accept_radius, 1 m)``) and plans its speed
+    so it can brake to every upcoming corner's speed and, if ``stop_at_end``, to rest at the route's end.
+    """
+    start, waypoint = np.asarray(route_ned_m[0]), np.asarray(route_ned_m[1])
+    leg = waypoint - start
+    leg_len = float(np.linalg.norm(leg))
+    to_wp = waypoint - pos_ned_m
+    if leg_len < 1e-6:
+        carrot = waypoint
+    else:
+        unit = leg / leg_len
+        along = min(max(float(np.dot(pos_ned_m - start, unit)), 0.0), leg_len)
+        carrot = start + unit * min(along + max(accept_radius_m, 1.0), leg_len)
+    heading = carrot - pos_ned_m
+    if float(np.linalg.norm(heading)) < 1e-6:
+        heading = to_wp
+    norm = float(np.linalg.norm(heading))
+    if norm < 1e-6:
+        return np.zeros(3)
+    limit = speed_mps
+    distance = float(np.linalg.norm(to_wp))
+    points = [np.asarray(p) for p in route_ned_m]
+    for index in range(1, min(len(points), 12)):
+        if index + 1 < len(points):
+            end_speed = corner_speed_mps(points[index - 1], points[index], points[index + 1], accept_radius_m, params)
+        elif stop_at_end:
+            end_speed = 0.0
+        else:
+            break
+        limit = min(limit, _approach_speed(distance, speed_mps, min(end_speed, speed_mps), params))
+        if index + 1 < len(points):
+            distance += float(np.linalg.norm(points[index + 1] - points[index]))
+    return heading / norm * limit

@@ -1,0 +1,62 @@
+"""Test helpers: a scripted ground station that builds addressed MAVLink messages, and scenario fixtures."""
+
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from sim.autopilot import Autopilot
+from sim.messages import Outgoing
+from sim.scenario import SimScenario, read_scenario
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIOS = REPO / "scenarios"
+
+
+def scenario(name: str = "paper-map1") -> SimScenario:
+    return read_scenario(SCENARIOS / f"{name}.json")
+
+
+class Gcs:
+    """Builds messages as a ground station with the given ids would send them (header set by packing)."""
+
+    def __init__(self, system: int = 245, component: int = 190) -> None:
+        self.mav = mavlink.MAVLink(None, srcSystem=system, srcComponent=component)
+
+    def __getattr__(self, name: str) -> Any:
+        encode = getattr(self.mav, f"{name}_encode")
+
+        def build(*args: Any, **kwargs: Any) -> Any:
+            msg = encode(*args, **kwargs)
+            msg.pack(self.mav)
+            return msg
+
+        return build
+
+    def command(self, command: int, *params: float) -> Any:
+        values = [*params, *([0.0] * (7 - len(params)))]
+        return self.command_long(1, 1, command, 0, *values)
+
+
+def of_type(outgoing: list[Outgoing], kind: str) -> list[Any]:
+    return [o.msg for o in outgoing if o.msg.get_type() == kind]
+
+
+def run_for(ap: Autopilot, seconds: float) -> list[Outgoing]:
+    """Advance the autopilot tick by tick for ``seconds`` of simulation time, collecting its broadcasts."""
+    out: list[Outgoing] = []
+    end = ap.t_s + seconds
+    while ap.t_s < end - 1e-9:
+        out.extend(ap.on_tick(ap.t_s + ap.dt_s))
+    return out
+
+
+def free_udp_port() -> int:
+    """An ephemeral UDP port that was free a moment ago (never a fixed port)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
