@@ -75,6 +75,7 @@ class Autopilot:
         self.fence_ok = True
         self._colliding: set[str] = set()
         self._last_mission_current: tuple[int, int, int] | None = None
+        self._last_status: tuple[Mode, bool, LandedState] | None = None
         self._last_clamp_event_s = -math.inf
         self.prev_vel = np.zeros(3)
         self.accel = np.zeros(3)
@@ -297,6 +298,10 @@ class Autopilot:
     def _step_once(self) -> list[Outgoing]:
         vel, phase, reached = self._guidance()
         vertical = phase in ("takeoff", "landing")
+        if not vertical and self.phase in ("takeoff", "landing") and not self._vertically_settled():
+            # A vertical phase was cut short (e.g. Hold during a landing): first stop the vertical motion,
+            # still reported as take-off/landing, so the pitch limit is never broken in level flight.
+            vel, phase, vertical = np.zeros(3), self.phase, True
         yaw = self.setpoint.yaw_rad if self.mode == Mode.OFFBOARD and self.setpoint is not None else None
         command = Command(
             vel_ned_mps=(float(vel[0]), float(vel[1]), float(vel[2])),
@@ -324,6 +329,9 @@ class Autopilot:
         safety.check_transitions(self)
         safety.check_fence(self)
         safety.check_collisions(self)
+
+    def _vertically_settled(self) -> bool:
+        return abs(self.state.vel_ned_mps[2]) <= self.vparams.max_accel_mps2 * self.dt_s
 
     def landed_state(self) -> LandedState:
         if self.state.landed:
@@ -393,6 +401,15 @@ class Autopilot:
 
     def _streams(self) -> list[Outgoing]:
         names = self.streams.due(self.t_s)
+        status = (self.mode, self.state.armed, self.landed_state())
+        if status != self._last_status:
+            # on change, at once and first: clients see the new mode / landed state before any motion in it
+            names = [
+                "EXTENDED_SYS_STATE",
+                "HEARTBEAT",
+                *(n for n in names if n not in ("EXTENDED_SYS_STATE", "HEARTBEAT")),
+            ]
+        self._last_status = status
         current = self.mission_current()
         if current != self._last_mission_current and "MISSION_CURRENT" not in names:
             names.append("MISSION_CURRENT")

@@ -60,3 +60,24 @@ def free_udp_port() -> int:
         sock.bind(("127.0.0.1", 0))
         port: int = sock.getsockname()[1]
         return port
+
+
+class RunningSim:
+    """A ``Simulator`` running in a background thread (``with RunningSim(...) as sim:``)."""
+
+    def __init__(self, scenario_: SimScenario, urls: list[str], speedup: float, **kwargs: Any) -> None:
+        import threading
+
+        from sim import Simulator, parse_url
+
+        self.sim = Simulator(scenario_, [parse_url(u) for u in urls], speedup=speedup, **kwargs)
+        self._thread = threading.Thread(target=self.sim.run, name="sim", daemon=True)
+
+    def __enter__(self) -> Any:
+        self._thread.start()
+        return self.sim
+
+    def __exit__(self, *exc: Any) -> None:
+        self.sim.stop()
+        self._thread.join(timeout=10)
+        self.sim.close()
