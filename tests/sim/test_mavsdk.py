@@ -142,9 +142,8 @@ async def _flight(port: int, sc: SimScenario, frames: Frames, sim: Any) -> Recor
         assert len(downloaded.mission_items) == 5
         for got, (x, y, z) in zip(downloaded.mission_items, route, strict=True):
             assert got.relative_altitude_m == pytest.approx(z, abs=1e-3)
-            assert frames.geodetic_to_enu(got.latitude_deg, got.longitude_deg, sc.home.alt_amsl_m)[0] == pytest.approx(
-                x, abs=0.02
-            )
+            east, north, _ = frames.geodetic_to_enu(got.latitude_deg, got.longitude_deg, sc.home.alt_amsl_m)
+            assert (east, north) == pytest.approx((x, y), abs=0.02)
         await mis.start_mission()
         progress = await _wait_for(mis.subscribe_mission_progress(), lambda p: p.current == p.total, timeout_s=60)
         assert progress.total == 5
@@ -202,7 +201,7 @@ async def _raw_flight(port: int, frames: Frames, sc: SimScenario) -> None:
                     seq, 3, command, int(seq == 0), 1, 0.0, 0.4, 0.0, math.nan, round(lat * 1e7), round(lon * 1e7), z, 0
                 )
             )
-        lat, lon, _ = frames.enu_to_geodetic(points[-1][:2] + (0.0,))
+        lat, lon, _ = frames.enu_to_geodetic((*points[-1][:2], 0.0))
         items.append(
             RawItem(len(points), 3, 21, 0, 1, 0.0, 0.0, 0.0, math.nan, round(lat * 1e7), round(lon * 1e7), 0.0, 0)
         )
