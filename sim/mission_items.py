@@ -112,7 +112,7 @@ def check_item(item: MissionItem, scenario: SimScenario, frames: Frames) -> tupl
         if item.command == NAV_LAND and axis == 2:
             continue  # a land item's altitude is ignored: it lands on the ground
         if not low[axis] - 1e-3 <= enu[axis] <= high[axis] + 1e-3:
-            return MISSION_INVALID, f"item {item.seq}: {name}={enu[axis]:.2f} m outside the geofence"
+            return MISSION_INVALID, f"item {item.seq}: {name}={enu[axis]:.1f}m outside fence"
     return None
 
 
@@ -149,11 +149,11 @@ def check_mission(
             continue
         pitch = math.degrees(math.atan2(abs(vector[2]), math.hypot(vector[0], vector[1])))
         if pitch > max_pitch_deg + 1e-6:
-            return f"item {seq}: leg into it climbs at {pitch:.1f} deg > max_pitch {max_pitch_deg:g} deg"
+            return f"item {seq}: climb {pitch:.1f}deg > max {max_pitch_deg:g}"
         unit = vector / length
         if previous_leg is not None:
             turn = math.degrees(math.acos(min(max(float(np.dot(previous_leg, unit)), -1.0), 1.0)))
             if turn > max_turn_deg + 1e-6:
-                return f"item {anchor_seq}: turn of {turn:.1f} deg > max_turn {max_turn_deg:g} deg"
+                return f"item {anchor_seq}: turn {turn:.1f}deg > max {max_turn_deg:g}"
         anchor, anchor_seq, previous_leg = point, seq, unit
     return None

@@ -115,7 +115,7 @@ class MissionProtocol:
     def _refuse(self, peer: Peer, result: int, reason: str) -> list[Outgoing]:
         self.events.append(f"mission upload refused: {reason}")
         log.info("mission upload refused: %s", reason)
-        return [self._ack(peer, result), Outgoing(msg=statustext(WARNING, f"Mission rejected: {reason}"))]
+        return [self._ack(peer, result), Outgoing(msg=statustext(WARNING, f"Mission refused: {reason}"))]
 
     # -- entry points -------------------------------------------------------------------------------------------
 
