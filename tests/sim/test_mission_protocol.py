@@ -9,8 +9,8 @@ import pytest
 from sim import mission_items as mi
 from sim.autopilot import Autopilot
 from sim.frames import Frames
-from sim.mission_protocol import MissionProtocol
 from sim.messages import Outgoing
+from sim.mission_protocol import MissionProtocol
 
 from .helpers import Gcs, of_type, scenario
 
