@@ -12,6 +12,7 @@ import json
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -52,6 +53,7 @@ class Simulator:
         self._listeners: list[Listener] = []
         self._next_id = 0
         self._log_file: IO[str] | None = None
+        self.history: deque[dict[str, Any]] = deque(maxlen=10_000)  # recent events, for tests and inspection
         try:
             for spec in links:
                 opened = open_link(spec, self._next_id)
@@ -101,6 +103,7 @@ class Simulator:
 
     def _write_log(self) -> None:
         ap = self.autopilot
+        self.history.extend(ap.events)
         if self._log_file is not None:
             for record in [*ap.events, *ap.records]:
                 self._log_file.write(json.dumps(record, separators=(",", ":")) + "\n")

@@ -81,3 +81,39 @@ class RunningSim:
         self.sim.stop()
         self._thread.join(timeout=10)
         self.sim.close()
+
+
+class Client:
+    """A pymavlink ground station on ``udpin`` (the simulator sends to it first, like PX4 SITL)."""
+
+    def __init__(self, port: int, system: int = 245, component: int = 190) -> None:
+        from pymavlink import mavutil
+
+        self.conn = mavutil.mavlink_connection(
+            f"udpin:127.0.0.1:{port}", source_system=system, source_component=component
+        )
+        self.last_boot_ms = 0
+
+    def recv(self, kind: str | list[str], timeout_s: float = 10.0, condition: Any = None) -> Any:
+        import time
+
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            msg = self.conn.recv_match(blocking=True, timeout=0.1)
+            if msg is None:
+                continue
+            boot = getattr(msg, "time_boot_ms", None)
+            if boot is not None:
+                self.last_boot_ms = int(boot)
+            kinds = [kind] if isinstance(kind, str) else kind
+            if msg.get_type() in kinds and (condition is None or condition(msg)):
+                return msg
+        raise TimeoutError(f"no {kind} within {timeout_s} s")
+
+    def command(self, command: int, *params: float) -> Any:
+        values = [*params, *([0.0] * (7 - len(params)))]
+        self.conn.mav.command_long_send(1, 1, command, 0, *values)
+        return self.recv("COMMAND_ACK", condition=lambda m: m.command == command)
+
+    def close(self) -> None:
+        self.conn.close()
