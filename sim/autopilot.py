@@ -102,13 +102,13 @@ class Autopilot:
     def pos_enu(self) -> FloatArray:
         return np.asarray(self.frames.ned_to_enu(self.state.pos_ned_m))
 
-    def clamp_ned(self, target_ned: FloatArray) -> FloatArray:
-        """Clamp a NED target into the bounds (the ceiling lowered by the clearance)."""
+    def clamp_ned(self, target_ned: FloatArray, margin_m: float = 0.0) -> FloatArray:
+        """Clamp a NED target into the bounds (the ceiling lowered by the clearance, sides by ``margin_m``)."""
         enu = np.asarray(self.frames.ned_to_enu((float(target_ned[0]), float(target_ned[1]), float(target_ned[2]))))
-        low = np.asarray(self.scenario.bounds_min_enu_m)
-        high = np.asarray(self.scenario.bounds_max_enu_m) - np.array(
-            [0.0, 0.0, min(self.scenario.limits.r_safe_m, 0.5)]
-        )
+        side = np.array([margin_m, margin_m, 0.0])
+        low = np.asarray(self.scenario.bounds_min_enu_m) + side
+        top = max(min(self.scenario.limits.r_safe_m, 0.5), margin_m)
+        high = np.asarray(self.scenario.bounds_max_enu_m) - np.array([margin_m, margin_m, top])
         clamped = np.clip(enu, low, np.maximum(high, low))
         return np.asarray(self.frames.enu_to_ned((float(clamped[0]), float(clamped[1]), float(clamped[2]))))
 
@@ -277,7 +277,8 @@ class Autopilot:
                 [],
             )
         if mode == Mode.LAND:
-            return flight.land_velocity(pos, pos[:2], p.get("MPC_LAND_SPEED"), self.vparams), "landing", []
+            vel = flight.land_velocity(pos, pos[:2], p.get("MPC_LAND_SPEED"), self.vparams, self.dt_s)
+            return vel, "landing", []
         if mode == Mode.RTL:
             speeds = (cruise, p.get("MPC_LAND_SPEED"))
             vel, self.rtl_landing = flight.rtl_velocity(pos, self.rtl_down_m, self.rtl_landing, speeds, self.vparams)

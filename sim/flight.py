@@ -46,10 +46,16 @@ def takeoff_velocity(pos: FloatArray, target_down_m: float, speed_mps: float, pa
     return goto_velocity(pos, np.array([pos[0], pos[1], target_down_m]), speed_mps, params, vertical_ok=True)
 
 
-def land_velocity(pos: FloatArray, over_ne_m: FloatArray, speed_mps: float, params: VehicleParams) -> FloatArray:
-    """Vertical descent over ``over_ne_m`` at ``speed_mps`` (never slower than 0.3 m/s, so touchdown happens)."""
+TOUCHDOWN_FRACTION = 0.8  # of max_accel * dt: the sink rate at touchdown, so stopping on the ground is within limits
+
+
+def land_velocity(
+    pos: FloatArray, over_ne_m: FloatArray, speed_mps: float, params: VehicleParams, dt_s: float = 0.01
+) -> FloatArray:
+    """Vertical descent over ``over_ne_m`` at up to ``speed_mps``, slowing near the ground to a touchdown sink
+    rate the acceleration limit can stop in one step (so touchdown is not an impact)."""
     vel = goto_velocity(pos, np.array([over_ne_m[0], over_ne_m[1], 0.0]), speed_mps, params, vertical_ok=True)
-    return np.array([vel[0], vel[1], max(vel[2], min(0.3, speed_mps))])
+    return np.array([vel[0], vel[1], max(vel[2], TOUCHDOWN_FRACTION * params.max_accel_mps2 * dt_s)])
 
 
 def hold_velocity(pos: FloatArray, target: FloatArray, speed_mps: float, params: VehicleParams) -> FloatArray:
@@ -66,7 +72,7 @@ def rtl_velocity(
     """
     cruise_mps, land_mps = speeds_mps
     if landing or math.hypot(pos[0], pos[1]) <= ARRIVED_M:
-        return land_velocity(pos, np.zeros(2), land_mps, params), True
+        return land_velocity(pos, np.zeros(2), land_mps, params), True  # default dt: the 100 Hz tick
     return goto_velocity(pos, np.array([0.0, 0.0, return_down_m]), cruise_mps, params), False
 
 

@@ -24,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sim import mission_items as mi
+from sim.flight import land_velocity
 from sim.guidance import goto_velocity, leg_velocity
 from sim.vehicle import VehicleParams
 
@@ -194,9 +195,8 @@ class MissionExecutor:
             above = np.array([target.ned_m[0], target.ned_m[1], pos[2]])
             if float(np.hypot(*(above[:2] - pos[:2]))) > target.accept_m:
                 return MissionStep(vel_ned_mps=goto_velocity(pos, above, speed, params), phase="cruise")
-        ground = np.array([pos[0], pos[1], 0.0])
-        vel = goto_velocity(pos, ground, min(0.7, params.max_speed_mps), params, vertical_ok=True)
-        return MissionStep(vel_ned_mps=np.array([vel[0], vel[1], max(vel[2], 0.3)]), phase="landing")
+        vel = land_velocity(pos, pos[:2], min(0.7, params.max_speed_mps), params)
+        return MissionStep(vel_ned_mps=vel, phase="landing")
 
     def _waypoint(
         self, target: _Target, pos: FloatArray, now_s: float, speed: float, params: VehicleParams

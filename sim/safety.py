@@ -82,7 +82,7 @@ def check_fence(ap: Autopilot) -> None:
     ap.say(CRITICAL, "Geofence breached: holding")
     if ap.mode not in (Mode.LAND, Mode.RTL):
         ap.set_mode(Mode.HOLD, reason="geofence breach")
-        ap.hold_target = ap.clamp_ned(ap.pos())
+        ap.hold_target = ap.clamp_ned(ap.pos(), margin_m=ap.scenario.limits.r_safe_m)  # back inside
 
 
 def check_collisions(ap: Autopilot) -> None:

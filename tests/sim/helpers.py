@@ -117,3 +117,28 @@ class Client:
 
     def close(self) -> None:
         self.conn.close()
+
+
+def run_checked(ap: Autopilot, seconds: float, stop: Any = None) -> list[Outgoing]:
+    """``run_for`` that checks every step against the scenario's limits (ground truth, not telemetry)."""
+    import math
+
+    limits = ap.scenario.limits
+    slope = math.tan(math.radians(limits.max_pitch_deg))
+    out: list[Outgoing] = []
+    end = ap.t_s + seconds
+    while ap.t_s < end - 1e-9:
+        before = ap.state
+        out.extend(ap.on_tick(ap.t_s + ap.dt_s))
+        n, e, d = ap.state.vel_ned_mps
+        speed = math.sqrt(n * n + e * e + d * d)
+        assert speed <= limits.max_speed_mps * (1 + 1e-9), (ap.t_s, speed)
+        assert abs(ap.state.yaw_rate_rad_s) <= math.radians(limits.max_yaw_rate_dps) * (1 + 1e-9), ap.t_s
+        if ap.phase not in ("takeoff", "landing"):
+            assert abs(d) <= slope * math.hypot(n, e) * (1 + 1e-9) + 1e-12, (ap.t_s, ap.phase, n, e, d)
+        dv = math.dist(before.vel_ned_mps, ap.state.vel_ned_mps)
+        assert dv <= limits.max_accel_mps2 * ap.dt_s * (1 + 1e-6), (ap.t_s, dv)
+        assert all(math.isfinite(v) for v in (*ap.state.pos_ned_m, n, e, d, ap.state.yaw_rad))
+        if stop is not None and stop(ap):
+            break
+    return out

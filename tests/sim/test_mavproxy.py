@@ -86,9 +86,20 @@ def test_mavproxy_loads_and_lists_a_wpl_mission(tmp_path: Path) -> None:
             heartbeat = lines.wait_for(r"HEARTBEAT \{")
             assert "type : 2," in heartbeat and "autopilot : 12," in heartbeat
         finally:
-            process.stdin.close()
-            process.terminate()
-            process.wait(timeout=20)
+            try:
+                process.stdin.write("exit\n")
+                process.stdin.close()
+            except OSError:
+                pass  # it may already have gone
+            try:
+                process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                process.terminate()
+                try:
+                    process.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    process.kill()  # our own child, by its handle
+                    process.wait(timeout=5)
             if process.stdout is not None:
                 process.stdout.close()
         assert len(sim.autopilot.protocol.items) == len(points)
