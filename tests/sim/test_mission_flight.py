@@ -1,0 +1,123 @@
+"""Mission execution in simulation time: take-off, dense fly-through waypoints, speed change, land; every item
+reached once and in order, MISSION_CURRENT states, limits held at every step, and behaviour independent of
+``--speedup``."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.autopilot import Autopilot
+from sim.frames import Frames
+from sim.modes import Mode
+from sim.runner import Simulator
+from sim.transport import parse_url
+
+from .helpers import Gcs, free_udp_port, of_type, run_checked, scenario
+
+SC = scenario("paper-map1")
+FRAMES = Frames(home=SC.home, spawn_enu_m=SC.spawn_enu_m)
+
+
+def _arc_route() -> list[tuple[float, float, float]]:
+    """A smoothed quarter circle of radius 3 m, points 0.4 m apart, climbing gently (as the planner makes)."""
+    cx, cy, radius = 2.0, 5.0, 3.0
+    count = 12
+    points = [(2.0, 2.0, 3.0)]
+    for k in range(1, count + 1):
+        phase = -math.pi / 2 + (math.pi / 2) * k / count
+        points.append((cx + radius * math.cos(phase) * 1.0 + 0.0, cy + radius * math.sin(phase), 3.0 + 0.05 * k))
+    return points
+
+
+def _items(gcs: Gcs, route: list[tuple[float, float, float]], speed_mps: float) -> list:
+    def latlon(x: float, y: float) -> tuple[int, int]:
+        lat, lon, _ = FRAMES.enu_to_geodetic((x, y, 0.0))
+        return round(lat * 1e7), round(lon * 1e7)
+
+    items = [gcs.mission_item_int(1, 1, 0, 3, 22, 1, 1, 0, 0, 0, math.nan, *latlon(*route[0][:2]), route[0][2], 0)]
+    items.append(gcs.mission_item_int(1, 1, 1, 2, 178, 0, 1, 1, speed_mps, -1, 0, 0, 0, 0.0, 0))
+    for x, y, z in route[1:]:
+        items.append(gcs.mission_item_int(1, 1, len(items), 3, 16, 0, 1, 0, 0.3, 0, math.nan, *latlon(x, y), z, 0))
+    items.append(
+        gcs.mission_item_int(1, 1, len(items), 3, 21, 0, 1, 0, 0, 0, math.nan, *latlon(*route[-1][:2]), 0.0, 0)
+    )
+    return items
+
+
+def _upload(ap: Autopilot, gcs: Gcs, items: list) -> None:
+    ap.on_message(gcs.mission_count(1, 1, len(items), 0), ap.t_s)
+    for item in items:
+        out = ap.on_message(item, ap.t_s)
+    assert [m.type for m in of_type(out, "MISSION_ACK")] == [0]
+
+
+def test_dense_mission_flown_through_with_every_item_reached() -> None:
+    ap, gcs = Autopilot(SC), Gcs()
+    route = _arc_route()
+    items = _items(gcs, route, speed_mps=1.5)
+    _upload(ap, gcs, items)
+    ap.on_message(gcs.command_long(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), ap.t_s)
+    ap.on_message(gcs.command_long(1, 1, 176, 0, 1, 4, 4, 0, 0, 0, 0), ap.t_s)
+    assert ap.mode == Mode.MISSION
+    speeds: list[tuple[int, float]] = []
+
+    def record(a: Autopilot) -> bool:
+        speeds.append((a.mission.current, math.hypot(*a.state.vel_ned_mps[:2])))
+        return not a.state.armed
+
+    out = run_checked(ap, 80.0, stop=record)
+    assert not ap.state.armed and ap.state.landed
+    reached = [m.seq for m in of_type(out, "MISSION_ITEM_REACHED")]
+    assert reached == list(range(len(items)))
+    states = [(m.seq, m.mission_state) for m in of_type(out, "MISSION_CURRENT")]
+    assert states[0][1] in (2, 3) and states[-1] == (len(items) - 1, 5)
+    assert {s for _, s in states} >= {3, 5}
+    assert ap.mode == Mode.HOLD
+    middle = [v for seq, v in speeds if 4 <= seq <= len(items) - 4]
+    assert min(middle) > 0.8 and max(middle) <= 1.5 + 1e-9  # flown through at the DO_CHANGE_SPEED speed
+    end = ap.pos_enu()
+    assert math.hypot(end[0] - route[-1][0], end[1] - route[-1][1]) < 0.4
+
+
+def test_mission_items_cannot_exceed_limits_in_flight() -> None:
+    """A mission at max speed through dense corners still respects every limit (checked each step)."""
+    ap, gcs = Autopilot(SC), Gcs()
+    _upload(ap, gcs, _items(gcs, _arc_route(), speed_mps=SC.limits.max_speed_mps))
+    ap.on_message(gcs.command_long(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), ap.t_s)
+    ap.on_message(gcs.command_long(1, 1, 300, 0, 0, 0, 0, 0, 0, 0, 0), ap.t_s)
+    assert ap.mode == Mode.MISSION
+    run_checked(ap, 60.0, stop=lambda a: not a.state.armed)
+    assert not ap.state.armed
+
+
+def _scripted_run(speedup: float, log: Path) -> list[dict]:
+    sc = scenario("paper-dynamic")
+    port = free_udp_port()  # nobody listens there: the run is driven in-process
+    sim = Simulator(sc, [parse_url(f"udpout:127.0.0.1:{port}")], speedup=speedup, log_path=log)
+    try:
+        gcs, ap = Gcs(), sim.autopilot
+        _upload(ap, gcs, _items(gcs, _arc_route(), speed_mps=2.0))
+        ap.on_message(gcs.command_long(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), ap.t_s)
+        ap.on_message(gcs.command_long(1, 1, 176, 0, 1, 4, 4, 0, 0, 0, 0), ap.t_s)
+        sim.run(duration_s=12.0)
+    finally:
+        sim.close()
+    return [json.loads(line) for line in log.read_text().splitlines()]
+
+
+@pytest.mark.timeout(60)
+def test_speedup_leaves_behaviour_identical_in_simulation_time(tmp_path: Path) -> None:
+    slow = _scripted_run(2.0, tmp_path / "slow.jsonl")
+    fast = _scripted_run(40.0, tmp_path / "fast.jsonl")
+    assert slow == fast
+    states = [r for r in slow if "pos_enu_m" in r]
+    assert len(states) >= 120  # >= 10 Hz of simulation time
+    times = np.array([r["t"] for r in states])
+    assert np.all(np.diff(times) <= 0.1 + 1e-9)
+    assert any(r.get("event") == "mode" for r in slow)
+    assert max(r["pos_enu_m"][2] for r in states) > 2.9 and set(states[-1]["dynamic_m"]) == {"dyn-1", "dyn-2"}
