@@ -59,7 +59,8 @@ def test_offboard_refusal_acceptance_echo_and_loss_failsafe(action: int, expecte
             for _ in range(40):  # stream at ~20 Hz wall (5 Hz simulation time at speedup 4)
                 _setpoint(client, 1.0, 0.5, -3.0)
                 time.sleep(0.05)
-            last_setpoint_s = sim.autopilot.setpoint.received_s
+            with sim.lock:
+                last_setpoint_s = sim.autopilot.setpoint.received_s
             assert sim.autopilot.mode == Mode.OFFBOARD
             heartbeat = client.recv(
                 "HEARTBEAT", timeout_s=10, condition=lambda m: _mode(m) != Mode.OFFBOARD.custom_mode
@@ -67,7 +68,8 @@ def test_offboard_refusal_acceptance_echo_and_loss_failsafe(action: int, expecte
             assert _mode(heartbeat) == expected.custom_mode
             seen_after_s = client.last_boot_ms / 1000.0 - last_setpoint_s
             assert 0.9 <= seen_after_s <= 1.6  # as a client sees it (telemetry timestamps)
-            failsafe = [e for e in sim.history if e["event"] == "failsafe"]
+            with sim.lock:  # the tick that sent the heartbeat has finished logging
+                failsafe = [e for e in sim.history if e["event"] == "failsafe"]
             assert len(failsafe) == 1 and failsafe[0]["action"] == expected.name
             assert 0.9 <= failsafe[0]["t"] - last_setpoint_s <= 1.5
         finally:
