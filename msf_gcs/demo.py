@@ -42,11 +42,16 @@ def _markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_demo(scenario_dir: Path, out_dir: Path, progress: Callable[[str], None] = print) -> list[dict[str, Any]]:
-    """Plan every paper map with every planner; write ``out_dir/<map>-<planner>.json|png`` and the summary."""
+def run_demo(
+    scenario_dir: Path,
+    out_dir: Path,
+    progress: Callable[[str], None] = print,
+    maps: tuple[str, ...] = MAPS,
+) -> list[dict[str, Any]]:
+    """Plan each map with every planner; write ``out_dir/<map>-<planner>.json|png`` and the summary table."""
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
-    for index, name in enumerate(MAPS, start=1):
+    for index, name in enumerate(maps, start=1):
         scenario = load_scenario(scenario_dir / f"{name}.json")
         results = {p: plan(scenario, p) for p in PLANNERS}
         results = {p: plan(scenario, p) for p in PLANNERS}  # the second run is warm: its timing is reported
@@ -61,10 +66,10 @@ def run_demo(scenario_dir: Path, out_dir: Path, progress: Callable[[str], None] 
         best = min(by_cost, key=by_cost.__getitem__)
         mtpo = results["msf-mtpo"].metrics
         progress(
-            f"[{index}/{len(MAPS)}] {name}: msf-mtpo {mtpo.length_m:.2f} m, {mtpo.turning_points} turning points, "
+            f"[{index}/{len(maps)}] {name}: msf-mtpo {mtpo.length_m:.2f} m, {mtpo.turning_points} turning points, "
             f"{results['msf-mtpo'].timing_ms['total']:.1f} ms; lowest J: {best}"
             if mtpo
-            else f"[{index}/{len(MAPS)}] {name}: msf-mtpo {results['msf-mtpo'].status.value}"
+            else f"[{index}/{len(maps)}] {name}: msf-mtpo {results['msf-mtpo'].status.value}"
         )
     (out_dir / "summary.md").write_text(_markdown(rows), encoding="utf-8")
     (out_dir / "summary.json").write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
