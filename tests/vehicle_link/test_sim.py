@@ -1,0 +1,147 @@
+"""Against the project's simulator over loopback UDP: the acceptance test of issue 4.
+
+The simulator runs in-process in a thread with ``speedup`` (its re-request and abort timers are in simulation
+time); our link's timings are scaled down to match. MAVSDK reads the result over a second, clean link.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import pytest
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+from sim import Simulator, parse_url, read_scenario
+from tests.vehicle_link.plans import PLAN_300, plan_dict
+from tests.vehicle_link.relay import LossyRelay, free_udp_port
+from vehicle_link.errors import CommandError, MissionRejected
+from vehicle_link.link import VehicleLink
+from vehicle_link.mission_item import MissionItem
+from vehicle_link.plan_file import load_plan
+from vehicle_link.plan_mission import enu_to_geodetic, geodetic_to_enu, plan_to_mission
+from vehicle_link.transfer import TransferTimings
+from vehicle_link.transport import MavutilTransport
+
+SPEEDUP = 5.0
+# the simulator re-requests after 250 ms of simulation time = 50 ms wall at 5x
+SIM_TIMINGS = TransferTimings(retry_s=0.05, request_retry_s=0.05, inactivity_timeout_s=5.0)
+
+
+@contextmanager
+def running_sim(tmp_path: Path, urls: list[str]) -> Iterator[Simulator]:
+    scenario_file = tmp_path / "scenario.json"
+    scenario_file.write_text(__import__("json").dumps(plan_dict(PLAN_300)["scenario"]))
+    sim = Simulator(read_scenario(scenario_file), [parse_url(u) for u in urls], speedup=SPEEDUP)
+    thread = threading.Thread(target=sim.run, name="sim", daemon=True)
+    thread.start()
+    try:
+        yield sim
+    finally:
+        sim.stop()
+        thread.join(10)
+        sim.close()
+
+
+async def _mavsdk_download(port: int) -> list[Any]:
+    ground = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        await ground.add_any_connection(f"udpin://127.0.0.1:{port}")
+        drone = await ground.first_autopilot(timeout_s=20.0)
+        assert drone is not None, "MAVSDK found no autopilot on the clean link"
+        return list(await MissionRawAsync(drone).download_mission())
+    finally:
+        ground.destroy()
+
+
+@pytest.mark.timeout(180)
+def test_acceptance_300_points_through_30_percent_loss_read_back_by_mavsdk(tmp_path: Path) -> None:
+    plan = load_plan(PLAN_300)
+    items = plan_to_mission(plan)
+    ground_port, mavsdk_port = free_udp_port(), free_udp_port()
+
+    async def scenario() -> tuple[list[MissionItem], list[Any], Any]:
+        async with LossyRelay(("127.0.0.1", ground_port), loss=0.3, seed=4) as relay:
+            urls = [f"udpout:127.0.0.1:{relay.vehicle_port}", f"udpout:127.0.0.1:{mavsdk_port}"]
+            with running_sim(tmp_path, urls):
+                async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{ground_port}")) as link:
+                    await link.wait_vehicle(timeout_s=20)
+                    await link.upload_mission(items, timings=SIM_TIMINGS)
+                    ours = await link.download_mission(timings=SIM_TIMINGS)
+                theirs = await _mavsdk_download(mavsdk_port)
+            return ours, theirs, relay.stats
+
+    ours, theirs, relay = asyncio.run(scenario())
+    assert relay.dropped > 100 and relay.duplicated > 0
+    assert len(ours) == len(items) and all(a.same_content(b) for a, b in zip(items, ours, strict=True))
+    commands = [item.command for item in theirs]
+    assert commands.count(22) == 1 and commands.count(16) == 299 and commands[0] == 22
+    nav = [item for item in theirs if item.command in (16, 22)]
+    assert [item.seq for item in nav] == sorted(item.seq for item in nav)
+    for item, want in zip(nav, plan.path_enu_m, strict=True):
+        east, north, _ = geodetic_to_enu(item.x / 1e7, item.y / 1e7, plan.home.alt_amsl_m + item.z, plan.home)
+        assert item.frame == 3
+        assert math.dist((east, north, item.z), want) <= 0.05
+
+
+@pytest.mark.timeout(60)
+def test_simulator_rejects_a_mission_outside_the_fence(tmp_path: Path) -> None:
+    data = plan_dict(PLAN_300)
+    data["path_enu_m"][5] = [500.0, 0.0, 5.0]
+    from vehicle_link.plan_file import plan_from_dict
+
+    items = plan_to_mission(plan_from_dict(data))
+    port = free_udp_port()
+
+    async def scenario() -> MissionRejected:
+        with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"]):
+            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+                await link.wait_vehicle(timeout_s=20)
+                with pytest.raises(MissionRejected) as info:
+                    await link.upload_mission(items, timings=SIM_TIMINGS)
+                return info.value
+
+    rejected = asyncio.run(scenario())
+    assert rejected.result != 0
+
+
+@pytest.mark.timeout(60)
+def test_commands_and_telemetry_against_the_simulator(tmp_path: Path) -> None:
+    port = free_udp_port()
+
+    async def scenario() -> tuple[Any, Any, list[str]]:
+        with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"]):
+            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+                beat = await link.wait_vehicle(timeout_s=20)
+                await asyncio.sleep(0.5)
+                before = link.telemetry
+                await link.arm()
+                await link.takeoff()
+                for _ in range(100):
+                    await asyncio.sleep(0.05)
+                    if link.telemetry.alt_rel_m > 0.5:
+                        break
+                after = link.telemetry
+                with pytest.raises(CommandError) as info:
+                    await link.command(31999)  # not a command the simulator knows
+                assert info.value.result == 3  # UNSUPPORTED
+                await link.set_px4_mode("hold")
+                return beat, (before, after), [after.mode]
+
+    beat, (before, after), _ = asyncio.run(scenario())
+    assert (beat.system_id, beat.component_id, beat.autopilot, beat.vehicle_type) == (1, 1, 12, 2)
+    assert not before.armed and after.armed
+    assert after.alt_rel_m > 0.5 and after.mode in ("TAKEOFF", "HOLD")
+    plan = load_plan(PLAN_300)
+    spawn_lat, spawn_lon, _ = enu_to_geodetic(plan.path_enu_m[0][0], plan.path_enu_m[0][1], 0.0, plan.home)
+    assert (before.home_lat_deg, before.home_lon_deg) == (
+        pytest.approx(spawn_lat, abs=2e-7),
+        pytest.approx(spawn_lon, abs=2e-7),
+    )
+    assert math.isfinite(after.lat_deg) and after.landed_state in (2, 3)
