@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -18,9 +15,9 @@ import pytest
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 
-from sim import Simulator, parse_url, read_scenario
 from tests.vehicle_link.plans import PLAN_300, plan_dict
 from tests.vehicle_link.relay import LossyRelay, free_udp_port
+from tests.vehicle_link.sim_helpers import running_sim
 from vehicle_link.errors import CommandError, MissionRejected
 from vehicle_link.link import VehicleLink
 from vehicle_link.mission_item import MissionItem
@@ -29,24 +26,8 @@ from vehicle_link.plan_mission import enu_to_geodetic, geodetic_to_enu, plan_to_
 from vehicle_link.transfer import TransferTimings
 from vehicle_link.transport import MavutilTransport
 
-SPEEDUP = 5.0
-# the simulator re-requests after 250 ms of simulation time = 50 ms wall at 5x
+# the simulator (at SPEEDUP 5) re-requests after 250 ms of simulation time = 50 ms wall at 5x
 SIM_TIMINGS = TransferTimings(retry_s=0.05, request_retry_s=0.05, inactivity_timeout_s=5.0)
-
-
-@contextmanager
-def running_sim(tmp_path: Path, urls: list[str]) -> Iterator[Simulator]:
-    scenario_file = tmp_path / "scenario.json"
-    scenario_file.write_text(__import__("json").dumps(plan_dict(PLAN_300)["scenario"]))
-    sim = Simulator(read_scenario(scenario_file), [parse_url(u) for u in urls], speedup=SPEEDUP)
-    thread = threading.Thread(target=sim.run, name="sim", daemon=True)
-    thread.start()
-    try:
-        yield sim
-    finally:
-        sim.stop()
-        thread.join(10)
-        sim.close()
 
 
 async def _mavsdk_download(port: int) -> list[Any]:
