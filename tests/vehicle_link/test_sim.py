@@ -126,3 +126,22 @@ def test_commands_and_telemetry_against_the_simulator(tmp_path: Path) -> None:
         pytest.approx(spawn_lon, abs=2e-7),
     )
     assert math.isfinite(after.lat_deg) and after.landed_state in (2, 3)
+
+
+@pytest.mark.xfail(reason="sim/mission_items.py numbers MAV_MISSION_RESULT 10-15 as 13-18 (reported to the lead)")
+@pytest.mark.timeout(60)
+def test_simulator_nack_for_a_bad_latitude_is_invalid_param5_x(tmp_path: Path) -> None:
+    items = plan_to_mission(load_plan(PLAN_300))[:3]
+    bad = MissionItem(seq=2, frame=3, command=16, x_dege7=950_000_000, y_dege7=items[2].y_dege7, z_m=5.0)
+    port = free_udp_port()
+
+    async def scenario() -> MissionRejected:
+        with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"]):
+            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+                await link.wait_vehicle(timeout_s=20)
+                with pytest.raises(MissionRejected) as info:
+                    await link.upload_mission([*items[:2], bad], timings=SIM_TIMINGS)
+                return info.value
+
+    rejected = asyncio.run(scenario())
+    assert (rejected.result, rejected.result_name) == (10, "INVALID_PARAM5_X")
