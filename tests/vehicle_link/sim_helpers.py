@@ -15,11 +15,13 @@ SPEEDUP = 5.0
 
 
 @contextmanager
-def running_sim(tmp_path: Path, urls: list[str], plan_file: Path = PLAN_300) -> Iterator[Simulator]:
+def running_sim(
+    tmp_path: Path, urls: list[str], plan_file: Path = PLAN_300, speedup: float = SPEEDUP
+) -> Iterator[Simulator]:
     """The simulator for ``plan_file``'s scenario, running in a thread."""
     scenario_file = tmp_path / "scenario.json"
     scenario_file.write_text(json.dumps(plan_dict(plan_file)["scenario"]))
-    sim = Simulator(read_scenario(scenario_file), [parse_url(u) for u in urls], speedup=SPEEDUP)
+    sim = Simulator(read_scenario(scenario_file), [parse_url(u) for u in urls], speedup=speedup)
     thread = threading.Thread(target=sim.run, name="sim", daemon=True)
     thread.start()
     try:

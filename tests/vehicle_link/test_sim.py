@@ -15,14 +15,15 @@ import pytest
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 
-from tests.vehicle_link.plans import PLAN_300, plan_dict
+from tests.vehicle_link.plans import PLAN_300, PLAN_MAP4_REAL, plan_dict
 from tests.vehicle_link.relay import LossyRelay, free_udp_port
 from tests.vehicle_link.sim_helpers import running_sim
 from vehicle_link.errors import CommandError, MissionRejected
 from vehicle_link.link import VehicleLink
 from vehicle_link.mission_item import MissionItem
+from vehicle_link.offboard import PositionTargetNed
 from vehicle_link.plan_file import load_plan
-from vehicle_link.plan_mission import enu_to_geodetic, geodetic_to_enu, plan_to_mission
+from vehicle_link.plan_mission import MissionOptions, enu_to_geodetic, geodetic_to_enu, plan_to_mission
 from vehicle_link.transfer import TransferTimings
 from vehicle_link.transport import MavutilTransport
 
@@ -145,3 +146,63 @@ def test_simulator_nack_for_a_bad_latitude_is_invalid_param5_x(tmp_path: Path) -
 
     rejected = asyncio.run(scenario())
     assert (rejected.result, rejected.result_name) == (10, "INVALID_PARAM5_X")
+
+
+async def _until(predicate: Any, timeout_s: float) -> bool:
+    for _ in range(int(timeout_s / 0.02)):
+        if predicate():
+            return True
+        await asyncio.sleep(0.02)
+    return bool(predicate())
+
+
+@pytest.mark.timeout(90)
+def test_flies_a_real_plan_with_mission_progress_in_telemetry(tmp_path: Path) -> None:
+    plan = load_plan(PLAN_MAP4_REAL)
+    items = plan_to_mission(plan, MissionOptions(land_at_end=True))
+    port = free_udp_port()
+
+    async def scenario() -> tuple[Any, Any]:
+        with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"], plan_file=PLAN_MAP4_REAL, speedup=20.0):
+            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+                await link.wait_vehicle(timeout_s=20)
+                await link.upload_mission(items, timings=SIM_TIMINGS)
+                await link.arm()
+                await link.set_px4_mode("mission")
+                flying = await _until(lambda: link.telemetry.mission_seq >= 3, 30)
+                middle = link.telemetry
+                done = await _until(lambda: link.telemetry.last_reached_seq == len(items) - 1, 60)
+                assert flying and done, link.telemetry
+                return middle, link.telemetry
+
+    middle, end = asyncio.run(scenario())
+    assert middle.armed and middle.mode == "MISSION" and middle.mission_total == len(items)
+    assert end.last_reached_seq == len(items) - 1 and end.mission_seq == len(items) - 1
+
+
+@pytest.mark.timeout(60)
+def test_offboard_streaming_against_the_simulator(tmp_path: Path) -> None:
+    port = free_udp_port()
+
+    async def scenario() -> tuple[str, Any, str]:
+        with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"], speedup=2.0):
+            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+                await link.wait_vehicle(timeout_s=20)
+                with pytest.raises(CommandError):
+                    await link.set_px4_mode("offboard")  # refused: no setpoints streaming yet
+                await link.arm()
+                streamer = link.start_offboard(PositionTargetNed(north_m=0.0, east_m=0.0, down_m=-3.0))
+                await asyncio.sleep(0.3)
+                await link.set_px4_mode("offboard")
+                in_offboard = await _until(lambda: link.telemetry.mode == "OFFBOARD", 5)
+                climbed = await _until(lambda: link.telemetry.pos_ned_m[2] < -1.0, 20)
+                assert in_offboard and climbed, link.telemetry
+                mode_while_streaming = link.telemetry.mode
+                link.stop_offboard()
+                failsafe = await _until(lambda: link.telemetry.mode != "OFFBOARD", 5)
+                assert failsafe and not streamer.stalled
+                return mode_while_streaming, streamer.last_echo, link.telemetry.mode
+
+    mode, echo, after = asyncio.run(scenario())
+    assert mode == "OFFBOARD" and after in ("HOLD", "LAND", "RTL")
+    assert echo is not None and echo.z == pytest.approx(-3.0) and echo.type_mask & 0b111 == 0
