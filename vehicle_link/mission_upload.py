@@ -3,7 +3,8 @@
 Reference: https://mavlink.io/en/services/mission.html (upload), and MAVSDK's
 ``mavlink_mission_transfer_client.cpp``, changed where it fails on lossy links (``../shared/VEHICLE.md``):
 
-* MISSION_COUNT is re-sent every ``retry_s`` until the first MISSION_REQUEST(_INT) arrives;
+* MISSION_COUNT is re-sent every ``retry_s`` until the first MISSION_REQUEST(_INT) for seq 0 arrives (a request for
+  another seq before that is a late one from an earlier transfer);
 * every request is answered, duplicates and older sequence numbers included; requests beyond the count are ignored;
 * after the last item has been sent it is re-sent every ``retry_s`` until the MISSION_ACK arrives (the vehicle
   re-sends its ACK when the last item arrives again; the final ACK is the packet most often lost);
@@ -146,6 +147,10 @@ class MissionUpload:
         else:
             self._sent_once.add(seq)
             self.stats.done = len(self._sent_once)
+        if self._stage is _Stage.COUNT and seq != 0:
+            # a vehicle starts every upload with seq 0: this is a late request of an earlier transfer. Answering is
+            # harmless (a vehicle ignores wrong seqs), but the COUNT keeps being re-sent.
+            return [self._send(self._item_message(seq), now_s)]
         if seq == len(self._items) - 1:
             self._stage = _Stage.ACK
         elif self._stage is _Stage.COUNT:

@@ -264,5 +264,14 @@ def test_upload_invariants_under_any_message_sequence(events: list[tuple[str, fl
             now += value
             out = upload.on_tick(now)
             assert not (ended_before and out)
-    upload.on_tick(now + 5.0)
+    upload.on_tick(now + 5.01)  # (not exactly 5.0: float sums)
     assert upload.outcome is not None
+
+
+def test_upload_keeps_resending_count_after_a_stale_request() -> None:
+    upload = _upload(3)
+    upload.start(0.0)
+    assert [m.seq for m in upload.on_message(request(2), 0.1)] == [2]  # late, from an earlier upload
+    assert kinds(upload.on_tick(0.6)) == ["MISSION_COUNT"]
+    upload.on_message(request(0), 0.7)
+    assert upload.on_tick(1.2) == [] and upload.stage == "sending items"
