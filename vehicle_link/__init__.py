@@ -1,7 +1,17 @@
 """The ground side of MAVLink: mission transfer, commands, telemetry and offboard streaming (pymavlink only).
 
-Public API (checked by a test): the :class:`VehicleLink` facade and its transports, the sans-I/O protocol state
-machines, plan-file reading, plan <-> mission conversion, exports and the exception hierarchy.
+Layout (``../shared/STYLE.md`` rule 6): each protocol is a sans-I/O state machine in its own module with
+``start(now_s)``, ``on_message(msg, now_s)``, ``on_tick(now_s)`` and ``outcome``:
+
+* ``mission_upload`` / ``mission_download`` / ``mission_clear``: the mission protocol (mission, fence, rally),
+  robust on lossy links (inactivity deadline, not retry counts; see each module's docstring);
+* ``command`` (COMMAND_LONG/INT), ``heartbeat``, ``offboard`` (setpoint streamer), ``telemetry`` and ``traffic``.
+
+``transport`` has the transport interface, a pymavlink ``mavutil`` implementation and an in-memory pair;
+``link.VehicleLink`` is the one async facade that owns a transport and its tasks. ``plan_file`` reads
+``msf-plan/1`` files, ``plan_mission`` turns a plan into mission items and back (the contract of issue 4),
+``export`` writes QGroundControl ``.plan`` and ``QGC WPL 110`` files, ``errors`` the exception hierarchy.
+Public API (checked by a test): the names in ``__all__``.
 """
 
 from vehicle_link.command import Command, CommandOutcome, CommandTimings
