@@ -21,7 +21,15 @@ from pymavlink import mavutil
 
 from vehicle_link.mavlink import dialect
 
-__all__ = ["MavutilTransport", "MemoryTransport", "Transport", "TransportClosed", "memory_pair", "normalise_url"]
+__all__ = [
+    "MavutilTransport",
+    "MemoryTransport",
+    "Transport",
+    "TransportClosed",
+    "memory_pair",
+    "normalise_url",
+    "split_key",
+]
 
 _log = logging.getLogger(__name__)
 
@@ -116,6 +124,20 @@ def memory_pair(
     return ground, vehicle
 
 
+def split_key(url: str) -> tuple[str, bytes | None]:
+    """``URL?key=HEX64`` -> (URL, the 32-byte key); a URL without ``?`` -> (URL, None). Raises ValueError."""
+    base, _, query = url.partition("?")
+    if not query:
+        return base, None
+    name, _, value = query.partition("=")
+    if name != "key" or len(value) != 64:
+        raise ValueError(f"{url!r}: the only URL option is key=<64 hex digits>")
+    try:
+        return base, bytes.fromhex(value)
+    except ValueError:
+        raise ValueError(f"{url!r}: key must be 64 hex digits") from None
+
+
 _DEVICE_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:", "/dev/", "COM")
 
 
@@ -150,8 +172,9 @@ def normalise_url(url: str) -> str:
 class MavutilTransport:
     """A pymavlink ``mavutil`` connection, read from the asyncio loop without threads.
 
-    ``signing_key`` (32 bytes) signs every outgoing message and rejects unsigned incoming ones (unless
-    ``allow_unsigned`` is true). The connection is MAVLink 2, ``common`` dialect, whatever ``mavutil`` selected."""
+    ``signing_key`` (32 bytes, or ``?key=<64 hex digits>`` after the URL, as ``msf-gcs sim --mavlink`` takes it)
+    signs every outgoing message and rejects unsigned incoming ones (unless ``allow_unsigned`` is true). The
+    connection is MAVLink 2, ``common`` dialect, whatever ``mavutil`` selected."""
 
     def __init__(
         self,
@@ -164,6 +187,10 @@ class MavutilTransport:
         allow_unsigned: bool = False,
     ) -> None:
         self.url = url
+        url, url_key = split_key(url)
+        signing_key = signing_key if signing_key is not None else url_key
+        if signing_key is not None and len(signing_key) != 32:
+            raise ValueError(f"signing_key must be 32 bytes, got {len(signing_key)}")
         device = normalise_url(url)
         conn = mavutil.mavlink_connection(
             device, baud=baud, source_system=system_id, source_component=component_id, autoreconnect=False
@@ -174,9 +201,6 @@ class MavutilTransport:
         conn.first_byte = False
         conn.WIRE_PROTOCOL_VERSION = "2.0"
         if signing_key is not None:
-            if len(signing_key) != 32:
-                conn.close()
-                raise ValueError(f"signing_key must be 32 bytes, got {len(signing_key)}")
             allow = (lambda _mav, _msgid: True) if allow_unsigned else None
             conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=allow, link_id=1)
         self._conn = conn

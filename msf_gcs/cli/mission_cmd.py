@@ -70,7 +70,9 @@ def mission_options(args: argparse.Namespace) -> MissionOptions:
 
 
 def _add_link_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--vehicle", required=True, metavar="URL", help="e.g. udpin:0.0.0.0:14550")
+    parser.add_argument(
+        "--vehicle", required=True, metavar="URL", help="e.g. udpin:0.0.0.0:14550; add ?key=HEX64 to sign the link"
+    )
     parser.add_argument("--timeout-s", type=float, default=10.0, help="how long to wait for the vehicle (10 s)")
     parser.add_argument("--inactivity-s", type=float, default=5.0, help="give up a transfer after this silence")
     parser.add_argument("--system-id", type=int, default=245, help="our MAVLink system id (245)")
@@ -96,8 +98,13 @@ def register(sub: Any) -> None:
 def _progress(label: str) -> Callable[[TransferStats], None] | None:
     if not sys.stderr.isatty():
         return None
+    shown_s = [0.0]
 
     def show(stats: TransferStats) -> None:
+        now = time.monotonic()
+        if stats.finished_s is None and now - shown_s[0] < 0.1:
+            return  # at most 10 updates a second
+        shown_s[0] = now
         sys.stderr.write(f"\r{label} {stats.done}/{stats.total} (resends {stats.resends})")
         if stats.finished_s is not None:
             sys.stderr.write("\n")

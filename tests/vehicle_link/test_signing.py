@@ -12,7 +12,7 @@ from tests.vehicle_link.scripted import items
 from vehicle_link.errors import MissionTimeout, VehicleNotFound
 from vehicle_link.link import VehicleLink
 from vehicle_link.transfer import TransferTimings
-from vehicle_link.transport import MavutilTransport
+from vehicle_link.transport import MavutilTransport, split_key
 
 KEY = bytes(range(32))
 OTHER_KEY = bytes(range(1, 33))
@@ -50,3 +50,11 @@ def test_signing_vehicle_ignores_an_unsigned_ground() -> None:
 def test_signing_key_must_be_32_bytes() -> None:
     with pytest.raises(ValueError, match="32 bytes"):
         MavutilTransport(f"udpin:127.0.0.1:{free_udp_port()}", signing_key=b"short")
+
+
+def test_key_in_the_url() -> None:
+    assert split_key("udpin:0.0.0.0:14550") == ("udpin:0.0.0.0:14550", None)
+    assert split_key(f"udpin:0.0.0.0:14550?key={KEY.hex()}") == ("udpin:0.0.0.0:14550", KEY)
+    for bad in ("udpin:h:1?key=zz", "udpin:h:1?pin=" + "0" * 64, "udpin:h:1?key=" + "g" * 64):
+        with pytest.raises(ValueError, match="key"):
+            split_key(bad)
