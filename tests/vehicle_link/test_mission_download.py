@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.vehicle_link.scripted import PEER, ack, count, item_msg, kinds, make_item, unrelated
 from vehicle_link.errors import MissionCancelled, MissionRejected, MissionTimeout
@@ -180,3 +182,47 @@ def test_download_rerequests_only_the_missing_items_of_the_window() -> None:
     assert download.stats.resends == 2
     with pytest.raises(ValueError, match="window"):
         MissionDownload(peer=PEER, window=0)
+
+
+_EVENTS = st.lists(
+    st.one_of(
+        st.tuples(st.just("count"), st.integers(0, 5)),
+        st.tuples(st.just("item"), st.integers(0, 7)),
+        st.tuples(st.just("ack"), st.sampled_from([0, 0, 1, 15])),
+        st.tuples(st.just("unrelated"), st.integers(0, len(unrelated()) - 1)),
+        st.tuples(st.just("tick"), st.floats(0.0, 1.0)),
+    ),
+    max_size=50,
+)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(events=_EVENTS, window=st.integers(1, 4))
+def test_download_invariants_under_any_message_sequence(events: list[tuple[str, float]], window: int) -> None:
+    """Requests stay inside the announced count, a success holds every item once and in order, nothing goes
+    out after the end, and silence for the deadline always ends the transfer."""
+    download = MissionDownload(peer=PEER, timings=TIMINGS, window=window)
+    download.start(0.0)
+    now, announced, noise = 0.0, None, unrelated()
+    for kind, value in events:
+        ended_before = download.outcome is not None
+        if kind == "count":
+            out = download.on_message(count(int(value)), now)
+            announced = int(value) if announced is None and not ended_before else announced
+        elif kind == "item":
+            out = download.on_message(item_msg(int(value)), now)
+        elif kind == "ack":
+            out = download.on_message(ack(int(value)), now)
+        elif kind == "unrelated":
+            out = download.on_message(noise[int(value)], now)
+        else:
+            now += value
+            out = download.on_tick(now)
+        assert not (ended_before and out)
+        for msg in out:
+            if msg.get_type() == "MISSION_REQUEST_INT":
+                assert announced is not None and 0 <= msg.seq < announced
+    if download.outcome is not None and download.outcome.ok:
+        assert announced is not None and [i.seq for i in download.outcome.items] == list(range(announced))
+    download.on_tick(now + 5.01)
+    assert download.outcome is not None
