@@ -60,6 +60,30 @@ def _join(parent_f, parent_r, meet, start, goal):
 
 
 @njit(cache=True)
+def _relax(heap, gs, go, ps, u, out_v, out_c, count, sign, meet_state, n_grid, shape, origin, res, start_pt, goal_pt,
+           delta_start, delta_goal, pv):  # fmt: skip
+    """Label the improved neighbours of ``u`` on one side, push them, and update the meeting state
+    ``[mu, meet, meet_detour]`` where the other side has labelled them too."""
+    for q in range(count):
+        v = out_v[q]
+        cost = gs[u] + out_c[q]
+        gs[v] = cost
+        ps[v] = u
+        position(v, n_grid, shape, origin, res, start_pt, goal_pt, pv)
+        hs = heuristic(pv, start_pt, delta_start)
+        ht = heuristic(pv, goal_pt, delta_goal)
+        detour = distance(pv, start_pt) + distance(pv, goal_pt)
+        heapq.heappush(heap, (_quantise(cost + sign * 0.5 * (ht - hs)), detour, v))
+        if go[v] < math.inf:
+            through = cost + go[v]
+            mu = meet_state[0]
+            if through < mu - 1e-9 or (through < mu + 1e-9 and detour < meet_state[2]):
+                meet_state[0] = min(mu, through)
+                meet_state[1] = v
+                meet_state[2] = detour
+
+
+@njit(cache=True)
 def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
     shape, moves, move_len, origin, res, clearance = grid
@@ -67,33 +91,34 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     start_link, goal_link, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
-    g = (np.full(n_grid + 2, math.inf), np.full(n_grid + 2, math.inf))
-    parent = (np.full(n_grid + 2, -1, dtype=np.int64), np.full(n_grid + 2, -1, dtype=np.int64))
-    closed = (np.zeros(n_grid + 2, dtype=np.uint8), np.zeros(n_grid + 2, dtype=np.uint8))
+    g_f, g_r = np.full(n_grid + 2, math.inf), np.full(n_grid + 2, math.inf)
+    parent_f, parent_r = np.full(n_grid + 2, -1, dtype=np.int64), np.full(n_grid + 2, -1, dtype=np.int64)
+    closed_f, closed_r = np.zeros(n_grid + 2, dtype=np.uint8), np.zeros(n_grid + 2, dtype=np.uint8)
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)
     pu = np.empty(3)
     pv = np.empty(3)
-    g[0][start] = 0.0
-    g[1][goal] = 0.0
-    p0 = _potential(start_pt, start_pt, goal_pt, delta_start, delta_goal)
-    heaps = ([(p0, 0.0, np.int64(start))], [(p0, 0.0, np.int64(goal))])
-    mu = math.inf
-    meet = -1
-    meet_detour = math.inf
+    g_f[start] = 0.0
+    g_r[goal] = 0.0
+    key_s = _potential(start_pt, start_pt, goal_pt, delta_start, delta_goal)
+    key_g = -_potential(goal_pt, start_pt, goal_pt, delta_start, delta_goal)
+    heap_f = [(key_s, 0.0, np.int64(start))]
+    heap_r = [(key_g, 0.0, np.int64(goal))]
+    meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:
-        _clean(heaps[0], closed[0])
-        _clean(heaps[1], closed[1])
-        if len(heaps[0]) == 0 or len(heaps[1]) == 0 or heaps[0][0][0] + heaps[1][0][0] >= mu:
+        _clean(heap_f, closed_f)
+        _clean(heap_r, closed_r)
+        if len(heap_f) == 0 or len(heap_r) == 0 or heap_f[0][0] + heap_r[0][0] >= meet_state[0]:
             break
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
-        side = 0 if heaps[0][0][0] <= heaps[1][0][0] else 1
-        sign = 1.0 if side == 0 else -1.0
-        _, _, u = heapq.heappop(heaps[side])
-        gs, go, cs = g[side], g[1 - side], closed[side]
+        forward = heap_f[0][0] <= heap_r[0][0]
+        heap, gs, go, cs, ps = (
+            (heap_f, g_f, g_r, closed_f, parent_f) if forward else (heap_r, g_r, g_f, closed_r, parent_r)
+        )
+        _, _, u = heapq.heappop(heap)
         cs[u] = 1
         expansions += 1
         if u >= n_grid:
@@ -105,23 +130,9 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
                 u, gs, cs, out_v, out_c, shape, moves, move_len, origin, res, clearance, r, start_link,
                 goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
             )  # fmt: skip
-        for q in range(count):
-            v = out_v[q]
-            cost = gs[u] + out_c[q]
-            gs[v] = cost
-            parent[side][v] = u
-            position(v, n_grid, shape, origin, res, start_pt, goal_pt, pv)
-            detour = distance(pv, start_pt) + distance(pv, goal_pt)
-            heapq.heappush(
-                heaps[side],
-                (_quantise(cost + sign * _potential(pv, start_pt, goal_pt, delta_start, delta_goal)), detour, v),
-            )
-            if go[v] < math.inf:
-                through = cost + go[v]
-                if through < mu - 1e-9 or (through < mu + 1e-9 and detour < meet_detour):
-                    mu = min(mu, through)
-                    meet = v
-                    meet_detour = detour
+        _relax(heap, gs, go, ps, u, out_v, out_c, count, 1.0 if forward else -1.0, meet_state, n_grid, shape,
+               origin, res, start_pt, goal_pt, delta_start, delta_goal, pv)  # fmt: skip
+    meet = int(meet_state[1])
     if meet < 0:
         return NO_PATH, np.empty(0, dtype=np.int64), expansions
-    return FOUND, _join(parent[0], parent[1], meet, start, goal), expansions
+    return FOUND, _join(parent_f, parent_r, meet, start, goal), expansions

@@ -1,6 +1,7 @@
 """Exact distances from points and segments to the true obstacle shapes (numba kernels).
 
-Obstacles are packed into flat arrays so the kernels stay free of Python objects:
+Obstacles are packed into flat arrays so the kernels stay free of Python objects (kernels take the array and a
+row index ``o``: a row view costs more than the distance in numba):
 
 - ``kinds[i]``: ``BOX``, ``CYLINDER`` or ``SPHERE``;
 - ``params[i, :]``: box ``(xmin, ymin, zmin, xmax, ymax, zmax)``, cylinder ``(cx, cy, radius, zmin, zmax, -)``,
@@ -68,34 +69,34 @@ def pack_obstacles(
 
 
 @njit(cache=True, inline="always")
-def _point_box(px: float, py: float, pz: float, p: npt.NDArray[np.float64]) -> float:
-    dx = max(p[0] - px, 0.0, px - p[3])
-    dy = max(p[1] - py, 0.0, py - p[4])
-    dz = max(p[2] - pz, 0.0, pz - p[5])
+def _point_box(px: float, py: float, pz: float, P: npt.NDArray[np.float64], o: int) -> float:
+    dx = max(P[o, 0] - px, 0.0, px - P[o, 3])
+    dy = max(P[o, 1] - py, 0.0, py - P[o, 4])
+    dz = max(P[o, 2] - pz, 0.0, pz - P[o, 5])
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
 @njit(cache=True, inline="always")
-def _point_cylinder(px: float, py: float, pz: float, p: npt.NDArray[np.float64]) -> float:
-    radial = max(math.hypot(px - p[0], py - p[1]) - p[2], 0.0)
-    vertical = max(p[3] - pz, 0.0, pz - p[4])
+def _point_cylinder(px: float, py: float, pz: float, P: npt.NDArray[np.float64], o: int) -> float:
+    radial = max(math.hypot(px - P[o, 0], py - P[o, 1]) - P[o, 2], 0.0)
+    vertical = max(P[o, 3] - pz, 0.0, pz - P[o, 4])
     return math.hypot(radial, vertical)
 
 
 @njit(cache=True, inline="always")
-def _point_sphere(px: float, py: float, pz: float, p: npt.NDArray[np.float64]) -> float:
-    dx, dy, dz = px - p[0], py - p[1], pz - p[2]
-    return max(math.sqrt(dx * dx + dy * dy + dz * dz) - float(p[3]), 0.0)
+def _point_sphere(px: float, py: float, pz: float, P: npt.NDArray[np.float64], o: int) -> float:
+    dx, dy, dz = px - P[o, 0], py - P[o, 1], pz - P[o, 2]
+    return max(math.sqrt(dx * dx + dy * dy + dz * dz) - float(P[o, 3]), 0.0)
 
 
 @njit(cache=True, inline="always")
-def point_distance(px: float, py: float, pz: float, kind: int, p: npt.NDArray[np.float64]) -> float:
+def point_distance(px: float, py: float, pz: float, kind: int, P: npt.NDArray[np.float64], o: int) -> float:
     """Distance (m) from the point to one obstacle's solid (0 inside)."""
     if kind == BOX:
-        return _point_box(px, py, pz, p)
+        return _point_box(px, py, pz, P, o)
     if kind == CYLINDER:
-        return _point_cylinder(px, py, pz, p)
-    return _point_sphere(px, py, pz, p)
+        return _point_cylinder(px, py, pz, P, o)
+    return _point_sphere(px, py, pz, P, o)
 
 
 @njit(cache=True, inline="always")
@@ -113,7 +114,14 @@ def _axis_term(a: float, d: float, lo: float, hi: float, tm: float) -> tuple[flo
 
 @njit(cache=True, inline="always")
 def _box_sq_on_interval(
-    a: npt.NDArray[np.float64], dx: float, dy: float, dz: float, p: npt.NDArray[np.float64], t0: float, t1: float
+    a: npt.NDArray[np.float64],
+    dx: float,
+    dy: float,
+    dz: float,
+    P: npt.NDArray[np.float64],
+    o: int,
+    t0: float,
+    t1: float,
 ) -> float:
     """Minimum over t in [t0, t1] of the squared distance from a + t d to the box.
 
@@ -121,9 +129,9 @@ def _box_sq_on_interval(
     squared distance is one quadratic ``qa t^2 + qb t + qc``, minimised in closed form.
     """
     tm = 0.5 * (t0 + t1)
-    ax, bx, cx = _axis_term(a[0], dx, p[0], p[3], tm)
-    ay, by, cy = _axis_term(a[1], dy, p[1], p[4], tm)
-    az, bz, cz = _axis_term(a[2], dz, p[2], p[5], tm)
+    ax, bx, cx = _axis_term(a[0], dx, P[o, 0], P[o, 3], tm)
+    ay, by, cy = _axis_term(a[1], dy, P[o, 1], P[o, 4], tm)
+    az, bz, cz = _axis_term(a[2], dz, P[o, 2], P[o, 5], tm)
     qa = ax + ay + az
     qb = bx + by + bz
     qc = cx + cy + cz
@@ -151,65 +159,73 @@ def _insert(cuts: npt.NDArray[np.float64], n: int, t: float) -> int:
 
 @njit(cache=True, inline="always")
 def _segment_box(
-    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], p: npt.NDArray[np.float64], cuts: npt.NDArray[np.float64]
+    a: npt.NDArray[np.float64],
+    b: npt.NDArray[np.float64],
+    P: npt.NDArray[np.float64],
+    o: int,
+    cuts: npt.NDArray[np.float64],
 ) -> float:
     dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     cuts[0] = 0.0
     n = 1
     if dx != 0.0:
-        n = _insert(cuts, n, (p[0] - a[0]) / dx)
-        n = _insert(cuts, n, (p[3] - a[0]) / dx)
+        n = _insert(cuts, n, (P[o, 0] - a[0]) / dx)
+        n = _insert(cuts, n, (P[o, 3] - a[0]) / dx)
     if dy != 0.0:
-        n = _insert(cuts, n, (p[1] - a[1]) / dy)
-        n = _insert(cuts, n, (p[4] - a[1]) / dy)
+        n = _insert(cuts, n, (P[o, 1] - a[1]) / dy)
+        n = _insert(cuts, n, (P[o, 4] - a[1]) / dy)
     if dz != 0.0:
-        n = _insert(cuts, n, (p[2] - a[2]) / dz)
-        n = _insert(cuts, n, (p[5] - a[2]) / dz)
+        n = _insert(cuts, n, (P[o, 2] - a[2]) / dz)
+        n = _insert(cuts, n, (P[o, 5] - a[2]) / dz)
     cuts[n] = 1.0
     n += 1
-    best = _box_sq_on_interval(a, dx, dy, dz, p, cuts[0], cuts[1])
+    best = _box_sq_on_interval(a, dx, dy, dz, P, o, cuts[0], cuts[1])
     for i in range(1, n - 1):
         if cuts[i + 1] > cuts[i]:
-            best = min(best, _box_sq_on_interval(a, dx, dy, dz, p, cuts[i], cuts[i + 1]))
+            best = min(best, _box_sq_on_interval(a, dx, dy, dz, P, o, cuts[i], cuts[i + 1]))
     return math.sqrt(best)
 
 
 @njit(cache=True, inline="always")
-def _segment_sphere(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], p: npt.NDArray[np.float64]) -> float:
+def _segment_sphere(
+    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], P: npt.NDArray[np.float64], o: int
+) -> float:
     dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     dd = dx * dx + dy * dy + dz * dz
     t = 0.0
     if dd > 0.0:
-        t = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy + (p[2] - a[2]) * dz) / dd
+        t = ((P[o, 0] - a[0]) * dx + (P[o, 1] - a[1]) * dy + (P[o, 2] - a[2]) * dz) / dd
         t = min(max(t, 0.0), 1.0)
-    return _point_sphere(a[0] + t * dx, a[1] + t * dy, a[2] + t * dz, p)
+    return _point_sphere(a[0] + t * dx, a[1] + t * dy, a[2] + t * dz, P, o)
 
 
 @njit(cache=True, inline="always")
-def _segment_cylinder(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], p: npt.NDArray[np.float64]) -> float:
+def _segment_cylinder(
+    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], P: npt.NDArray[np.float64], o: int
+) -> float:
     d0, d1, d2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     lo = 0.0
     hi = 1.0
     x1 = hi - _GOLDEN * (hi - lo)
     x2 = lo + _GOLDEN * (hi - lo)
-    f1 = _point_cylinder(a[0] + x1 * d0, a[1] + x1 * d1, a[2] + x1 * d2, p)
-    f2 = _point_cylinder(a[0] + x2 * d0, a[1] + x2 * d1, a[2] + x2 * d2, p)
+    f1 = _point_cylinder(a[0] + x1 * d0, a[1] + x1 * d1, a[2] + x1 * d2, P, o)
+    f2 = _point_cylinder(a[0] + x2 * d0, a[1] + x2 * d1, a[2] + x2 * d2, P, o)
     while hi - lo > 1e-12:
         if f1 <= f2:
             hi = x2
             x2 = x1
             f2 = f1
             x1 = hi - _GOLDEN * (hi - lo)
-            f1 = _point_cylinder(a[0] + x1 * d0, a[1] + x1 * d1, a[2] + x1 * d2, p)
+            f1 = _point_cylinder(a[0] + x1 * d0, a[1] + x1 * d1, a[2] + x1 * d2, P, o)
         else:
             lo = x1
             x1 = x2
             f1 = f2
             x2 = lo + _GOLDEN * (hi - lo)
-            f2 = _point_cylinder(a[0] + x2 * d0, a[1] + x2 * d1, a[2] + x2 * d2, p)
+            f2 = _point_cylinder(a[0] + x2 * d0, a[1] + x2 * d1, a[2] + x2 * d2, P, o)
         if f1 == 0.0 or f2 == 0.0:
             return 0.0
-    ends = min(_point_cylinder(a[0], a[1], a[2], p), _point_cylinder(b[0], b[1], b[2], p))
+    ends = min(_point_cylinder(a[0], a[1], a[2], P, o), _point_cylinder(b[0], b[1], b[2], P, o))
     return min(f1, f2, ends)
 
 
@@ -218,7 +234,8 @@ def segment_distance(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],
     kind: int,
-    p: npt.NDArray[np.float64],
+    P: npt.NDArray[np.float64],
+    o: int,
     scratch: npt.NDArray[np.float64],
 ) -> float:
     """Exact distance (m) from the closed segment ``a``-``b`` to one obstacle's solid (0 if they touch).
@@ -226,19 +243,22 @@ def segment_distance(
     ``scratch`` is a work array of at least 8 floats (kept by the caller, so the kernel allocates nothing).
     """
     if kind == BOX:
-        return _segment_box(a, b, p, scratch)
+        return _segment_box(a, b, P, o, scratch)
     if kind == CYLINDER:
-        return _segment_cylinder(a, b, p)
-    return _segment_sphere(a, b, p)
+        return _segment_cylinder(a, b, P, o)
+    return _segment_sphere(a, b, P, o)
 
 
 @njit(cache=True, inline="always")
-def segment_aabb_gap(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], box: npt.NDArray[np.float64]) -> float:
-    """A lower bound on the segment-obstacle distance: the gap between their bounding boxes."""
+def segment_aabb_gap(
+    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], boxes: npt.NDArray[np.float64], o: int
+) -> float:
+    """A lower bound on the distance from the segment to obstacle ``o``: the gap between their bounding boxes
+    (``boxes[o]``; rows are indexed here, not sliced, since a row view costs more than the test in numba)."""
     gap2 = 0.0
     for k in range(3):
         lo = min(a[k], b[k])
         hi = max(a[k], b[k])
-        g = max(box[k] - hi, 0.0, lo - box[k + 3])
+        g = max(boxes[o, k] - hi, 0.0, lo - boxes[o, k + 3])
         gap2 += g * g
     return math.sqrt(gap2)

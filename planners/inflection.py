@@ -99,7 +99,7 @@ def prune_path(path_enu_m: Points3, checker: CollisionChecker, params: PrunePara
     return np.asarray(candidates[keep].copy())
 
 
-def slide_vertices(path_enu_m: Points3, checker: CollisionChecker, *, passes: int = 8, iterations: int = 10) -> Points3:
+def slide_vertices(path_enu_m: Points3, checker: CollisionChecker, *, passes: int = 3, iterations: int = 8) -> Points3:
     """Shorten a flyable polyline by moving each corner towards its neighbours' chord and along its legs while
     the segments stay flyable (an elastic-band tightening; ``prune_kernel.slide_kernel``).
 

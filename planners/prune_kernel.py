@@ -46,40 +46,33 @@ def greedy_prune_kernel(points, r, tan_pitch, origin, res, geo):
 
 
 @njit(cache=True)
-def _visibility(points, r, tan_pitch, origin, res, geo):
-    """``vis[i, j]`` for i < j: the segment between path vertices i and j is flyable."""
-    n = points.shape[0]
-    vis = np.zeros((n, n), dtype=np.bool_)
-    for j in range(1, n):
-        vis[j - 1, j] = True
-        for i in range(j - 1):
-            vis[i, j] = visible(points[i], points[j], r, tan_pitch, origin, res, geo)
-    return vis
-
-
-@njit(cache=True)
 def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
     """Indices of the flyable sub-polyline with the fewest segments among those at most ``1 + length_slack``
     times as long as the shortest one, shortest among equals (``length_slack = inf``: fewest, then shortest).
 
     A dynamic programme over the vertex-visibility graph in path order (NOTES.md, Sec. 3): ``best[k, j]`` is
     the shortest length reaching vertex j with exactly k segments. Consecutive vertices are always visible
-    (they are the input path's own segments), so every vertex is reachable.
+    (they are the input path's own segments), so every vertex is reachable. A pair is tested for visibility
+    only when it would improve some ``best[k, j]``.
     """
     n = points.shape[0]
-    vis = _visibility(points, r, tan_pitch, origin, res, geo)
     best = np.full((n, n), math.inf)
     prev = np.full((n, n), -1, dtype=np.int64)
     best[0, 0] = 0.0
     for j in range(1, n):
-        for i in range(j):
-            if not vis[i, j]:
-                continue
+        for i in range(j - 1, -1, -1):
             d = math.sqrt(
                 (points[j, 0] - points[i, 0]) ** 2
                 + (points[j, 1] - points[i, 1]) ** 2
                 + (points[j, 2] - points[i, 2]) ** 2
             )
+            useful = False
+            for k in range(1, j + 1):
+                if best[k - 1, i] + d < best[k, j]:
+                    useful = True
+                    break
+            if not useful or (i < j - 1 and not visible(points[i], points[j], r, tan_pitch, origin, res, geo)):
+                continue
             for k in range(1, j + 1):
                 cand = best[k - 1, i] + d
                 if cand < best[k, j]:

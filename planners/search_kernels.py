@@ -114,19 +114,19 @@ def _unit_cell(i, d, cells):
     return min(max(c, 0), cells - 1)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cell_segment_free(cell, pu, pv, r, cell_start, cell_items, kinds, params, aabbs, scratch):
     """Every obstacle listed in ``cell`` keeps ``r`` from the segment (exact)."""
     for q in range(cell_start[cell], cell_start[cell + 1]):
         o = cell_items[q]
-        if segment_aabb_gap(pu, pv, aabbs[o]) >= r:
+        if segment_aabb_gap(pu, pv, aabbs, o) >= r:
             continue
-        if segment_distance(pu, pv, kinds[o], params[o], scratch) < r - _EPS:
+        if segment_distance(pu, pv, kinds[o], params, o, scratch) < r - _EPS:
             return False
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def move_free(
     i, j, k, di, dj, dk, pu, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
 ):
@@ -202,8 +202,25 @@ def expand_grid(u, g, closed, out_v, out_c, shape, moves, move_len, origin, res,
             pv[0] = origin[0] + ii * res
             pv[1] = origin[1] + jj * res
             pv[2] = origin[2] + kk * res
-            if not move_free(i, j, k, di, dj, dk, pu, pv, r, origin, res, cells, cell_start, cell_items, kinds,
-                             params, aabbs, stamps, scratch):  # fmt: skip
+            # The unit-move case of ``move_free`` written out here: the call costs more than the test.
+            if abs(di) <= 1 and abs(dj) <= 1 and abs(dk) <= 1:
+                cell = (_unit_cell(i, di, cells[0]) * cells[1] + _unit_cell(j, dj, cells[1])) * cells[2] + _unit_cell(
+                    k, dk, cells[2]
+                )
+                blocked = False
+                for q in range(cell_start[cell], cell_start[cell + 1]):
+                    o = cell_items[q]
+                    if (
+                        segment_aabb_gap(pu, pv, aabbs, o) < r
+                        and segment_distance(pu, pv, kinds[o], params, o, scratch) < r - _EPS
+                    ):
+                        blocked = True
+                        break
+                if blocked:
+                    continue
+            elif not segment_free(
+                pu, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
+            ):
                 continue
         out_v[n] = v
         out_c[n] = move_len[m]

@@ -54,7 +54,7 @@ def clearance_field(
                 y = origin[1] + j * res
                 base = (i * ny + j) * nz
                 for kk in range(lo[2], hi[2] + 1):
-                    d = point_distance(x, y, origin[2] + kk * res, kinds[o], params[o])
+                    d = point_distance(x, y, origin[2] + kk * res, kinds[o], params, o)
                     if d < out[base + kk]:
                         out[base + kk] = d
     return out
@@ -134,9 +134,9 @@ def _cell_clear(
         if stamps[o] == tag:
             continue
         stamps[o] = tag
-        if segment_aabb_gap(a, b, aabbs[o]) >= r_m:
+        if segment_aabb_gap(a, b, aabbs, o) >= r_m:
             continue
-        if segment_distance(a, b, kinds[o], params[o], scratch) < r_m - _EPS:
+        if segment_distance(a, b, kinds[o], params, o, scratch) < r_m - _EPS:
             return False
     return True
 
@@ -221,9 +221,9 @@ def min_segment_clearance(
         a = points[s]
         b = points[s + 1]
         for o in range(kinds.shape[0]):
-            if segment_aabb_gap(a, b, aabbs[o]) >= best:
+            if segment_aabb_gap(a, b, aabbs, o) >= best:
                 continue
-            d = segment_distance(a, b, kinds[o], params[o], scratch)
+            d = segment_distance(a, b, kinds[o], params, o, scratch)
             if d < best:
                 best = d
                 best_seg = s

@@ -31,7 +31,7 @@ def test_segment_distance_matches_fcl_on_random_cases() -> None:
         o = _random_obstacle(rng)
         kinds, params, _ = pack_obstacles((o,))
         a, b = rng.uniform(-6, 6, size=3), rng.uniform(-6, 6, size=3)
-        ours = segment_distance(a, b, int(kinds[0]), params[0], scratch)
+        ours = segment_distance(a, b, int(kinds[0]), params, 0, scratch)
         theirs = segment_obstacle_distance(a, b, o)
         if theirs > 1e-3:
             # fcl's GJK on cylinders is within ~3e-5 m of the true distance (checked against dense sampling).
@@ -47,7 +47,7 @@ def test_box_corner_clip_is_seen() -> None:
     box = Box(min_enu_m=(0.0, 0.0, 0.0), max_enu_m=(1.0, 1.0, 1.0))
     kinds, params, _ = pack_obstacles((box,))
     a, b = np.array([-1.0, 0.8, 0.5]), np.array([0.8, -1.0, 0.5])
-    d = segment_distance(a, b, int(kinds[0]), params[0], np.empty(8))
+    d = segment_distance(a, b, int(kinds[0]), params, 0, np.empty(8))
     # The line x + y = -0.2 passes the box's vertical edge at the origin at 0.2 / sqrt(2); both ends are ~1 m off.
     assert d == pytest.approx(0.2 / np.sqrt(2.0), abs=1e-12)
     assert d == pytest.approx(segment_obstacle_distance(a, b, box), abs=1e-6)
@@ -57,7 +57,7 @@ def test_point_distance_is_zero_inside_and_exact_outside() -> None:
     sphere = Sphere(center_enu_m=(0.0, 0.0, 0.0), radius_m=1.0)
     cylinder = Cylinder(center_en_m=(0.0, 0.0), radius_m=1.0, z_min_m=0.0, z_max_m=2.0)
     kinds, params, _ = pack_obstacles((sphere, cylinder))
-    assert point_distance(0.2, 0.1, 0.0, int(kinds[0]), params[0]) == 0.0
-    assert point_distance(3.0, 0.0, 0.0, int(kinds[0]), params[0]) == pytest.approx(2.0)
-    assert point_distance(0.0, 0.0, 5.0, int(kinds[1]), params[1]) == pytest.approx(3.0)
-    assert point_distance(4.0, 0.0, 5.0, int(kinds[1]), params[1]) == pytest.approx(np.hypot(3.0, 3.0))
+    assert point_distance(0.2, 0.1, 0.0, int(kinds[0]), params, 0) == 0.0
+    assert point_distance(3.0, 0.0, 0.0, int(kinds[0]), params, 0) == pytest.approx(2.0)
+    assert point_distance(0.0, 0.0, 5.0, int(kinds[1]), params, 1) == pytest.approx(3.0)
+    assert point_distance(4.0, 0.0, 5.0, int(kinds[1]), params, 1) == pytest.approx(np.hypot(3.0, 3.0))
