@@ -17,6 +17,7 @@ Corrections adopted from NOTES.md (Sec. 3):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,12 +46,16 @@ class PruneParams:
         A vertex whose direction changes by more than this is an inflection point (paper eq. 9).
     length_slack
         DP only: accept paths up to this fraction longer than the shortest to save turning points.
+    pitch_margin_deg
+        New segments climb at most ``max_pitch_deg - pitch_margin_deg``, leaving the smoothing room to turn
+        between two climbing legs without breaking the limit (the input path's own segments are kept as they are).
     """
 
     method: str = "dp"
     candidates: str = "turns"
     turn_threshold_deg: float = 1e-6
     length_slack: float = 0.01
+    pitch_margin_deg: float = 1.0
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
@@ -59,6 +64,8 @@ class PruneParams:
             raise ValueError(f"candidates: must be one of {_CANDIDATES}, got {self.candidates!r}")
         if not 0.0 <= self.turn_threshold_deg < 180.0:
             raise ValueError(f"turn_threshold_deg: must be in [0, 180), got {self.turn_threshold_deg!r}")
+        if not (isinstance(self.pitch_margin_deg, int | float) and 0.0 <= self.pitch_margin_deg < 90.0):
+            raise ValueError(f"pitch_margin_deg: must be in [0, 90), got {self.pitch_margin_deg!r}")
         if not (isinstance(self.length_slack, int | float) and self.length_slack >= 0):
             raise ValueError(f"length_slack: must be a number >= 0 (inf allowed), got {self.length_slack!r}")
 
@@ -94,12 +101,33 @@ def prune_path(path_enu_m: Points3, checker: CollisionChecker, params: PrunePara
         index = np.arange(len(path))
     candidates = np.ascontiguousarray(path[index])
     w = checker.world
-    args = (candidates, w.r_safe_m, w.tan_pitch, w.origin_m, w.resolution_m, checker.geo())
+    args = (
+        candidates,
+        w.r_safe_m,
+        _tan_pitch(checker, params.pitch_margin_deg),
+        w.origin_m,
+        w.resolution_m,
+        checker.geo(),
+    )
     keep = dp_prune_kernel(*args, float(params.length_slack)) if params.method == "dp" else greedy_prune_kernel(*args)
     return np.asarray(candidates[keep].copy())
 
 
-def slide_vertices(path_enu_m: Points3, checker: CollisionChecker, *, passes: int = 3, iterations: int = 8) -> Points3:
+def _tan_pitch(checker: CollisionChecker, margin_deg: float) -> float:
+    limit = checker.world.max_pitch_deg
+    if limit >= 90.0:
+        return math.inf
+    return math.tan(math.radians(max(limit - margin_deg, 0.5 * limit)))
+
+
+def slide_vertices(
+    path_enu_m: Points3,
+    checker: CollisionChecker,
+    *,
+    passes: int = 3,
+    iterations: int = 8,
+    pitch_margin_deg: float = 1.0,
+) -> Points3:
     """Shorten a flyable polyline by moving each corner towards its neighbours' chord and along its legs while
     the segments stay flyable (an elastic-band tightening; ``prune_kernel.slide_kernel``).
 
@@ -113,5 +141,14 @@ def slide_vertices(path_enu_m: Points3, checker: CollisionChecker, *, passes: in
         return path
     w = checker.world
     return np.asarray(
-        slide_kernel(path, w.r_safe_m, w.tan_pitch, w.origin_m, w.resolution_m, checker.geo(), passes, iterations)
+        slide_kernel(
+            path,
+            w.r_safe_m,
+            _tan_pitch(checker, pitch_margin_deg),
+            w.origin_m,
+            w.resolution_m,
+            checker.geo(),
+            passes,
+            iterations,
+        )
     )

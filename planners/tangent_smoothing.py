@@ -12,6 +12,11 @@ Corrections adopted from NOTES.md (Sec. 4):
 - the arc cuts the corner, which pruning never checked: its chords are checked against r_safe and the pitch
   limit, and on failure x is halved (``max_shrinks`` times) before the corner is kept as it is.
 
+A planar fillet between two climbing legs that turn tilts its plane, so its middle chords can climb more steeply
+than either leg (measured: 21.7 deg between legs of 15.8 and 20.0 deg). When the planar arc breaks the pitch
+limit, a level-turn fillet is tried at the same size: the 2-D fillet of the horizontal projection with the
+height interpolated linearly between the tangent points (a helical arc), which spreads the climb evenly.
+
 Here alpha is the interior angle at the corner (pi minus the turn). The arc is split into chords of at most
 ``arc_step_deg`` of turn, so no vertex of the result turns by more than that.
 """
@@ -26,7 +31,7 @@ import numpy.typing as npt
 
 from planners.world import CollisionChecker, Points3
 
-__all__ = ["SmoothParams", "fillet_points", "smooth_path"]
+__all__ = ["SmoothParams", "fillet_points", "helical_fillet_points", "smooth_path"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,6 +105,41 @@ def fillet_points(
     return arc
 
 
+def helical_fillet_points(
+    p_prev: Points3, corner: Points3, p_next: Points3, tangent_m: float, arc_step_deg: float
+) -> Points3 | None:
+    """The level-turn fillet: a horizontal circular arc with linearly interpolated height (``None`` when the
+    horizontal projection does not turn). ``tangent_m`` is the horizontal tangent length."""
+    leg_in = corner - p_prev
+    leg_out = p_next - corner
+    l_in = math.hypot(float(leg_in[0]), float(leg_in[1]))
+    l_out = math.hypot(float(leg_out[0]), float(leg_out[1]))
+    if l_in < 1e-9 or l_out < 1e-9:
+        return None
+    tangent_m = min(tangent_m, l_in / 2.0, l_out / 2.0)  # horizontal halves, so neighbouring fillets never overlap
+    h_in = leg_in[:2] / l_in
+    h_out = leg_out[:2] / l_out
+    turn = math.atan2(float(h_in[0] * h_out[1] - h_in[1] * h_out[0]), float(h_in @ h_out))
+    sweep = abs(turn)
+    if sweep < 1e-9 or sweep > math.pi - 1e-6:
+        return None
+    t1 = corner - leg_in * (tangent_m / l_in)
+    t2 = corner + leg_out * (tangent_m / l_out)
+    radius = tangent_m * math.tan((math.pi - sweep) / 2.0)
+    side = 1.0 if turn > 0 else -1.0
+    centre = t1[:2] + radius * side * np.array([-h_in[1], h_in[0]])
+    chords = max(1, math.ceil(sweep / math.radians(arc_step_deg) - 1e-9))
+    angles = np.linspace(0.0, sweep, chords + 1) * side
+    rel = t1[:2] - centre
+    cos, sin = np.cos(angles), np.sin(angles)
+    arc = np.empty((chords + 1, 3))
+    arc[:, 0] = centre[0] + cos * rel[0] - sin * rel[1]
+    arc[:, 1] = centre[1] + sin * rel[0] + cos * rel[1]
+    arc[:, 2] = np.linspace(float(t1[2]), float(t2[2]), chords + 1)
+    arc[-1] = t2
+    return arc
+
+
 def _tangent_length(p_prev: Points3, corner: Points3, p_next: Points3, params: SmoothParams) -> float:
     leg_in = corner - p_prev
     leg_out = p_next - corner
@@ -136,6 +176,10 @@ def smooth_path(path_enu_m: Points3, checker: CollisionChecker, params: SmoothPa
                 break
             if _arc_ok(arc, checker):
                 piece = arc
+                break
+            level = helical_fillet_points(p_prev, corner, p_next, tangent, params.arc_step_deg)
+            if level is not None and _arc_ok(level, checker):
+                piece = level
                 break
             tangent /= 2.0
         pieces.append(piece)

@@ -80,3 +80,28 @@ def test_params_validate() -> None:
         SmoothParams(lam=float("nan"))
     with pytest.raises(ValueError, match="max_shrinks"):
         SmoothParams(max_shrinks=-1)
+
+
+def test_level_turn_fillet_keeps_the_pitch_limit_where_the_planar_one_breaks_it() -> None:
+    doc = worlds.window_wall()
+    doc["obstacles"] = []
+    doc["bounds"]["max"] = [40.0, 40.0, 20.0]
+    doc["vehicle"]["max_pitch_deg"] = 20.0
+    checker = CollisionChecker(build_world(load_scenario(doc)))
+    # Legs climbing at 18 deg that turn by 60 deg: the planar fillet's middle chords climb at about 20.6 deg,
+    # the level-turn fillet's at about 19.7 deg.
+    climb = math.tan(math.radians(18.0))
+    turn = math.radians(60.0)
+    p0 = np.array([2.0, 2.0, 1.0])
+    p1 = p0 + np.array([12.0, 0.0, 12.0 * climb])
+    p2 = p1 + np.array([12.0 * math.cos(turn), 12.0 * math.sin(turn), 12.0 * climb])
+    planar = fillet_points(p0, p1, p2, 2.0, 10.0)
+    assert planar is not None
+    d = np.diff(planar, axis=0)
+    assert np.degrees(np.max(np.arctan2(np.abs(d[:, 2]), np.hypot(d[:, 0], d[:, 1])))) > 20.0
+    smoothed = smooth_path(np.vstack([p0, p1, p2]), checker, SmoothParams())
+    assert len(smoothed) > 3  # a fillet was placed, not the corner kept
+    d = np.diff(smoothed, axis=0)
+    assert np.degrees(np.max(np.arctan2(np.abs(d[:, 2]), np.hypot(d[:, 0], d[:, 1])))) <= 20.0 + 1e-9
+    assert np.max(vertex_turns_deg(smoothed)) <= 10.5
+    np.testing.assert_array_equal(smoothed[[0, -1]], [p0, p2])
