@@ -102,6 +102,17 @@ def run_planning_bench(
     return {"cold_first_call_ms": cold_ms, "rows": [r.as_dict() for r in rows]}
 
 
+def _pmp_clearance(scenario: Scenario, grid: Any, path: list[tuple[float, ...]]) -> float | None:
+    """The exact clearance of a python-motion-planning path (cell centres joined by segments), by our checker."""
+    from planners.world import CollisionChecker, build_world
+
+    if len(path) < 2:
+        return None
+    world = np.asarray(grid.path_map_to_world(path), dtype=np.float64)
+    distance, _, _ = CollisionChecker(build_world(scenario)).path_clearance(world)
+    return distance
+
+
 def _pmp_grid(scenario: Scenario) -> tuple[Any, tuple[int, int, int], tuple[int, int, int]]:
     """A python-motion-planning Grid whose cells (centres at (i + 0.5) * res) are obstacles when the cell centre
     is closer than r_safe to a true obstacle: the same clearance rule as ours, on cell centres."""
@@ -133,10 +144,15 @@ def _world_length(grid: Any, path: list[tuple[float, ...]]) -> float:
 
 def pmp_rows(scenario_dir: Path, *, progress: Callable[[str], None] = print) -> list[dict[str, Any]]:
     """python-motion-planning's AStar and ThetaStar against ours on paper maps 4-6 (one timed run each: they
-    take seconds); ratios against our warm medians measured in the same process."""
+    take seconds); ratios against our warm medians measured in the same process. Their grid marks a cell blocked
+    when its centre is within r_safe of an obstacle, and their line-of-sight test walks cells, so their paths'
+    exact clearance (reported) can fall below r_safe where a segment cuts a corner between free cells."""
     import python_motion_planning as pmp
 
     rows = []
+    warm_grid, warm_start, warm_goal = _pmp_grid(load_scenario(scenario_dir / "paper-map1.json"))
+    for cls in (pmp.AStar, pmp.ThetaStar):  # their numba helpers compile on first use: not timed
+        cls(map_=warm_grid, start=warm_start, goal=warm_goal).plan()
     for name in ("paper-map4", "paper-map5", "paper-map6"):
         scenario = load_scenario(scenario_dir / f"{name}.json")
         grid, start, goal = _pmp_grid(scenario)
@@ -152,6 +168,7 @@ def pmp_rows(scenario_dir: Path, *, progress: Callable[[str], None] = print) -> 
                 "pmp_ms": their_ms,
                 "pmp_success": bool(info["success"]),
                 "pmp_length_m": _world_length(grid, path) if info["success"] else None,
+                "pmp_min_clearance_m": _pmp_clearance(scenario, grid, path) if info["success"] else None,
                 "ours_planner": mine,
                 "ours_median_ms": ours[mine].median_total_ms,
                 "ours_length_m": ours[mine].length_m,
@@ -159,7 +176,8 @@ def pmp_rows(scenario_dir: Path, *, progress: Callable[[str], None] = print) -> 
             }
             rows.append(row)
             progress(
-                f"{name} pmp {label:<9} {their_ms:8.0f} ms, length {row['pmp_length_m'] or float('nan'):.2f} m | "
+                f"{name} pmp {label:<9} {their_ms:8.0f} ms, length {row['pmp_length_m'] or float('nan'):.2f} m, "
+                f"clearance {row['pmp_min_clearance_m'] or float('nan'):.3f} m | "
                 f"ours {mine:<8} {row['ours_median_ms']:6.2f} ms, length {row['ours_length_m']:.2f} m | "
                 f"{row['speedup']:.0f}x faster"
             )
