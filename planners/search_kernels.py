@@ -29,7 +29,6 @@ __all__ = [
     "expand_grid",
     "expand_virtual",
     "heuristic",
-    "move_free",
     "octile",
     "position",
     "trace",
@@ -108,49 +107,44 @@ def clearance_proves_free(cu, cv, length, r):
 
 
 @njit(cache=True, inline="always")
-def _unit_cell(i, d, cells):
-    """The cell that holds a unit move along one axis from node index ``i`` with step ``d`` in {-1, 0, 1}."""
-    c = i - 1 if d < 0 else i
-    return min(max(c, 0), cells - 1)
-
-
-@njit(cache=True, inline="always")
-def _cell_segment_free(cell, pu, pv, r, cell_start, cell_items, kinds, params, aabbs, scratch):
-    """Every obstacle listed in ``cell`` keeps ``r`` from the segment (exact)."""
-    for q in range(cell_start[cell], cell_start[cell + 1]):
-        o = cell_items[q]
-        if segment_aabb_gap(pu, pv, aabbs, o) >= r:
-            continue
-        if segment_distance(pu, pv, kinds[o], params, o, scratch) < r - _EPS:
-            return False
-    return True
-
-
-@njit(cache=True, inline="always")
-def move_free(
-    i, j, k, di, dj, dk, pu, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
-):
-    """Exact swept-capsule test of the move ``(di, dj, dk)`` from node ``(i, j, k)`` at ``pu`` to ``pv``.
-
-    A unit move lies in one closed cell (the one on its side of each axis it steps along), so that cell's list
-    holds every obstacle it can come within ``r`` of; longer moves walk the cells (Amanatides-Woo).
-    """
-    if abs(di) <= 1 and abs(dj) <= 1 and abs(dk) <= 1:
-        ci = _unit_cell(i, di, cells[0])
-        cj = _unit_cell(j, dj, cells[1])
-        ck = _unit_cell(k, dk, cells[2])
-        cell = (ci * cells[1] + cj) * cells[2] + ck
-        return _cell_segment_free(cell, pu, pv, r, cell_start, cell_items, kinds, params, aabbs, scratch)
-    return segment_free(pu, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)
-
-
-@njit(cache=True, inline="always")
 def _add(v, c, gu, g, closed, out_v, out_c, n):
     if closed[v] == 0 and gu + c < g[v]:
         out_v[n] = v
         out_c[n] = c
         return n + 1
     return n
+
+
+@njit(cache=True, inline="always")
+def _axis_cells(i, d, cells):
+    """The cell range ``[lo, hi]`` a move of ``d`` cells from node ``i`` crosses on one axis (clamped)."""
+    if d > 0:
+        lo, hi = i, i + d - 1
+    elif d < 0:
+        lo, hi = i + d, i - 1
+    else:
+        lo, hi = i, i
+    return min(max(lo, 0), cells - 1), min(max(hi, 0), cells - 1)
+
+
+@njit(cache=True, inline="always")
+def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs, scratch):
+    """Some obstacle listed in the cells between the move's end nodes comes within ``r`` of the segment."""
+    i0, i1 = _axis_cells(i, di, cells[0])
+    j0, j1 = _axis_cells(j, dj, cells[1])
+    k0, k1 = _axis_cells(k, dk, cells[2])
+    for ci in range(i0, i1 + 1):
+        for cj in range(j0, j1 + 1):
+            for ck in range(k0, k1 + 1):
+                cell = (ci * cells[1] + cj) * cells[2] + ck
+                for q in range(cell_start[cell], cell_start[cell + 1]):
+                    o = cell_items[q]
+                    if (
+                        segment_aabb_gap(pu, pv, aabbs, o) < r
+                        and segment_distance(pu, pv, kinds[o], params, o, scratch) < r - _EPS
+                    ):
+                        return True
+    return False
 
 
 @njit(cache=True)
@@ -202,21 +196,11 @@ def expand_grid(u, g, closed, out_v, out_c, shape, moves, move_len, origin, res,
             pv[0] = origin[0] + ii * res
             pv[1] = origin[1] + jj * res
             pv[2] = origin[2] + kk * res
-            # The unit-move case of ``move_free`` written out here: the call costs more than the test.
-            if abs(di) <= 1 and abs(dj) <= 1 and abs(dk) <= 1:
-                cell = (_unit_cell(i, di, cells[0]) * cells[1] + _unit_cell(j, dj, cells[1])) * cells[2] + _unit_cell(
-                    k, dk, cells[2]
-                )
-                blocked = False
-                for q in range(cell_start[cell], cell_start[cell + 1]):
-                    o = cell_items[q]
-                    if (
-                        segment_aabb_gap(pu, pv, aabbs, o) < r
-                        and segment_distance(pu, pv, kinds[o], params, o, scratch) < r - _EPS
-                    ):
-                        blocked = True
-                        break
-                if blocked:
+            # Moves of up to two cells per axis lie in the block of cells between their end nodes, whose lists
+            # hold every obstacle they can come within r of. Written out here: the call costs more than the test.
+            if abs(di) <= 2 and abs(dj) <= 2 and abs(dk) <= 2:
+                if _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs,
+                                  scratch):  # fmt: skip
                     continue
             elif not segment_free(
                 pu, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
