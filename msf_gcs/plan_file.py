@@ -3,8 +3,9 @@
 Keys (keep them: other tools rely on these names): ``format``, ``scenario`` (the full ``msf-scenario/1`` object
 the plan was made for), ``planner``, ``params``, ``status``, ``home``, ``vehicle``, ``path_enu_m`` (the flyable
 path, start to goal), ``waypoints_enu_m`` (corner points after correction), ``stages`` (``search_enu_m``,
-``pruned_enu_m``, ``smoothed_enu_m``), ``metrics``, ``timing_ms`` and ``violations`` (the end check's findings;
-empty for a plan that respects every limit). Positions are ENU metres relative to ``home``.
+``pruned_enu_m``, ``smoothed_enu_m``), ``metrics``, ``timing_ms``, ``violations`` (the end check's findings;
+empty for a plan that respects every limit) and ``grid`` (the lattice the path was found on). Positions are
+ENU metres relative to ``home``.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ def plan_to_dict(result: PlanResult, scenario: Scenario, params: dict[str, Any])
         "metrics": metrics,
         "timing_ms": {k: round(v, 3) for k, v in result.timing_ms.items()},
         "violations": list(result.violations),
+        "grid": dict(result.grid),
     }
 
 

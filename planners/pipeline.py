@@ -58,6 +58,10 @@ class PipelineParams:
         See ``PruneParams``.
     slide
         After DP pruning, slide corners along their legs to shorten the path (``slide_vertices``).
+    refine_grid
+        When the grid at the scenario's resolution (nodes at cell centres) has no path, search again with the
+        nodes at the cell corners, then at half the cell size, before reporting ``no_path``: a passage narrower
+        than a cell (a small window) can fall between the nodes of one lattice and hold those of another.
     smooth
         Run tangent-circle smoothing.
     lam, scale_m, arc_step_deg, max_shrinks
@@ -72,6 +76,7 @@ class PipelineParams:
     length_slack: float = 0.01
     slide: bool = True
     smooth: bool = True
+    refine_grid: bool = True
     lam: float = 1.0
     scale_m: float = 1.0
     arc_step_deg: float = 10.0
@@ -80,7 +85,7 @@ class PipelineParams:
     def __post_init__(self) -> None:
         if self.prune not in ("dp", "greedy", "none"):
             raise ValueError(f"prune: must be 'dp', 'greedy' or 'none', got {self.prune!r}")
-        for name in ("bidirectional", "slide", "smooth"):
+        for name in ("bidirectional", "slide", "smooth", "refine_grid"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         self.search_params()
@@ -129,6 +134,7 @@ class PlanResult:
     timing_ms: dict[str, float]
     expansions: int
     violations: tuple[str, ...] = field(default=())
+    grid: dict[str, float] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -182,7 +188,7 @@ class _Clock:
 
     def lap(self, name: str) -> None:
         now = time.perf_counter()
-        self.timing[name] = (now - self._last) * 1e3
+        self.timing[name] = self.timing.get(name, 0.0) + (now - self._last) * 1e3
         self._last = now
 
     def total(self) -> dict[str, float]:
@@ -190,24 +196,40 @@ class _Clock:
         return self.timing
 
 
+def _lattices(scenario: Scenario, refine: bool) -> list[tuple[float, float]]:
+    """(resolution_m, node_offset) pairs to try in order."""
+    res = scenario.resolution_m
+    return [(res, 0.5), (res, 0.0), (res / 2, 0.5), (res / 2, 0.0)] if refine else [(res, 0.5)]
+
+
 def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanResult:
     """Plan a flyable path for the scenario with a registered planner; ``params`` override its defaults."""
     settings = _params_for(planner, params)
     clock = _Clock()
     longest = math.sqrt(3.0) if settings.neighbourhood == 26 else math.sqrt(12.0)
-    checker = CollisionChecker(build_world(scenario, longest_move_cells=longest))
-    clock.lap("world")
     start = np.asarray(scenario.start_enu_m, dtype=np.float64)
     goal = np.asarray(scenario.goal_enu_m, dtype=np.float64)
-    if not checker.is_valid(start):
-        return _failed(planner, PlanStatus.INVALID_START, clock.total(), 0)
-    if not checker.is_valid(goal):
-        return _failed(planner, PlanStatus.INVALID_GOAL, clock.total(), 0)
-    found = grid_search(checker, start, goal, settings.search_params())
-    clock.lap("search")
+    expansions = 0
+    attempts = 0
+    for res, offset in _lattices(scenario, settings.refine_grid):
+        attempts += 1
+        checker = CollisionChecker(
+            build_world(scenario, longest_move_cells=longest, node_offset=offset, resolution_m=res)
+        )
+        clock.lap("world")
+        if not checker.is_valid(start):
+            return _failed(planner, PlanStatus.INVALID_START, clock.total(), 0)
+        if not checker.is_valid(goal):
+            return _failed(planner, PlanStatus.INVALID_GOAL, clock.total(), 0)
+        found = grid_search(checker, start, goal, settings.search_params())
+        clock.lap("search")
+        expansions += found.expansions
+        if found.outcome is not SearchOutcome.NO_PATH:
+            break
+    grid = {"resolution_m": res, "node_offset": offset, "attempts": float(attempts)}
     if found.outcome is not SearchOutcome.FOUND:
         status = PlanStatus.NO_PATH if found.outcome is SearchOutcome.NO_PATH else PlanStatus.BUDGET_EXHAUSTED
-        return _failed(planner, status, clock.total(), found.expansions)
+        return replace(_failed(planner, status, clock.total(), expansions), grid=grid)
     raw = found.path_enu_m
     pruned = raw if settings.prune == "none" else prune_path(raw, checker, settings.prune_params())
     if settings.prune == "dp" and settings.slide:
@@ -219,7 +241,7 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
         else pruned
     )
     clock.lap("smooth")
-    metrics = measure_path(smoothed, pruned, checker, expansions=found.expansions)
+    metrics = measure_path(smoothed, pruned, checker, expansions=expansions)
     violations = _violations(smoothed, checker, scenario, metrics)
     clock.lap("verify")
     return PlanResult(
@@ -230,6 +252,7 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
         stages={"search": raw, "pruned": pruned, "smoothed": smoothed},
         metrics=metrics,
         timing_ms=clock.total(),
-        expansions=found.expansions,
+        expansions=expansions,
         violations=tuple(violations),
+        grid=grid,
     )

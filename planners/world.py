@@ -69,18 +69,27 @@ class World:
         return np.asarray(self.origin_m + np.asarray(index, dtype=np.float64) * self.resolution_m)
 
 
-def build_world(scenario: Scenario, *, longest_move_cells: float = math.sqrt(3.0), node_offset: float = 0.5) -> World:
+def build_world(
+    scenario: Scenario,
+    *,
+    longest_move_cells: float = math.sqrt(3.0),
+    node_offset: float = 0.5,
+    resolution_m: float | None = None,
+) -> World:
     """Build the world model of a scenario (grid, broad phase, clearance field).
 
     The clearance field only has to resolve distances up to ``r_safe`` plus half the longest move to prove moves
     free, so it is capped there (``longest_move_cells`` in grid cells: sqrt(3) for 26 moves, sqrt(12) for 98).
     ``node_offset`` places the nodes within their cells, in cells (0.5: centres; 0: corners).
+    ``resolution_m`` overrides the scenario's cell size.
     """
     if not 0.0 <= node_offset < 1.0:
         raise ValueError(f"node_offset: must be in [0, 1), got {node_offset!r}")
     lower = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
     upper = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
-    res = scenario.resolution_m
+    res = scenario.resolution_m if resolution_m is None else resolution_m
+    if not (math.isfinite(res) and res > 0):
+        raise ValueError(f"resolution_m: must be a finite number > 0, got {res!r}")
     origin = lower + node_offset * res
     extent = upper - origin
     shape = np.maximum(np.floor(extent / res + 1e-9) + 1, 1).astype(np.int64)

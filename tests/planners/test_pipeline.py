@@ -109,3 +109,21 @@ def test_normalised_cost_ranks_msf_mtpo_first_on_map5() -> None:
     assert costs.shape == (3,)
     assert float(np.sum(costs)) == pytest.approx(1.0)
     assert int(np.argmin(costs)) == 0
+
+
+def test_a_window_between_the_nodes_is_found_on_another_lattice() -> None:
+    """A 1.6 m window leaves a 0.6 m corridor that no cell-centre node of the 1 m grid lies in."""
+    scenario = load_scenario(worlds.window_wall(window_m=1.6))
+    one = plan(scenario, "msf-mtpo", refine_grid=False)
+    assert one.status is PlanStatus.NO_PATH
+    result = plan(scenario, "msf-mtpo")
+    assert result.status is PlanStatus.EXACT
+    assert result.grid["attempts"] >= 2
+    _check_path("window-1.6", scenario, result.path_enu_m)
+    # it really goes through the window: it crosses the wall plane y = 10 inside the opening
+    path = result.path_enu_m
+    i = int(np.argmax(path[:, 1] >= 10.0))
+    t = (10.0 - path[i - 1, 1]) / (path[i, 1] - path[i - 1, 1])
+    crossing = path[i - 1] + t * (path[i] - path[i - 1])
+    assert 11.2 + 0.5 - 1e-6 <= crossing[0] <= 12.8 - 0.5 + 1e-6
+    assert 5.2 + 0.5 - 1e-6 <= crossing[2] <= 6.8 - 0.5 + 1e-6
