@@ -15,25 +15,28 @@ from pymavlink import mavwp
 
 from msf_gcs.cli import main
 from tests.vehicle_link.fake_vehicle import FakeVehicle
-from tests.vehicle_link.plans import PLAN_6, PLAN_300, plan_dict
-from tests.vehicle_link.relay import free_udp_port
+from tests.vehicle_link.plans import PLAN_6, PLAN_300, make_plan_dict, plan_dict
+from tests.vehicle_link.relay import LossyRelay, free_udp_port
 from vehicle_link.transport import MavutilTransport
 
 
 @contextmanager
-def vehicle_on_udp(**options: Any) -> Iterator[tuple[str, FakeVehicle]]:
-    """A FakeVehicle in its own thread and loop, talking first to the URL it yields."""
+def vehicle_on_udp(loss: float = 0.0, **options: Any) -> Iterator[tuple[str, FakeVehicle]]:
+    """A FakeVehicle in its own thread and loop, talking first to the URL it yields; with ``loss`` > 0 through
+    the lossy relay (drops, duplicates and reorders both ways)."""
     port = free_udp_port()
     ready, stop = threading.Event(), threading.Event()
     holder: dict[str, FakeVehicle] = {}
 
     async def serve() -> None:
-        transport = MavutilTransport(f"udpout:127.0.0.1:{port}", system_id=1, component_id=1)
-        async with FakeVehicle(transport, **options) as vehicle:
-            holder["vehicle"] = vehicle
-            ready.set()
-            while not stop.is_set():
-                await asyncio.sleep(0.02)
+        async with LossyRelay(("127.0.0.1", port), loss=loss, seed=3) as relay:
+            target = relay.vehicle_port if loss > 0 else port
+            transport = MavutilTransport(f"udpout:127.0.0.1:{target}", system_id=1, component_id=1)
+            async with FakeVehicle(transport, **options) as vehicle:
+                holder["vehicle"] = vehicle
+                ready.set()
+                while not stop.is_set():
+                    await asyncio.sleep(0.02)
 
     thread = threading.Thread(target=asyncio.run, args=(serve(),), daemon=True)
     thread.start()
@@ -43,6 +46,16 @@ def vehicle_on_udp(**options: Any) -> Iterator[tuple[str, FakeVehicle]]:
     finally:
         stop.set()
         thread.join(5)
+
+
+@pytest.mark.timeout(90)
+def test_mission_upload_through_a_30_percent_lossy_relay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    source = tmp_path / "plan.json"
+    source.write_text(json.dumps(make_plan_dict(40)))
+    with vehicle_on_udp(loss=0.3, rerequest_s=0.05) as (url, vehicle):
+        assert main(["mission", "upload", str(source), "--vehicle", url]) == 0
+        assert len(vehicle.stored) == 41 and vehicle.items_received == 41
+    assert "read back: identical" in capsys.readouterr().out
 
 
 @pytest.mark.timeout(60)
