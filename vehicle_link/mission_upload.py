@@ -9,8 +9,11 @@ Reference: https://mavlink.io/en/services/mission.html (upload), and MAVSDK's
 * after the last item has been sent it is re-sent every ``retry_s`` until the MISSION_ACK arrives (the vehicle
   re-sends its ACK when the last item arrives again; the final ACK is the packet most often lost);
 * the transfer gives up after ``inactivity_timeout_s`` without a message that belongs to it, not after N retries;
-* an ACCEPTED ACK is success only once the last item has been sent; before any request it is a stale ACK of an
-  earlier transfer and is ignored; between the first request and the last item it is a protocol error;
+* an ACCEPTED ACK is success only once the last item has been sent; before the first request it is a stale ACK of
+  an earlier transfer and is ignored; between the first request and the last item it is a protocol error, unless
+  the vehicle goes on requesting items: a reordering link can deliver the re-sent ACK of the transfer before
+  (e.g. of a CLEAR_ALL we re-sent) after the first request, so the error is declared only when no request follows
+  within ``inactivity_timeout_s / 2``;
 * an ACK with any other result ends the transfer with :class:`MissionRejected` (``OPERATION_CANCELLED`` with
   :class:`MissionCancelled`); :meth:`MissionUpload.cancel` sends OPERATION_CANCELLED itself.
 """
@@ -67,6 +70,7 @@ class MissionUpload:
         self._last_heard_s = 0.0
         self._last_sent_s = 0.0
         self._sent_once: set[int] = set()
+        self._early_ack_s: float | None = None
         self._outcome: TransferOutcome | None = None
         self.stats = TransferStats(mission_type=self._mission_type, total=len(self._items))
 
@@ -102,6 +106,10 @@ class MissionUpload:
     def on_tick(self, now_s: float) -> list[Any]:
         """Advance the clock: re-send or give up when the link has been silent."""
         if self._stage in (_Stage.IDLE, _Stage.DONE):
+            return []
+        if self._early_ack_s is not None and now_s - self._early_ack_s >= self._timings.inactivity_timeout_s / 2:
+            detail = f"ACK before the last item (sent {len(self._sent_once)} of {len(self._items)})"
+            self._finish(MissionProtocolError(detail, self._mission_type), now_s)
             return []
         if now_s - self._last_heard_s >= self._timings.inactivity_timeout_s:
             self._finish(
@@ -142,6 +150,9 @@ class MissionUpload:
             self.stats.ignored += 1
             return []
         self._last_heard_s = now_s
+        if self._early_ack_s is not None:
+            _log.debug("the early ACK was stale: the vehicle still requests items")
+            self._early_ack_s = None
         if seq in self._sent_once:
             self.stats.duplicates_received += 1
         else:
@@ -165,9 +176,9 @@ class MissionUpload:
             elif self._stage is _Stage.COUNT:
                 _log.debug("ignoring an ACCEPTED ACK before the first request: stale, from an earlier transfer")
                 self.stats.ignored += 1
-            else:
-                detail = f"ACK before the last item (sent {len(self._sent_once)} of {len(self._items)})"
-                self._finish(MissionProtocolError(detail, self._mission_type), now_s)
+            elif self._early_ack_s is None:
+                self.stats.ignored += 1
+                self._early_ack_s = now_s  # a protocol error unless the vehicle goes on requesting (see above)
             return
         if result == _CANCELLED:
             self._finish(MissionCancelled(by_vehicle=True, mission_type=self._mission_type), now_s)

@@ -239,3 +239,26 @@ def test_link_only_the_allowlist_from_the_vehicle_changes_state() -> None:
             assert link.peer.target_system == 1
 
     asyncio.run(scenario())
+
+
+@pytest.mark.timeout(120)
+def test_link_back_to_back_transfers_through_the_lossy_relay() -> None:
+    """Clear, upload, download, 20 times in a row at 30 % loss: late duplicates of one transfer's ACKs (the
+    relay reorders) arrive during the next one and must not break it."""
+
+    async def scenario() -> list[int]:
+        ground_port = free_udp_port()
+        async with LossyRelay(("127.0.0.1", ground_port), loss=0.3, seed=0) as relay:
+            ground = MavutilTransport(f"udpin:127.0.0.1:{ground_port}")
+            vehicle_end = MavutilTransport(f"udpout:127.0.0.1:{relay.vehicle_port}", system_id=1, component_id=1)
+            async with FakeVehicle(vehicle_end, rerequest_s=0.02) as vehicle, VehicleLink(ground) as link:
+                await link.wait_vehicle(timeout_s=10)
+                sizes = []
+                for cycle in range(20):
+                    await link.clear_mission(timings=FAST)
+                    await link.upload_mission(_mission(5 + cycle), timings=FAST)
+                    sizes.append(len(await link.download_mission(timings=FAST)))
+                assert vehicle.uploads_completed == 20
+                return sizes
+
+    assert asyncio.run(scenario()) == [5 + cycle for cycle in range(20)]

@@ -133,7 +133,25 @@ def test_upload_ack_arrives_too_early() -> None:
     upload.start(0.0)
     upload.on_message(request(0), 0.1)
     upload.on_message(ack(0), 0.2)
+    upload.on_tick(2.6)
+    assert upload.outcome is None  # the vehicle may still request (a stale ACK)...
+    upload.on_tick(2.7)  # ...but it did not: the vehicle ACKed too early
     assert upload.outcome is not None and isinstance(upload.outcome.error, MissionProtocolError)
+    assert "sent 1 of 3" in str(upload.outcome.error)
+
+
+def test_upload_a_stale_ack_after_the_first_request_is_not_an_error_when_requests_go_on() -> None:
+    upload = _upload(3)
+    upload.start(0.0)
+    upload.on_message(request(0), 0.1)
+    upload.on_message(ack(0), 0.12)  # delayed by a reordering link: the ACK of the CLEAR_ALL before
+    assert upload.outcome is None
+    upload.on_message(request(1), 0.3)
+    upload.on_message(request(2), 0.4)
+    upload.on_tick(3.0)
+    assert upload.outcome is None
+    upload.on_message(ack(0), 3.1)
+    assert upload.outcome is not None and upload.outcome.ok
 
 
 def test_upload_stale_ack_before_first_request_is_not_success() -> None:
