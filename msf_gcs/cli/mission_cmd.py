@@ -220,7 +220,11 @@ def run_download(args: argparse.Namespace) -> int:
 def run_clear(args: argparse.Namespace) -> int:
     async def job(link: VehicleLink) -> int:
         await link.clear_mission()
-        print(f"cleared the mission of system {link.peer.target_system}")
+        left = await link.download_mission()  # an ACK alone could be a late one: check
+        if left:
+            fail(f"the vehicle acknowledged the clear but still holds {len(left)} items")
+            return _FAILED
+        print(f"cleared the mission of system {link.peer.target_system} (read back: 0 items)")
         return _OK
 
     return _with_link(args, job)
