@@ -160,34 +160,79 @@ def _arc_ok(arc: Points3, checker: CollisionChecker) -> bool:
     return bool(np.all(checker.segments_free(a, b)))
 
 
-def smooth_path(path_enu_m: Points3, checker: CollisionChecker, params: SmoothParams) -> Points3:
-    """Replace each corner of the polyline by a checked circular fillet; end points are kept exactly."""
-    path = np.asarray(path_enu_m, dtype=np.float64)
-    if len(path) <= 2:
-        return path.copy()
-    pieces: list[Points3] = [path[:1]]
-    for i in range(1, len(path) - 1):
-        p_prev, corner, p_next = path[i - 1], path[i], path[i + 1]
-        tangent = _tangent_length(p_prev, corner, p_next, params)
-        piece = corner[None, :]
-        for _ in range(params.max_shrinks + 1):
-            arc = fillet_points(p_prev, corner, p_next, tangent, params.arc_step_deg)
-            if arc is None:
-                break
-            if _arc_ok(arc, checker):
-                piece = arc
-                break
-            level = helical_fillet_points(p_prev, corner, p_next, tangent, params.arc_step_deg)
-            if level is not None and _arc_ok(level, checker):
-                piece = level
-                break
-            tangent /= 2.0
-        pieces.append(piece)
-    pieces.append(path[-1:])
-    out = np.vstack(pieces)
+def _capped_climb(arc: Points3, tan_pitch: float) -> Points3:
+    """The level-turn arc with its climb capped at the pitch limit: the height it cannot gain in the turn is
+    left to the straight after it (checked with the whole path)."""
+    out = arc.copy()
+    run = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(arc[:, 0]), np.diff(arc[:, 1])))])
+    rise = arc[:, 2] - arc[0, 2]
+    limit = tan_pitch * run * (1.0 - 1e-9)
+    out[:, 2] = arc[0, 2] + np.clip(rise, -limit, limit)
+    return out
+
+
+def _fillet(
+    p_prev: Points3, corner: Points3, p_next: Points3, checker: CollisionChecker, params: SmoothParams
+) -> Points3:
+    """The first flyable fillet among: planar, level-turn, level-turn with capped climb; each shrunk in turn.
+    The corner itself when none fits."""
+    tangent = _tangent_length(p_prev, corner, p_next, params)
+    tan_pitch = checker.world.tan_pitch
+    for _ in range(params.max_shrinks + 1):
+        arc = fillet_points(p_prev, corner, p_next, tangent, params.arc_step_deg)
+        if arc is None:
+            break
+        if _arc_ok(arc, checker):
+            return arc
+        level = helical_fillet_points(p_prev, corner, p_next, tangent, params.arc_step_deg)
+        if level is not None:
+            if _arc_ok(level, checker):
+                return level
+            if math.isfinite(tan_pitch):
+                capped = _capped_climb(level, tan_pitch)
+                if _arc_ok(capped, checker):
+                    return capped
+        tangent /= 2.0
+    return np.asarray(corner[None, :])
+
+
+def _assemble(path: Points3, pieces: list[Points3]) -> tuple[Points3, npt.NDArray[np.int64]]:
+    """The smoothed polyline and, for each of its points, the index of the corner piece it belongs to (-1 for
+    the end points)."""
+    points = [path[:1], *pieces, path[-1:]]
+    owner = [np.array([-1])] + [np.full(len(p), i) for i, p in enumerate(pieces)] + [np.array([-1])]
+    out = np.vstack(points)
+    own = np.concatenate(owner)
     step = np.linalg.norm(np.diff(out, axis=0), axis=1)
     keep = np.concatenate([[True], step > 1e-9])
     keep[-1] = True
-    out = out[keep]
+    out, own = out[keep], own[keep]
     out[0], out[-1] = path[0], path[-1]
-    return np.asarray(out)
+    return np.asarray(out), np.asarray(own)
+
+
+def smooth_path(path_enu_m: Points3, checker: CollisionChecker, params: SmoothParams) -> Points3:
+    """Replace each corner of the polyline by a checked circular fillet; end points are kept exactly.
+
+    The assembled path is checked segment by segment (the straights between fillets included: a capped climb
+    moves the end of its arc off the leg); a fillet next to a failing segment is put back to its corner until
+    every segment is flyable. With every fillet put back this is the input path, so the loop ends.
+    """
+    path = np.asarray(path_enu_m, dtype=np.float64)
+    if len(path) <= 2:
+        return path.copy()
+    pieces = [_fillet(path[i - 1], path[i], path[i + 1], checker, params) for i in range(1, len(path) - 1)]
+    for _ in range(len(pieces) + 1):
+        out, owner = _assemble(path, pieces)
+        a, b = out[:-1], out[1:]
+        dz = np.abs(b[:, 2] - a[:, 2])
+        horizontal = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+        bad = ~checker.segments_free(a, b)
+        if math.isfinite(checker.world.tan_pitch):
+            bad |= dz > checker.world.tan_pitch * horizontal + 1e-9
+        if not np.any(bad):
+            return out
+        culprits = {int(o) for s in np.nonzero(bad)[0] for o in (owner[s], owner[s + 1]) if o >= 0}
+        for c in culprits:
+            pieces[c] = path[c + 1][None, :]
+    return _assemble(path, pieces)[0]

@@ -25,6 +25,12 @@ BATTERY: dict[str, dict[str, Any]] = {
     "u-trap": worlds.u_trap(),
     "climb": worlds.climb_wall(max_pitch_deg=20.0),
     "climb-0.5": worlds.climb_wall(resolution_m=0.5, max_pitch_deg=25.0),
+    # legs climbing near a 23 deg limit that turn by 71 deg: only the capped level-turn fillet fits
+    "climb-turn-60": {
+        **worlds.climb_wall(max_pitch_deg=23.0),
+        "start": [7.613, 2.567, 1.195],
+        "vehicle": {**worlds.climb_wall(max_pitch_deg=23.0)["vehicle"], "max_turn_deg": 60.0},
+    },
 }
 for _name in ("paper-map1", "paper-map3", "paper-map5"):
     import json
