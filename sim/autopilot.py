@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from sim import commands, flight, safety
+from sim import commands, flight, observe, safety
 from sim import mission_items as mi
 from sim.frames import Frames
 from sim.messages import Outgoing, is_for_us, peer_of, statustext
@@ -27,7 +27,7 @@ from sim.mission_protocol import MissionProtocol
 from sim.modes import LandedState, Mode
 from sim.params import ParamTable
 from sim.scenario import SimScenario
-from sim.telemetry import AdsbTrack, Snapshot, StreamScheduler, build
+from sim.telemetry import Snapshot, StreamScheduler, build
 from sim.vehicle import Command, VehicleParams, VehicleState, step
 from sim.world import World
 
@@ -137,7 +137,9 @@ class Autopilot:
                 elif item.command == mi.NAV_TAKEOFF:  # only the altitude matters: take-off is vertical
                     ned = np.array([math.nan, math.nan, self.alt_to_down(enu[2])])
             targets.append((item, ned))
-        self.mission = MissionExecutor(targets, self.params.get("NAV_ACC_RAD"))
+        self.mission = MissionExecutor(
+            targets, self.params.get("NAV_ACC_RAD"), min_speed_mps=self.scenario.limits.min_speed_mps
+        )
         self._mission_version = self.protocol.version
         if self.mode == Mode.MISSION:
             self.set_mode(Mode.HOLD, reason="mission replaced")
@@ -348,57 +350,10 @@ class Autopilot:
         return (self.mission.current if total else 0, total, self.mission.state)
 
     def snapshot(self) -> Snapshot:
-        enu = self.pos_enu()
-        lat, lon, _ = self.frames.enu_to_geodetic((float(enu[0]), float(enu[1]), float(enu[2])))
-        home_lat, home_lon, home_alt = self.frames.home_geodetic()
-        seq, total, mission_state = self.mission_current()
-        tilt = np.clip(self.accel / 9.81, -1.0, 1.0)
-        cos_y, sin_y = math.cos(self.state.yaw_rad), math.sin(self.state.yaw_rad)
-        forward, right = tilt[0] * cos_y + tilt[1] * sin_y, -tilt[0] * sin_y + tilt[1] * cos_y
-        return Snapshot(
-            t_s=self.t_s,
-            pos_ned_m=self.state.pos_ned_m,
-            vel_ned_mps=self.state.vel_ned_mps,
-            yaw_rad=self.state.yaw_rad,
-            yaw_rate_rad_s=self.state.yaw_rate_rad_s,
-            roll_rad=math.atan(right),
-            pitch_rad=-math.atan(forward),
-            lat_deg=lat,
-            lon_deg=lon,
-            alt_amsl_m=self.scenario.home.alt_amsl_m + float(enu[2]),
-            alt_rel_m=float(enu[2]),
-            home_lat_deg=home_lat,
-            home_lon_deg=home_lon,
-            home_alt_amsl_m=home_alt,
-            armed=self.state.armed,
-            mode=self.mode,
-            landed_state=self.landed_state(),
-            battery_frac=self.state.battery_frac,
-            fence_ok=self.fence_ok,
-            mission_seq=seq,
-            mission_total=total,
-            mission_state=mission_state,
-            target=self.setpoint_msg,
-            adsb=self._adsb_tracks(),
-        )
+        return observe.snapshot(self)
 
-    def _adsb_tracks(self) -> tuple[AdsbTrack, ...]:
-        tracks = []
-        for track in self.world.tracks:
-            p, v = track.position_enu_m(self.t_s), track.velocity_enu_mps(self.t_s)
-            lat, lon, _ = self.frames.enu_to_geodetic((float(p[0]), float(p[1]), float(p[2])))
-            tracks.append(
-                AdsbTrack(
-                    callsign=track.spec.id,
-                    lat_deg=lat,
-                    lon_deg=lon,
-                    alt_amsl_m=self.scenario.home.alt_amsl_m + float(p[2]),
-                    heading_rad=math.atan2(float(v[0]), float(v[1])),
-                    speed_mps=float(np.hypot(v[0], v[1])),
-                    climb_mps=float(v[2]),
-                )
-            )
-        return tuple(tracks)
+    def log_record(self) -> dict[str, Any]:
+        return observe.log_record(self)
 
     def _streams(self) -> list[Outgoing]:
         names = self.streams.due(self.t_s)
@@ -419,19 +374,3 @@ class Autopilot:
             return []
         snap = self.snapshot()
         return [Outgoing(msg=msg) for name in names for msg in build(name, snap)]
-
-    def log_record(self) -> dict[str, Any]:
-        enu = self.pos_enu()
-        n, e, d = self.state.vel_ned_mps
-        dynamic = self.world.dynamic_distances_m(enu, self.t_s)
-        return {
-            "t": round(self.t_s, 3),
-            "pos_enu_m": [round(float(v), 4) for v in enu],
-            "vel_enu_mps": [round(e, 4), round(n, 4), round(-d, 4)],
-            "yaw_deg": round(math.degrees(self.state.yaw_rad), 3),
-            "mode": self.mode.name,
-            "armed": self.state.armed,
-            "landed_state": self.landed_state().name,
-            "nearest_static_m": round(self.world.nearest_static_m(enu), 4),
-            "dynamic_m": {key: round(value, 4) for key, value in dynamic.items()},
-        }

@@ -72,6 +72,10 @@ def _takeoff(ap: Autopilot, a: _Args) -> int:
     default = ap.params.get("MIS_TAKEOFF_ALT")
     alt_amsl = a.params[6]
     alt_rel = alt_amsl - ap.scenario.home.alt_amsl_m if math.isfinite(alt_amsl) else default
+    if math.isfinite(alt_amsl) and alt_rel <= 0.0 < alt_amsl:
+        # MAVProxy's ``takeoff N`` puts a relative N in param7 (AMSL for PX4): below the ground as AMSL, it can
+        # only mean a height above home.
+        alt_rel = alt_amsl
     if ap.mode == Mode.TAKEOFF or ap.state.landed or ap.mode == Mode.HOLD:
         ap.takeoff_to(alt_rel)
         return ACCEPTED
@@ -102,8 +106,16 @@ def _mission_start(ap: Autopilot, a: _Args) -> int:
     return _mode_result(ap.set_mode(Mode.MISSION))
 
 
+def _mission_current_msg(ap: Autopilot) -> Any:
+    seq, total, state = ap.mission_current()
+    return mavlink.MAVLink_mission_current_message(seq, total, state, 1 if ap.mode == Mode.MISSION else 2)
+
+
 def _set_current(ap: Autopilot, a: _Args) -> int:
-    return ACCEPTED if ap.mission.set_current(int(_finite(a.params[0], -1))) else DENIED
+    if not ap.mission.set_current(int(_finite(a.params[0], -1))):
+        return DENIED
+    ap.pending.append(Outgoing(msg=_mission_current_msg(ap)))  # confirmed by MISSION_CURRENT with that seq
+    return ACCEPTED
 
 
 def _change_speed(ap: Autopilot, a: _Args) -> int:
@@ -255,12 +267,10 @@ def _on_setpoint(ap: Autopilot, msg: Any, peer: Peer) -> list[Outgoing]:
 
 
 def _on_mission_set_current(ap: Autopilot, msg: Any, peer: Peer) -> list[Outgoing]:
-    if is_for_us(msg):
-        ap.mission.set_current(int(msg.seq))
-    seq, total, state = ap.mission_current()
-    return [
-        Outgoing(msg=mavlink.MAVLink_mission_current_message(seq, total, state, 1 if ap.mode == Mode.MISSION else 2))
-    ]
+    if not is_for_us(msg):
+        return []
+    ap.mission.set_current(int(msg.seq))
+    return [Outgoing(msg=_mission_current_msg(ap))]
 
 
 MESSAGE_HANDLERS: dict[str, Callable[[Autopilot, Any, Peer], list[Outgoing]]] = {

@@ -99,6 +99,39 @@ def corner_speed_mps(
     return min(rate * max(accept_radius_m, 0.2) / math.tan(min(turn, 3.0) / 2.0), rate * min(len_in, len_out) / turn)
 
 
+def _carrot(pos: FloatArray, start: FloatArray, waypoint: FloatArray, lookahead_m: float) -> FloatArray:
+    """The point ``lookahead_m`` ahead of the vehicle's projection on the leg, not beyond the waypoint."""
+    leg = waypoint - start
+    leg_len = float(np.linalg.norm(leg))
+    if leg_len < 1e-6:
+        return waypoint
+    unit = leg / leg_len
+    along = min(max(float(np.dot(pos - start, unit)), 0.0), leg_len)
+    return start + unit * min(along + lookahead_m, leg_len)
+
+
+def _scheduled_speed(
+    pos: FloatArray,
+    points: list[FloatArray],
+    speed_mps: float,
+    accept_m: float,
+    params: VehicleParams,
+    stop: bool,
+    floor_mps: float,
+) -> float:
+    """Cruise speed, braking for the next corners (never below ``floor_mps``) and, if ``stop``, to rest at the end."""
+    corners, final = speed_mps, speed_mps
+    distance = float(np.linalg.norm(points[1] - pos))
+    for index in range(1, min(len(points), 12)):
+        if index + 1 < len(points):
+            corner = corner_speed_mps(points[index - 1], points[index], points[index + 1], accept_m, params)
+            corners = min(corners, _approach_speed(distance, speed_mps, min(corner, speed_mps), params))
+            distance += float(np.linalg.norm(points[index + 1] - points[index]))
+        elif stop:
+            final = _approach_speed(distance, speed_mps, 0.0, params)
+    return min(max(corners, min(floor_mps, speed_mps)), final)
+
+
 def leg_velocity(
     pos_ned_m: FloatArray,
     route_ned_m: Sequence[FloatArray],
@@ -107,39 +140,20 @@ def leg_velocity(
     params: VehicleParams,
     *,
     stop_at_end: bool = True,
+    min_speed_mps: float = 0.0,
 ) -> FloatArray:
     """Desired velocity along ``route_ned_m`` = [leg start, current waypoint, following waypoints...].
 
     The vehicle chases a carrot on the current leg (lookahead ``max(accept_radius, 1 m)``) and plans its speed
-    so it can brake to every upcoming corner's speed and, if ``stop_at_end``, to rest at the route's end.
+    so it can brake to every upcoming corner's speed (but not below ``min_speed_mps`` while cruising) and, if
+    ``stop_at_end``, to rest at the route's end.
     """
-    start, waypoint = np.asarray(route_ned_m[0]), np.asarray(route_ned_m[1])
-    leg = waypoint - start
-    leg_len = float(np.linalg.norm(leg))
-    to_wp = waypoint - pos_ned_m
-    if leg_len < 1e-6:
-        carrot = waypoint
-    else:
-        unit = leg / leg_len
-        along = min(max(float(np.dot(pos_ned_m - start, unit)), 0.0), leg_len)
-        carrot = start + unit * min(along + max(accept_radius_m, 1.0), leg_len)
-    heading = carrot - pos_ned_m
+    points = [np.asarray(p, dtype=np.float64) for p in route_ned_m]
+    heading = _carrot(pos_ned_m, points[0], points[1], max(accept_radius_m, 1.0)) - pos_ned_m
     if float(np.linalg.norm(heading)) < 1e-6:
-        heading = to_wp
+        heading = points[1] - pos_ned_m
     norm = float(np.linalg.norm(heading))
     if norm < 1e-6:
         return np.zeros(3)
-    limit = speed_mps
-    distance = float(np.linalg.norm(to_wp))
-    points = [np.asarray(p) for p in route_ned_m]
-    for index in range(1, min(len(points), 12)):
-        if index + 1 < len(points):
-            end_speed = corner_speed_mps(points[index - 1], points[index], points[index + 1], accept_radius_m, params)
-        elif stop_at_end:
-            end_speed = 0.0
-        else:
-            break
-        limit = min(limit, _approach_speed(distance, speed_mps, min(end_speed, speed_mps), params))
-        if index + 1 < len(points):
-            distance += float(np.linalg.norm(points[index + 1] - points[index]))
-    return heading / norm * limit
+    speed = _scheduled_speed(pos_ned_m, points, speed_mps, accept_radius_m, params, stop_at_end, min_speed_mps)
+    return heading / norm * speed

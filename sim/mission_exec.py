@@ -65,7 +65,14 @@ class _Target:
 class MissionExecutor:
     """Walks through the stored items; ``update`` is called every tick while the mode is MISSION."""
 
-    def __init__(self, targets: Sequence[tuple[mi.MissionItem, FloatArray | None]], default_accept_m: float) -> None:
+    def __init__(
+        self,
+        targets: Sequence[tuple[mi.MissionItem, FloatArray | None]],
+        default_accept_m: float,
+        *,
+        min_speed_mps: float = 0.0,
+    ) -> None:
+        self.min_speed_mps = min_speed_mps
         self._targets = [
             _Target(
                 seq=item.seq,
@@ -218,5 +225,7 @@ class MissionExecutor:
                 return MissionStep(vel_ned_mps=goto_velocity(pos, target.ned_m, speed, params), phase="hold")
             self._advance(target.ned_m)
             return MissionStep(vel_ned_mps=np.zeros(3), phase="cruise", reached=(target.seq,), again=True)
-        vel = leg_velocity(pos, route, speed, target.accept_m, params, stop_at_end=stop)
+        vel = leg_velocity(
+            pos, route, speed, target.accept_m, params, stop_at_end=stop, min_speed_mps=self.min_speed_mps
+        )
         return MissionStep(vel_ned_mps=vel, phase="cruise")

@@ -50,8 +50,9 @@ def parse_url(url: str) -> LinkSpec:
     if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "tcpin"):
         raise ValueError(f"--mavlink: expected udpout:HOST:PORT, udpin:HOST:PORT or tcpin:HOST:PORT, got {url!r}")
     kind, host, port_text = parts
-    if not port_text.isdigit() or not 0 < int(port_text) < 65536:
-        raise ValueError(f"--mavlink: port must be in 1-65535, got {port_text!r} in {url!r}")
+    lowest = 1 if kind == "udpout" else 0  # a listening link may ask for an ephemeral port (0)
+    if not port_text.isdigit() or not lowest <= int(port_text) < 65536:
+        raise ValueError(f"--mavlink: port must be in {lowest}-65535, got {port_text!r} in {url!r}")
     key = None
     if query:
         name, _, value = query.partition("=")

@@ -224,3 +224,26 @@ def test_reposition_and_change_speed() -> None:
     run_checked(ap, 15.0)
     assert ap.pos_enu() == pytest.approx((3.0, 3.0, 3.5), abs=0.1)
     assert _ack(ap, gcs, 192, -1, 0, 0, math.nan, lat, lon, ap.scenario.home.alt_amsl_m + 300) == DENIED
+
+
+def test_set_current_and_mavproxy_style_relative_takeoff() -> None:
+    ap, gcs = Autopilot(scenario()), Gcs()
+    lat, lon, _ = ap.frames.enu_to_geodetic((3.0, 2.0, 0.0))
+    ap.on_message(gcs.mission_count(1, 1, 2, 0), 0.0)
+    for seq in range(2):
+        ap.on_message(
+            gcs.mission_item_int(
+                1, 1, seq, 3, 16, 0, 1, 0, 0.5, 0, 0, round(lat * 1e7), round(lon * 1e7) + seq * 100, 3.0, 0
+            ),
+            0.0,
+        )
+    replies = ap.on_message(gcs.command(224, 1), ap.t_s)
+    assert of_type(replies, "COMMAND_ACK")[0].result == ACCEPTED
+    current = of_type(run_for(ap, 0.01), "MISSION_CURRENT")
+    assert current and current[0].seq == 1 and current[0].total == 2
+    assert of_type(ap.on_message(gcs.mission_set_current(1, 1, 0), ap.t_s), "MISSION_CURRENT")[0].seq == 0
+    assert _ack(ap, gcs, 224, 7) == DENIED
+    assert _ack(ap, gcs, 400, 1) == ACCEPTED
+    assert _ack(ap, gcs, 22, 0, 0, 0, 0, 0, 0, 4.0) == ACCEPTED  # "takeoff 4" from MAVProxy
+    run_checked(ap, 15.0, stop=lambda a: a.mode == Mode.HOLD)
+    assert ap.pos_enu()[2] == pytest.approx(4.0, abs=0.15)

@@ -1,0 +1,90 @@
+"""Observations of the autopilot: the telemetry snapshot, the ADS-B view of moving obstacles, the log record."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from sim.telemetry import AdsbTrack, Snapshot
+
+if TYPE_CHECKING:
+    from sim.autopilot import Autopilot
+
+__all__ = ["adsb_tracks", "log_record", "snapshot"]
+
+
+def snapshot(ap: Autopilot) -> Snapshot:
+    """What the telemetry builders need, now."""
+    enu = ap.pos_enu()
+    lat, lon, _ = ap.frames.enu_to_geodetic((float(enu[0]), float(enu[1]), float(enu[2])))
+    home_lat, home_lon, home_alt = ap.frames.home_geodetic()
+    seq, total, mission_state = ap.mission_current()
+    tilt = np.clip(ap.accel / 9.81, -1.0, 1.0)
+    cos_y, sin_y = math.cos(ap.state.yaw_rad), math.sin(ap.state.yaw_rad)
+    forward, right = tilt[0] * cos_y + tilt[1] * sin_y, -tilt[0] * sin_y + tilt[1] * cos_y
+    return Snapshot(
+        t_s=ap.t_s,
+        pos_ned_m=ap.state.pos_ned_m,
+        vel_ned_mps=ap.state.vel_ned_mps,
+        yaw_rad=ap.state.yaw_rad,
+        yaw_rate_rad_s=ap.state.yaw_rate_rad_s,
+        roll_rad=math.atan(right),
+        pitch_rad=-math.atan(forward),
+        lat_deg=lat,
+        lon_deg=lon,
+        alt_amsl_m=ap.scenario.home.alt_amsl_m + float(enu[2]),
+        alt_rel_m=float(enu[2]),
+        home_lat_deg=home_lat,
+        home_lon_deg=home_lon,
+        home_alt_amsl_m=home_alt,
+        armed=ap.state.armed,
+        mode=ap.mode,
+        landed_state=ap.landed_state(),
+        battery_frac=ap.state.battery_frac,
+        fence_ok=ap.fence_ok,
+        mission_seq=seq,
+        mission_total=total,
+        mission_state=mission_state,
+        target=ap.setpoint_msg,
+        adsb=adsb_tracks(ap),
+    )
+
+
+def adsb_tracks(ap: Autopilot) -> tuple[AdsbTrack, ...]:
+    """The moving obstacles, as ADS-B traffic, now."""
+    tracks = []
+    for track in ap.world.tracks:
+        p, v = track.position_enu_m(ap.t_s), track.velocity_enu_mps(ap.t_s)
+        lat, lon, _ = ap.frames.enu_to_geodetic((float(p[0]), float(p[1]), float(p[2])))
+        tracks.append(
+            AdsbTrack(
+                callsign=track.spec.id,
+                lat_deg=lat,
+                lon_deg=lon,
+                alt_amsl_m=ap.scenario.home.alt_amsl_m + float(p[2]),
+                heading_rad=math.atan2(float(v[0]), float(v[1])),
+                speed_mps=float(np.hypot(v[0], v[1])),
+                climb_mps=float(v[2]),
+            )
+        )
+    return tuple(tracks)
+
+
+def log_record(ap: Autopilot) -> dict[str, Any]:
+    """One flight-log state record (ENU, SI units, distances to the nearest static and to each moving obstacle)."""
+    enu = ap.pos_enu()
+    n, e, d = ap.state.vel_ned_mps
+    dynamic = ap.world.dynamic_distances_m(enu, ap.t_s)
+    return {
+        "t": round(ap.t_s, 3),
+        "pos_enu_m": [round(float(v), 4) for v in enu],
+        "vel_enu_mps": [round(e, 4), round(n, 4), round(-d, 4)],
+        "yaw_deg": round(math.degrees(ap.state.yaw_rad), 3),
+        "mode": ap.mode.name,
+        "armed": ap.state.armed,
+        "landed_state": ap.landed_state().name,
+        "nearest_static_m": round(ap.world.nearest_static_m(enu), 4),
+        "dynamic_m": {key: round(value, 4) for key, value in dynamic.items()},
+    }
