@@ -94,6 +94,7 @@ class MissionExecutor:
         self._climb_to: FloatArray | None = None
         self._last_pos: FloatArray = np.zeros(3)
         self._settled = True  # vertical speed small enough to end a vertical phase within the accel limit
+        self._direct = False  # current waypoint out of reach along the pitch limit: approach by goto (helix)
 
     @property
     def total(self) -> int:
@@ -105,6 +106,7 @@ class MissionExecutor:
         self.current = seq
         self.state = NOT_STARTED if self.state == COMPLETE else self.state
         self._leg_start, self._hold_until_s, self._climb_to = None, None, None
+        self._direct = False
         return True
 
     def restart_if_complete(self) -> None:
@@ -129,6 +131,7 @@ class MissionExecutor:
         if not keep_leg:
             self._leg_start = pos.copy()
         self._hold_until_s, self._climb_to = None, None
+        self._direct = False
         self.current += 1
         if self.current >= self.total:
             self.current = self.total - 1
@@ -225,6 +228,11 @@ class MissionExecutor:
                 return MissionStep(vel_ned_mps=goto_velocity(pos, target.ned_m, speed, params), phase="hold")
             self._advance(target.ned_m)
             return MissionStep(vel_ned_mps=np.zeros(3), phase="cruise", reached=(target.seq,), again=True)
+        climb = math.atan2(abs(offset[2]), math.hypot(offset[0], offset[1]))
+        if climb > params.max_pitch_rad + math.radians(2.0) and abs(offset[2]) > max(target.accept_m, 0.3):
+            self._direct = True  # e.g. the first waypoint high above a hovering vehicle
+        if self._direct:
+            return MissionStep(vel_ned_mps=goto_velocity(pos, target.ned_m, speed, params), phase="cruise")
         vel = leg_velocity(
             pos, route, speed, target.accept_m, params, stop_at_end=stop, min_speed_mps=self.min_speed_mps
         )

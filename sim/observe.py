@@ -21,7 +21,9 @@ def snapshot(ap: Autopilot) -> Snapshot:
     lat, lon, _ = ap.frames.enu_to_geodetic((float(enu[0]), float(enu[1]), float(enu[2])))
     home_lat, home_lon, home_alt = ap.frames.home_geodetic()
     seq, total, mission_state = ap.mission_current()
-    tilt = np.clip(ap.accel / 9.81, -1.0, 1.0)
+    # body tilt from the acceleration of the point mass, capped at max_pitch (which doubles as the tilt limit)
+    cap = math.tan(math.radians(ap.scenario.limits.max_pitch_deg))
+    tilt = np.clip(ap.accel / 9.81, -min(cap, 1.0), min(cap, 1.0))
     cos_y, sin_y = math.cos(ap.state.yaw_rad), math.sin(ap.state.yaw_rad)
     forward, right = tilt[0] * cos_y + tilt[1] * sin_y, -tilt[0] * sin_y + tilt[1] * cos_y
     return Snapshot(

@@ -121,3 +121,22 @@ def test_speedup_leaves_behaviour_identical_in_simulation_time(tmp_path: Path) -
     assert np.all(np.diff(times) <= 0.1 + 1e-9)
     assert any(r.get("event") == "mode" for r in slow)
     assert max(r["pos_enu_m"][2] for r in states) > 2.9 and set(states[-1]["dynamic_m"]) == {"dyn-1", "dyn-2"}
+
+
+def test_first_waypoint_high_above_a_hovering_vehicle_is_reached_within_the_pitch_limit() -> None:
+    ap, gcs = Autopilot(SC), Gcs()
+    ap.params.set("MIS_TAKEOFF_ALT", 2.0)
+    ap.on_message(gcs.command_long(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), ap.t_s)
+    ap.on_message(gcs.command_long(1, 1, 22, 0, *([math.nan] * 7)), ap.t_s)
+    run_checked(ap, 15.0, stop=lambda a: a.mode == Mode.HOLD)
+    route = [(2.5, 2.0, 6.0), (3.5, 2.0, 6.2), (4.5, 2.3, 6.3)]  # 4 m above, 0.5 m aside: far too steep to fly
+    lat_lon = [FRAMES.enu_to_geodetic((x, y, 0.0))[:2] for x, y, _ in route]
+    items = [
+        gcs.mission_item_int(1, 1, k, 3, 16, 0, 1, 0, 0.3, 0, math.nan, round(la * 1e7), round(lo * 1e7), z, 0)
+        for k, ((la, lo), (_, _, z)) in enumerate(zip(lat_lon, route, strict=True))
+    ]
+    _upload(ap, gcs, items)
+    ap.on_message(gcs.command_long(1, 1, 176, 0, 1, 4, 4, 0, 0, 0, 0), ap.t_s)
+    out = run_checked(ap, 60.0, stop=lambda a: a.mode == Mode.HOLD)
+    assert [m.seq for m in of_type(out, "MISSION_ITEM_REACHED")] == [0, 1, 2]
+    assert ap.pos_enu() == pytest.approx(route[-1], abs=0.6)
