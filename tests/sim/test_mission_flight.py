@@ -140,3 +140,50 @@ def test_first_waypoint_high_above_a_hovering_vehicle_is_reached_within_the_pitc
     out = run_checked(ap, 60.0, stop=lambda a: a.mode == Mode.HOLD)
     assert [m.seq for m in of_type(out, "MISSION_ITEM_REACHED")] == [0, 1, 2]
     assert ap.pos_enu() == pytest.approx(route[-1], abs=0.6)
+
+
+@pytest.mark.parametrize(
+    "limits",
+    [
+        {"max_pitch_deg": 30, "max_yaw_rate_dps": 45, "max_accel_mps2": 1.5, "max_speed_mps": 3.0,
+         "min_speed_mps": 0.5, "cruise_speed_mps": 2.5, "max_turn_deg": 60},
+        {"max_pitch_deg": 60, "max_yaw_rate_dps": 120, "max_accel_mps2": 5.0, "max_speed_mps": 8.0,
+         "min_speed_mps": 0.0, "cruise_speed_mps": 6.0, "max_turn_deg": 120},
+    ],
+)  # fmt: skip
+def test_other_limits_take_off_mission_offboard_above_rtl(limits: dict[str, float]) -> None:
+    """Scenario limits the paper files do not use; every step checked against them."""
+    data = json.loads((Path(__file__).resolve().parents[2] / "scenarios" / "paper-map4.json").read_text())
+    data["vehicle"].update(limits)
+    data["obstacles"] = []
+    from sim.scenario import read_scenario
+
+    ap, gcs = Autopilot(read_scenario(data)), Gcs()
+    ap.on_message(gcs.command_long(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), ap.t_s)
+    ap.on_message(gcs.command_long(1, 1, 22, 0, *([math.nan] * 7)), ap.t_s)
+    run_checked(ap, 30.0, stop=lambda a: a.mode == Mode.HOLD)
+    frames = ap.frames
+    route = [(2.0, 2.0, 3.0), (10.0, 2.0, 4.0), (18.0, 6.0, 5.0), (24.0, 12.0, 5.0), (28.0, 20.0, 6.0)]
+    items = []
+    for k, (x, y, z) in enumerate(route):
+        lat, lon, _ = frames.enu_to_geodetic((x, y, 0.0))
+        items.append(
+            gcs.mission_item_int(1, 1, k, 3, 16, 0, 1, 0, 1.0, 0, math.nan, round(lat * 1e7), round(lon * 1e7), z, 0)
+        )
+    _upload(ap, gcs, items)
+    ap.on_message(gcs.command_long(1, 1, 176, 0, 1, 4, 4, 0, 0, 0, 0), ap.t_s)
+    out = run_checked(ap, 120.0, stop=lambda a: a.mode == Mode.HOLD)
+    assert [m.seq for m in of_type(out, "MISSION_ITEM_REACHED")] == [0, 1, 2, 3, 4]
+    north, east, down = ap.state.pos_ned_m
+    target = (north, east, down - 5.0)  # straight above
+    for _ in range(1200):
+        ap.on_message(gcs.set_position_target_local_ned(0, 1, 1, 1, 2552, *target, 0, 0, 0, 0, 0, 0, 0, 0), ap.t_s)
+        if ap.mode != Mode.OFFBOARD:
+            ap.on_message(gcs.command_long(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0), ap.t_s)
+        run_checked(ap, 0.05)
+        if math.dist(ap.state.pos_ned_m, target) < 0.1:
+            break
+    assert ap.mode == Mode.OFFBOARD and math.dist(ap.state.pos_ned_m, target) < 0.1
+    ap.on_message(gcs.command_long(1, 1, 20, 0, 0, 0, 0, 0, 0, 0, 0), ap.t_s)
+    run_checked(ap, 200.0, stop=lambda a: not a.state.armed)
+    assert not ap.state.armed and math.hypot(*ap.state.pos_ned_m[:2]) < 0.3
