@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sim.autopilot import Autopilot
 from sim.modes import LandedState, Mode, mode_from_custom
@@ -247,3 +249,36 @@ def test_set_current_and_mavproxy_style_relative_takeoff() -> None:
     assert _ack(ap, gcs, 22, 0, 0, 0, 0, 0, 0, 4.0) == ACCEPTED  # "takeoff 4" from MAVProxy
     run_checked(ap, 15.0, stop=lambda a: a.mode == Mode.HOLD)
     assert ap.pos_enu()[2] == pytest.approx(4.0, abs=0.15)
+
+
+_value = st.one_of(
+    st.floats(min_value=-1e4, max_value=1e4, allow_nan=False),
+    st.sampled_from([math.nan, math.inf, -math.inf, 1e30, -1e30, 0.0]),
+)
+_setpoints = st.lists(
+    st.tuples(
+        st.sampled_from([2552, 2503, 2496, 3576, 0, 4095, 7]),  # MAVSDK's masks, all-used, none-used, odd
+        st.tuples(_value, _value, _value),
+        st.tuples(_value, _value, _value),
+        st.integers(min_value=1, max_value=60),  # how many 10 ms steps until the next setpoint
+    ),
+    min_size=1,
+    max_size=15,
+)
+
+
+@settings(max_examples=25, deadline=None)
+@given(sequence=_setpoints)
+def test_hostile_offboard_setpoints_never_break_a_limit(sequence: list) -> None:
+    ap, gcs = _airborne()
+    mode_requested = False
+    for mask, pos, vel, steps in sequence:
+        msg = gcs.set_position_target_local_ned(0, 1, 1, 1, mask, *pos, *vel, 0, 0, 0, math.nan, 0)
+        ap.on_message(msg, ap.t_s)
+        if not mode_requested:
+            _ack(ap, gcs, 176, 1, 6, 0)
+            mode_requested = True
+        run_checked(ap, steps * ap.dt_s)
+    run_checked(ap, 2.0)  # including the loss failsafe that follows
+    assert ap.mode != Mode.OFFBOARD
+    assert ap.world.inside_bounds(ap.pos_enu(), tolerance_m=5.0)

@@ -25,7 +25,7 @@ from sim.scenario import SimScenario
 
 from .helpers import RunningSim, free_udp_port, scenario
 
-SPEEDUP = 5.0
+SPEEDUP = 3.0  # MAVSDK streams offboard setpoints at 20 Hz wall: keep that well above 1 Hz sim
 
 
 @dataclass

@@ -36,7 +36,7 @@ def _mode(msg: object) -> int:
 @pytest.mark.parametrize(("action", "expected"), [(0, Mode.HOLD), (4, Mode.LAND), (3, Mode.RTL)])
 def test_offboard_refusal_acceptance_echo_and_loss_failsafe(action: int, expected: Mode) -> None:
     port = free_udp_port()
-    with RunningSim(scenario(), [f"udpout:127.0.0.1:{port}"], 4.0) as sim:
+    with RunningSim(scenario(), [f"udpout:127.0.0.1:{port}"], 2.0) as sim:
         client = Client(port)
         try:
             client.recv("HEARTBEAT")
@@ -56,7 +56,7 @@ def test_offboard_refusal_acceptance_echo_and_loss_failsafe(action: int, expecte
             client.recv("HEARTBEAT", condition=lambda m: _mode(m) == Mode.OFFBOARD.custom_mode)
             target = client.recv("POSITION_TARGET_LOCAL_NED")
             assert (target.x, target.y, target.z, target.type_mask) == pytest.approx((1.0, 0.5, -3.0, POSITION_MASK))
-            for _ in range(40):  # stream at ~20 Hz wall (5 Hz simulation time at speedup 4)
+            for _ in range(40):  # stream at ~20 Hz wall (10 Hz simulation time at speedup 2)
                 _setpoint(client, 1.0, 0.5, -3.0)
                 time.sleep(0.05)
             with sim.lock:
