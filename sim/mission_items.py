@@ -26,6 +26,7 @@ __all__ = [
     "check_item",
     "check_mission",
     "item_enu_m",
+    "quantisation_m",
 ]
 
 NAV_WAYPOINT = 16
@@ -127,14 +128,31 @@ def _points(items: Sequence[MissionItem], frames: Frames) -> list[tuple[int, int
     return points
 
 
+def quantisation_m(frames: Frames) -> float:
+    """Largest horizontal error of a leg from rounding both end points to degE7 (half a unit each, both axes)."""
+    unit_m = 1e-7 * math.pi / 180.0 * 6_378_137.0
+    return 2.0 * 0.5 * unit_m * math.hypot(1.0, math.cos(math.radians(frames.home.lat_deg)))
+
+
+def _turn_deg(leg_in: np.ndarray, leg_out: np.ndarray, slack_m: float) -> float:
+    """Turning angle between two legs, less what degE7 rounding of ``slack_m`` could have added to it."""
+    len_in, len_out = float(np.linalg.norm(leg_in)), float(np.linalg.norm(leg_out))
+    cos_turn = min(max(float(np.dot(leg_in, leg_out)) / (len_in * len_out), -1.0), 1.0)
+    error = math.asin(min(1.0, slack_m / len_in)) + math.asin(min(1.0, slack_m / len_out))
+    return math.degrees(max(math.acos(cos_turn) - min(error, math.radians(2.0)), 0.0))  # at most 2 deg of doubt
+
+
 def check_mission(
     items: Sequence[MissionItem], frames: Frames, max_pitch_deg: float, max_turn_deg: float
 ) -> str | None:
     """The geometric check; ``None`` if the mission is flyable, else a one-line reason naming item and angle.
 
     Legs into a take-off or land item are vertical and exempt; so are turns next to them. Repeated points
-    (zero-length legs) are skipped, so the turn across them is still checked.
+    (zero-length legs) are skipped, so the turn across them is still checked. Angles are judged with the benefit
+    of the doubt of the degE7 rounding (about 1.5 cm per leg), so that a path planned exactly at a limit in ENU
+    is not refused for the rounding of its coordinates; the angle reported is the one of the rounded points.
     """
+    slack_m = quantisation_m(frames)
     anchor: np.ndarray | None = None
     anchor_seq = -1
     previous_leg: np.ndarray | None = None
@@ -143,17 +161,15 @@ def check_mission(
             anchor, anchor_seq = (None if command == NAV_LAND else point), seq
             previous_leg = None
             continue
-        vector = point - anchor
-        length = float(np.linalg.norm(vector))
-        if length < 1e-3:
+        leg = point - anchor
+        horizontal = math.hypot(leg[0], leg[1])
+        if float(np.linalg.norm(leg)) < 1e-3:
             continue
-        pitch = math.degrees(math.atan2(abs(vector[2]), math.hypot(vector[0], vector[1])))
-        if pitch > max_pitch_deg + 1e-6:
+        if math.degrees(math.atan2(abs(leg[2]), horizontal + slack_m)) > max_pitch_deg + 1e-6:
+            pitch = math.degrees(math.atan2(abs(leg[2]), horizontal))
             return f"item {seq}: climb {pitch:.1f}deg > max {max_pitch_deg:g}"
-        unit = vector / length
-        if previous_leg is not None:
-            turn = math.degrees(math.acos(min(max(float(np.dot(previous_leg, unit)), -1.0), 1.0)))
-            if turn > max_turn_deg + 1e-6:
-                return f"item {anchor_seq}: turn {turn:.1f}deg > max {max_turn_deg:g}"
-        anchor, anchor_seq, previous_leg = point, seq, unit
+        if previous_leg is not None and _turn_deg(previous_leg, leg, slack_m) > max_turn_deg + 1e-6:
+            turn = _turn_deg(previous_leg, leg, 0.0)
+            return f"item {anchor_seq}: turn {turn:.1f}deg > max {max_turn_deg:g}"
+        anchor, anchor_seq, previous_leg = point, seq, leg
     return None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import pytest
@@ -232,3 +233,27 @@ def test_autopilot_reports_mission_current_after_upload() -> None:
     out = ap.on_tick(ap.dt_s)
     current = of_type(out, "MISSION_CURRENT")
     assert current and (current[0].seq, current[0].total, current[0].mission_state) == (0, 2, 2)
+
+
+def _climb_route(angle_deg: float, spacing_m: float = 0.3, count: int = 8) -> list[tuple[float, float, float]]:
+    rise = spacing_m * math.tan(math.radians(angle_deg))
+    return [(2.0 + spacing_m * k, 2.0 + 0.1 * k, 3.0 + rise * k) for k in range(count)]
+
+
+def test_a_leg_planned_exactly_at_the_limit_survives_dege7_rounding() -> None:
+    gcs = Gcs()
+    assert mi.quantisation_m(FRAMES) == pytest.approx(0.0134, abs=0.0005)
+    at_limit = _upload(_protocol(), gcs, _climb_route(45.0 - 1e-9))
+    assert _acks(at_limit) == [mi.MISSION_ACCEPTED]
+    over = _upload(_protocol(), gcs, _climb_route(48.0))
+    assert _acks(over) == [mi.MISSION_INVALID]
+
+
+def test_dense_arc_at_the_turn_limit_is_accepted_and_beyond_refused() -> None:
+    gcs = Gcs()
+    for turn_deg, accepted in ((89.999, True), (93.0, False)):
+        points = [(2.0, 2.0, 3.0), (2.3, 2.0, 3.0)]
+        heading = math.radians(turn_deg)
+        points.append((2.3 + 0.3 * math.cos(heading), 2.0 + 0.3 * math.sin(heading), 3.0))
+        result = _acks(_upload(_protocol(), gcs, points))
+        assert result == ([mi.MISSION_ACCEPTED] if accepted else [mi.MISSION_INVALID]), turn_deg
