@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -69,11 +70,11 @@ class Autopilot:
         self.setpoint: flight.Setpoint | None = None
         self.setpoint_msg: Any | None = None
         self.speed_override_mps: float | None = None
-        self._armed_at_s = 0.0
-        self._flew = False
-        self._landed_since_s: float | None = None
+        self.armed_at_s = 0.0
+        self.flew = False
+        self.landed_since_s: float | None = None
         self.fence_ok = True
-        self._colliding: set[str] = set()
+        self.colliding: set[str] = set()
         self._last_mission_current: tuple[int, int, int] | None = None
         self._last_status: tuple[Mode, bool, LandedState] | None = None
         self._last_clamp_event_s = -math.inf
@@ -194,8 +195,8 @@ class Autopilot:
             return True
         if not self.state.landed or self.mode in (Mode.LAND, Mode.RTL):
             return False
-        self.state = VehicleState(**{**self.state.__dict__, "armed": True})
-        self._armed_at_s, self._flew, self._landed_since_s = self.t_s, False, None
+        self.state = replace(self.state, armed=True)
+        self.armed_at_s, self.flew, self.landed_since_s = self.t_s, False, None
         self.event("armed")
         return True
 
@@ -206,7 +207,7 @@ class Autopilot:
             return False
         if not self.state.landed:
             return False  # a forced disarm in the air would drop the vehicle: refused in simulation too
-        self.state = VehicleState(**{**self.state.__dict__, "armed": False})
+        self.state = replace(self.state, armed=False)
         self.event("disarmed")
         return True
 

@@ -32,20 +32,20 @@ def _disarm_timers(ap: Autopilot) -> None:
     if not state.armed:
         return
     if not state.landed:
-        ap._flew, ap._landed_since_s = True, None
+        ap.flew, ap.landed_since_s = True, None
         return
-    if ap._flew:
-        if ap._landed_since_s is None:
-            ap._landed_since_s = ap.t_s
+    if ap.flew:
+        if ap.landed_since_s is None:
+            ap.landed_since_s = ap.t_s
             ap.event("landed")
             ap.say(INFO, "Landing detected")
         delay = p.get("COM_DISARM_LAND")
-        if delay >= 0 and ap.t_s - ap._landed_since_s >= delay and ap.disarm():
+        if delay >= 0 and ap.t_s - ap.landed_since_s >= delay and ap.disarm():
             ap.say(INFO, "Disarmed by landing")
         return
     delay = p.get("COM_DISARM_PRFLT")
     taking_off = ap.mode in (Mode.TAKEOFF, Mode.MISSION, Mode.OFFBOARD) and ap.phase != "hold"
-    if delay > 0 and not taking_off and ap.t_s - ap._armed_at_s >= delay and ap.disarm():
+    if delay > 0 and not taking_off and ap.t_s - ap.armed_at_s >= delay and ap.disarm():
         ap.say(INFO, "Disarmed: no take-off after arming")
 
 
@@ -99,9 +99,9 @@ def check_collisions(ap: Autopilot) -> None:
         if distance < radius:
             touching[key] = distance
     for key, distance in touching.items():
-        if key not in ap._colliding:
+        if key not in ap.colliding:
             ap.event(
                 "collision", obstacle=key, distance_m=round(distance, 4), pos_enu_m=[round(float(v), 3) for v in enu]
             )
             ap.say(CRITICAL, f"COLLISION with {key}: {distance:.2f} m")
-    ap._colliding = set(touching)
+    ap.colliding = set(touching)
