@@ -187,3 +187,24 @@ def test_other_limits_take_off_mission_offboard_above_rtl(limits: dict[str, floa
     ap.on_message(gcs.command_long(1, 1, 20, 0, 0, 0, 0, 0, 0, 0, 0), ap.t_s)
     run_checked(ap, 200.0, stop=lambda a: not a.state.armed)
     assert not ap.state.armed and math.hypot(*ap.state.pos_ned_m[:2]) < 0.3
+
+
+def test_min_speed_is_kept_while_cruising_along_the_legs() -> None:
+    data = json.loads((Path(__file__).resolve().parents[2] / "scenarios" / "paper-map1.json").read_text())
+    data["vehicle"].update(min_speed_mps=1.2, cruise_speed_mps=1.5)
+    from sim.scenario import read_scenario
+
+    ap, gcs = Autopilot(read_scenario(data)), Gcs()
+    route = [(2.0, 2.0, 3.0), *((2.0 + 0.8 * k, 2.0 + 0.3 * math.sin(k / 2.0), 3.0) for k in range(1, 16))]
+    _upload(ap, gcs, _items(gcs, route, speed_mps=1.5))
+    ap.on_message(gcs.command_long(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), ap.t_s)
+    ap.on_message(gcs.command_long(1, 1, 176, 0, 1, 4, 4, 0, 0, 0, 0), ap.t_s)
+    cruise: list[float] = []
+
+    def record(a: Autopilot) -> bool:
+        if 5 <= a.mission.current <= 12:
+            cruise.append(math.hypot(*a.state.vel_ned_mps[:2]))
+        return not a.state.armed
+
+    run_checked(ap, 60.0, stop=record)
+    assert len(cruise) > 100 and min(cruise) >= 1.2 - 1e-6
