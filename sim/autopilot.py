@@ -203,10 +203,8 @@ class Autopilot:
     def disarm(self, *, force: bool = False) -> bool:
         if not self.state.armed:
             return True
-        if not self.state.landed and not force:
-            return False
         if not self.state.landed:
-            return False  # a forced disarm in the air would drop the vehicle: refused in simulation too
+            return False  # even forced (``force``): a disarm in the air would drop the vehicle; refused here
         self.state = replace(self.state, armed=False)
         self.event("disarmed")
         return True
@@ -239,8 +237,8 @@ class Autopilot:
         mask = int(msg.type_mask)
         pos = None if mask & 0b111 else (float(msg.x), float(msg.y), float(msg.z))
         vel = None if mask & 0b111000 else (float(msg.vx), float(msg.vy), float(msg.vz))
-        yaw = None if mask & 1024 else float(msg.yaw)
-        used = [*(pos or ()), *(vel or ()), *(() if yaw is None else (yaw,))]
+        yaw = None if mask & 1024 or not math.isfinite(msg.yaw) else float(msg.yaw)  # NaN yaw: no yaw wanted
+        used = [*(pos or ()), *(vel or ())]
         if not all(math.isfinite(v) for v in used) or (pos is None and vel is None):
             self._clamp_event("offboard setpoint ignored: non-finite or empty")
             return
