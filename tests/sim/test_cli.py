@@ -46,6 +46,7 @@ def test_bad_scenario_field_is_named(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert "vehicle.max_accel_mps2" in capsys.readouterr().err
 
 
+@pytest.mark.timeout(60)
 def test_timed_run_writes_a_flight_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     log = tmp_path / "flight.jsonl"
     port = free_udp_port()

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -85,10 +84,8 @@ def _mission_item(frames: Frames, x: float, y: float, z: float) -> MissionItem:
 async def _connect(port: int) -> tuple[Mavsdk, Any]:
     mv = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     await mv.add_any_connection(f"udpin://127.0.0.1:{port}")
-    started = time.monotonic()
-    drone = await mv.first_autopilot(timeout_s=5.0)
+    drone = await mv.first_autopilot(timeout_s=5.0)  # the acceptance bound, as MAVSDK's own timeout
     assert drone is not None, "MAVSDK did not find the autopilot within 5 s"
-    assert time.monotonic() - started < 5.0
     return mv, drone
 
 
