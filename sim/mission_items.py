@@ -102,7 +102,11 @@ def check_item(item: MissionItem, scenario: SimScenario, frames: Frames) -> tupl
     if not math.isfinite(item.z_m):
         return MISSION_INVALID_PARAM7, f"item {item.seq}: altitude not finite"
     if item.command in (NAV_TAKEOFF, NAV_LAND) and _zero_position(item):
-        return None  # take-off / land at the current position
+        z = item_enu_m(item, frames)[2]  # take-off / land at the current position: only the altitude matters
+        floor, ceiling = scenario.bounds_min_enu_m[2], scenario.bounds_max_enu_m[2]
+        if item.command == NAV_TAKEOFF and not floor - 1e-3 <= z <= ceiling + 1e-3:
+            return MISSION_INVALID, f"item {item.seq}: z={z:.1f}m outside fence"
+        return None
     if not (-900_000_000 <= item.x_dege7 <= 900_000_000):
         return MISSION_INVALID_PARAM5_X, f"item {item.seq}: latitude {item.x_dege7 * 1e-7:.7f} out of range"
     if not (-1_800_000_000 <= item.y_dege7 <= 1_800_000_000):

@@ -257,3 +257,13 @@ def test_dense_arc_at_the_turn_limit_is_accepted_and_beyond_refused() -> None:
         points.append((2.3 + 0.3 * math.cos(heading), 2.0 + 0.3 * math.sin(heading), 3.0))
         result = _acks(_upload(_protocol(), gcs, points))
         assert result == ([mi.MISSION_ACCEPTED] if accepted else [mi.MISSION_INVALID]), turn_deg
+
+
+def test_takeoff_at_the_current_position_above_the_fence_is_refused() -> None:
+    protocol, gcs = _protocol(), Gcs()
+    protocol.on_message(gcs.mission_count(1, 1, 1, 0), 0.0)
+    out = protocol.on_message(gcs.mission_item_int(1, 1, 0, 3, 22, 0, 1, 0, 0, 0, 0, 0, 0, 50.0, 0), 0.0)
+    assert _acks(out) == [mi.MISSION_INVALID]
+    protocol.on_message(gcs.mission_count(1, 1, 1, 0), 0.0)
+    out = protocol.on_message(gcs.mission_item_int(1, 1, 0, 3, 22, 0, 1, 0, 0, 0, 0, 0, 0, 5.0, 0), 0.0)
+    assert _acks(out) == [mi.MISSION_ACCEPTED]
