@@ -267,3 +267,21 @@ def test_takeoff_at_the_current_position_above_the_fence_is_refused() -> None:
     protocol.on_message(gcs.mission_count(1, 1, 1, 0), 0.0)
     out = protocol.on_message(gcs.mission_item_int(1, 1, 0, 3, 22, 0, 1, 0, 0, 0, 0, 0, 0, 5.0, 0), 0.0)
     assert _acks(out) == [mi.MISSION_ACCEPTED]
+
+
+def test_mission_result_numbers_are_the_common_xml_ones() -> None:
+    expected = {
+        "MISSION_ACCEPTED": 0, "MISSION_ERROR": 1, "MISSION_UNSUPPORTED_FRAME": 2, "MISSION_UNSUPPORTED": 3,
+        "MISSION_NO_SPACE": 4, "MISSION_INVALID": 5, "MISSION_INVALID_PARAM5_X": 10, "MISSION_INVALID_PARAM6_Y": 11,
+        "MISSION_INVALID_PARAM7": 12, "MISSION_INVALID_SEQUENCE": 13, "MISSION_DENIED": 14,
+        "MISSION_OPERATION_CANCELLED": 15,
+    }  # fmt: skip
+    assert {name: getattr(mi, name) for name in expected} == expected
+
+
+def test_bad_latitude_is_invalid_param5_x() -> None:
+    protocol, gcs = _protocol(), Gcs()
+    protocol.on_message(gcs.mission_count(1, 1, 1, 0), 0.0)
+    _, lon = _latlon(2.0, 2.0)
+    out = protocol.on_message(gcs.mission_item_int(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, 950_000_000, lon, 3.0, 0), 0.0)
+    assert _acks(out) == [10]
