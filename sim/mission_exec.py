@@ -65,7 +65,14 @@ class _Target:
 class MissionExecutor:
     """Walks through the stored items; ``update`` is called every tick while the mode is MISSION."""
 
-    def __init__(self, targets: Sequence[tuple[mi.MissionItem, FloatArray | None]], default_accept_m: float) -> None:
+    def __init__(
+        self,
+        targets: Sequence[tuple[mi.MissionItem, FloatArray | None]],
+        default_accept_m: float,
+        *,
+        min_speed_mps: float = 0.0,
+    ) -> None:
+        self.min_speed_mps = min_speed_mps
         self._targets = [
             _Target(
                 seq=item.seq,
@@ -87,6 +94,7 @@ class MissionExecutor:
         self._climb_to: FloatArray | None = None
         self._last_pos: FloatArray = np.zeros(3)
         self._settled = True  # vertical speed small enough to end a vertical phase within the accel limit
+        self._direct = False  # current waypoint out of reach along the pitch limit: approach by goto (helix)
 
     @property
     def total(self) -> int:
@@ -98,6 +106,7 @@ class MissionExecutor:
         self.current = seq
         self.state = NOT_STARTED if self.state == COMPLETE else self.state
         self._leg_start, self._hold_until_s, self._climb_to = None, None, None
+        self._direct = False
         return True
 
     def restart_if_complete(self) -> None:
@@ -122,6 +131,7 @@ class MissionExecutor:
         if not keep_leg:
             self._leg_start = pos.copy()
         self._hold_until_s, self._climb_to = None, None
+        self._direct = False
         self.current += 1
         if self.current >= self.total:
             self.current = self.total - 1
@@ -218,5 +228,12 @@ class MissionExecutor:
                 return MissionStep(vel_ned_mps=goto_velocity(pos, target.ned_m, speed, params), phase="hold")
             self._advance(target.ned_m)
             return MissionStep(vel_ned_mps=np.zeros(3), phase="cruise", reached=(target.seq,), again=True)
-        vel = leg_velocity(pos, route, speed, target.accept_m, params, stop_at_end=stop)
+        climb = math.atan2(abs(offset[2]), math.hypot(offset[0], offset[1]))
+        if climb > params.max_pitch_rad + math.radians(2.0) and abs(offset[2]) > max(target.accept_m, 0.3):
+            self._direct = True  # e.g. the first waypoint high above a hovering vehicle
+        if self._direct:
+            return MissionStep(vel_ned_mps=goto_velocity(pos, target.ned_m, speed, params), phase="cruise")
+        vel = leg_velocity(
+            pos, route, speed, target.accept_m, params, stop_at_end=stop, min_speed_mps=self.min_speed_mps
+        )
         return MissionStep(vel_ned_mps=vel, phase="cruise")

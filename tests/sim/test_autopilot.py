@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sim.autopilot import Autopilot
 from sim.modes import LandedState, Mode, mode_from_custom
@@ -224,3 +226,59 @@ def test_reposition_and_change_speed() -> None:
     run_checked(ap, 15.0)
     assert ap.pos_enu() == pytest.approx((3.0, 3.0, 3.5), abs=0.1)
     assert _ack(ap, gcs, 192, -1, 0, 0, math.nan, lat, lon, ap.scenario.home.alt_amsl_m + 300) == DENIED
+
+
+def test_set_current_and_mavproxy_style_relative_takeoff() -> None:
+    ap, gcs = Autopilot(scenario()), Gcs()
+    lat, lon, _ = ap.frames.enu_to_geodetic((3.0, 2.0, 0.0))
+    ap.on_message(gcs.mission_count(1, 1, 2, 0), 0.0)
+    for seq in range(2):
+        ap.on_message(
+            gcs.mission_item_int(
+                1, 1, seq, 3, 16, 0, 1, 0, 0.5, 0, 0, round(lat * 1e7), round(lon * 1e7) + seq * 100, 3.0, 0
+            ),
+            0.0,
+        )
+    replies = ap.on_message(gcs.command(224, 1), ap.t_s)
+    assert of_type(replies, "COMMAND_ACK")[0].result == ACCEPTED
+    current = of_type(run_for(ap, 0.01), "MISSION_CURRENT")
+    assert current and current[0].seq == 1 and current[0].total == 2
+    assert of_type(ap.on_message(gcs.mission_set_current(1, 1, 0), ap.t_s), "MISSION_CURRENT")[0].seq == 0
+    assert _ack(ap, gcs, 224, 7) == DENIED
+    assert _ack(ap, gcs, 400, 1) == ACCEPTED
+    assert _ack(ap, gcs, 22, 0, 0, 0, 0, 0, 0, 4.0) == ACCEPTED  # "takeoff 4" from MAVProxy
+    run_checked(ap, 15.0, stop=lambda a: a.mode == Mode.HOLD)
+    assert ap.pos_enu()[2] == pytest.approx(4.0, abs=0.15)
+
+
+_value = st.one_of(
+    st.floats(min_value=-1e4, max_value=1e4, allow_nan=False),
+    st.sampled_from([math.nan, math.inf, -math.inf, 1e30, -1e30, 0.0]),
+)
+_setpoints = st.lists(
+    st.tuples(
+        st.sampled_from([2552, 2503, 2496, 3576, 0, 4095, 7]),  # MAVSDK's masks, all-used, none-used, odd
+        st.tuples(_value, _value, _value),
+        st.tuples(_value, _value, _value),
+        st.integers(min_value=1, max_value=60),  # how many 10 ms steps until the next setpoint
+    ),
+    min_size=1,
+    max_size=15,
+)
+
+
+@settings(max_examples=25, deadline=None)
+@given(sequence=_setpoints)
+def test_hostile_offboard_setpoints_never_break_a_limit(sequence: list) -> None:
+    ap, gcs = _airborne()
+    mode_requested = False
+    for mask, pos, vel, steps in sequence:
+        msg = gcs.set_position_target_local_ned(0, 1, 1, 1, mask, *pos, *vel, 0, 0, 0, math.nan, 0)
+        ap.on_message(msg, ap.t_s)
+        if not mode_requested:
+            _ack(ap, gcs, 176, 1, 6, 0)
+            mode_requested = True
+        run_checked(ap, steps * ap.dt_s)
+    run_checked(ap, 2.0)  # including the loss failsafe that follows
+    assert ap.mode != Mode.OFFBOARD
+    assert ap.world.inside_bounds(ap.pos_enu(), tolerance_m=5.0)

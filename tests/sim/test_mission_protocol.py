@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import pytest
@@ -232,3 +233,55 @@ def test_autopilot_reports_mission_current_after_upload() -> None:
     out = ap.on_tick(ap.dt_s)
     current = of_type(out, "MISSION_CURRENT")
     assert current and (current[0].seq, current[0].total, current[0].mission_state) == (0, 2, 2)
+
+
+def _climb_route(angle_deg: float, spacing_m: float = 0.3, count: int = 8) -> list[tuple[float, float, float]]:
+    rise = spacing_m * math.tan(math.radians(angle_deg))
+    return [(2.0 + spacing_m * k, 2.0 + 0.1 * k, 3.0 + rise * k) for k in range(count)]
+
+
+def test_a_leg_planned_exactly_at_the_limit_survives_dege7_rounding() -> None:
+    gcs = Gcs()
+    assert mi.quantisation_m(FRAMES) == pytest.approx(0.0134, abs=0.0005)
+    at_limit = _upload(_protocol(), gcs, _climb_route(45.0 - 1e-9))
+    assert _acks(at_limit) == [mi.MISSION_ACCEPTED]
+    over = _upload(_protocol(), gcs, _climb_route(48.0))
+    assert _acks(over) == [mi.MISSION_INVALID]
+
+
+def test_dense_arc_at_the_turn_limit_is_accepted_and_beyond_refused() -> None:
+    gcs = Gcs()
+    for turn_deg, accepted in ((89.999, True), (93.0, False)):
+        points = [(2.0, 2.0, 3.0), (2.3, 2.0, 3.0)]
+        heading = math.radians(turn_deg)
+        points.append((2.3 + 0.3 * math.cos(heading), 2.0 + 0.3 * math.sin(heading), 3.0))
+        result = _acks(_upload(_protocol(), gcs, points))
+        assert result == ([mi.MISSION_ACCEPTED] if accepted else [mi.MISSION_INVALID]), turn_deg
+
+
+def test_takeoff_at_the_current_position_above_the_fence_is_refused() -> None:
+    protocol, gcs = _protocol(), Gcs()
+    protocol.on_message(gcs.mission_count(1, 1, 1, 0), 0.0)
+    out = protocol.on_message(gcs.mission_item_int(1, 1, 0, 3, 22, 0, 1, 0, 0, 0, 0, 0, 0, 50.0, 0), 0.0)
+    assert _acks(out) == [mi.MISSION_INVALID]
+    protocol.on_message(gcs.mission_count(1, 1, 1, 0), 0.0)
+    out = protocol.on_message(gcs.mission_item_int(1, 1, 0, 3, 22, 0, 1, 0, 0, 0, 0, 0, 0, 5.0, 0), 0.0)
+    assert _acks(out) == [mi.MISSION_ACCEPTED]
+
+
+def test_mission_result_numbers_are_the_common_xml_ones() -> None:
+    expected = {
+        "MISSION_ACCEPTED": 0, "MISSION_ERROR": 1, "MISSION_UNSUPPORTED_FRAME": 2, "MISSION_UNSUPPORTED": 3,
+        "MISSION_NO_SPACE": 4, "MISSION_INVALID": 5, "MISSION_INVALID_PARAM5_X": 10, "MISSION_INVALID_PARAM6_Y": 11,
+        "MISSION_INVALID_PARAM7": 12, "MISSION_INVALID_SEQUENCE": 13, "MISSION_DENIED": 14,
+        "MISSION_OPERATION_CANCELLED": 15,
+    }  # fmt: skip
+    assert {name: getattr(mi, name) for name in expected} == expected
+
+
+def test_bad_latitude_is_invalid_param5_x() -> None:
+    protocol, gcs = _protocol(), Gcs()
+    protocol.on_message(gcs.mission_count(1, 1, 1, 0), 0.0)
+    _, lon = _latlon(2.0, 2.0)
+    out = protocol.on_message(gcs.mission_item_int(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, 950_000_000, lon, 3.0, 0), 0.0)
+    assert _acks(out) == [10]
