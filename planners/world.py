@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -151,47 +152,20 @@ class CollisionChecker:
         p = np.asarray(point, dtype=np.float64)
         return self.in_bounds(p) and self.segment_free(p, p)
 
+    def _query(self) -> tuple[Any, ...]:
+        """The arguments after the segment's end points that ``world_kernels.segment_free(s)`` take."""
+        w = self.world
+        return (w.r_safe_m, w.origin_m, w.resolution_m, *self.geo())
+
     def segment_free(self, a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> bool:
         """Every point of the segment keeps ``r_safe`` from every obstacle (exact swept-capsule test)."""
-        w = self.world
-        return bool(
-            segment_free(
-                np.asarray(a, dtype=np.float64),
-                np.asarray(b, dtype=np.float64),
-                w.r_safe_m,
-                w.origin_m,
-                w.resolution_m,
-                w.cells,
-                w.cell_start,
-                w.cell_items,
-                w.kinds,
-                w.params,
-                w.aabbs,
-                self._stamps,
-                self._scratch,
-            )
-        )
+        return bool(segment_free(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), *self._query()))
 
     def segments_free(self, a: Points3, b: Points3) -> npt.NDArray[np.bool_]:
         """``segment_free`` for each row pair of two ``(K, 3)`` arrays."""
-        w = self.world
-        return np.asarray(
-            segments_free(
-                np.ascontiguousarray(a, dtype=np.float64),
-                np.ascontiguousarray(b, dtype=np.float64),
-                w.r_safe_m,
-                w.origin_m,
-                w.resolution_m,
-                w.cells,
-                w.cell_start,
-                w.cell_items,
-                w.kinds,
-                w.params,
-                w.aabbs,
-                self._stamps,
-                self._scratch,
-            )
-        )
+        pa = np.ascontiguousarray(a, dtype=np.float64)
+        pb = np.ascontiguousarray(b, dtype=np.float64)
+        return np.asarray(segments_free(pa, pb, *self._query()))
 
     def geo(self) -> tuple[npt.NDArray[np.int64], ...]:
         """The broad-phase tuple the numba search kernels take."""
