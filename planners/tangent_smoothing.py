@@ -150,16 +150,6 @@ def _tangent_length(p_prev: Points3, corner: Points3, p_next: Points3, params: S
     return min(float(params.scale_m * alpha**params.lam), l_in / 2, l_out / 2)
 
 
-def _arc_ok(arc: Points3, checker: CollisionChecker) -> bool:
-    a, b = arc[:-1], arc[1:]
-    dz = np.abs(b[:, 2] - a[:, 2])
-    horizontal = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
-    tan_pitch = checker.world.tan_pitch
-    if math.isfinite(tan_pitch) and np.any(dz > tan_pitch * horizontal + 1e-9):
-        return False
-    return bool(np.all(checker.segments_free(a, b)))
-
-
 def _capped_climb(arc: Points3, tan_pitch: float) -> Points3:
     """The level-turn arc with its climb capped at the pitch limit: the height it cannot gain in the turn is
     left to the straight after it (checked with the whole path)."""
@@ -171,28 +161,56 @@ def _capped_climb(arc: Points3, tan_pitch: float) -> Points3:
     return out
 
 
+def _first_ok(arcs: list[Points3], checker: CollisionChecker) -> tuple[int, bool]:
+    """Index of the first flyable arc (-1 if none) and whether some arc failed on pitch alone; the chords of all
+    arcs go to the collision kernel in one call."""
+    chords_a = np.vstack([arc[:-1] for arc in arcs])
+    chords_b = np.vstack([arc[1:] for arc in arcs])
+    tan_pitch = checker.world.tan_pitch
+    steep = np.zeros(len(chords_a), dtype=bool)
+    if math.isfinite(tan_pitch):
+        dz = np.abs(chords_b[:, 2] - chords_a[:, 2])
+        steep = dz > tan_pitch * np.hypot(chords_b[:, 0] - chords_a[:, 0], chords_b[:, 1] - chords_a[:, 1]) + 1e-9
+    free = checker.segments_free(chords_a, chords_b)
+    bounds = np.cumsum([0] + [len(arc) - 1 for arc in arcs])
+    pitch_only = False
+    for i in range(len(arcs)):
+        lo, hi = bounds[i], bounds[i + 1]
+        if free[lo:hi].all():
+            if not steep[lo:hi].any():
+                return i, pitch_only
+            pitch_only = True
+    return -1, pitch_only
+
+
 def _fillet(
     p_prev: Points3, corner: Points3, p_next: Points3, checker: CollisionChecker, params: SmoothParams
 ) -> Points3:
-    """The first flyable fillet among: planar, level-turn, level-turn with capped climb; each shrunk in turn.
-    The corner itself when none fits."""
+    """The largest flyable fillet among: planar, then (only where a planar one failed on pitch alone) level-turn,
+    then level-turn with capped climb; each at the tangent length halved up to ``max_shrinks`` times. The corner
+    itself when none fits."""
     tangent = _tangent_length(p_prev, corner, p_next, params)
+    sizes = [tangent / 2.0**k for k in range(params.max_shrinks + 1)]
+    planar = [fillet_points(p_prev, corner, p_next, x, params.arc_step_deg) for x in sizes]
+    arcs = [a for a in planar if a is not None]
+    if not arcs:
+        return np.asarray(corner[None, :])
+    best, pitch_only = _first_ok(arcs, checker)
+    if best >= 0:
+        return arcs[best]
+    if not pitch_only:
+        return np.asarray(corner[None, :])
+    level = [
+        a
+        for a in (helical_fillet_points(p_prev, corner, p_next, x, params.arc_step_deg) for x in sizes)
+        if a is not None
+    ]
     tan_pitch = checker.world.tan_pitch
-    for _ in range(params.max_shrinks + 1):
-        arc = fillet_points(p_prev, corner, p_next, tangent, params.arc_step_deg)
-        if arc is None:
-            break
-        if _arc_ok(arc, checker):
-            return arc
-        level = helical_fillet_points(p_prev, corner, p_next, tangent, params.arc_step_deg)
-        if level is not None:
-            if _arc_ok(level, checker):
-                return level
-            if math.isfinite(tan_pitch):
-                capped = _capped_climb(level, tan_pitch)
-                if _arc_ok(capped, checker):
-                    return capped
-        tangent /= 2.0
+    for candidates in (level, [_capped_climb(a, tan_pitch) for a in level] if math.isfinite(tan_pitch) else []):
+        if candidates:
+            best, _ = _first_ok(candidates, checker)
+            if best >= 0:
+                return candidates[best]
     return np.asarray(corner[None, :])
 
 
