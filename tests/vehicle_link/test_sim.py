@@ -129,7 +129,6 @@ def test_commands_and_telemetry_against_the_simulator(tmp_path: Path) -> None:
     assert math.isfinite(after.lat_deg) and after.landed_state in (2, 3)
 
 
-@pytest.mark.xfail(reason="sim/mission_items.py numbers MAV_MISSION_RESULT 10-15 as 13-18 (reported to the lead)")
 @pytest.mark.timeout(60)
 def test_simulator_nack_for_a_bad_latitude_is_invalid_param5_x(tmp_path: Path) -> None:
     items = plan_to_mission(load_plan(PLAN_300))[:3]
@@ -206,3 +205,32 @@ def test_offboard_streaming_against_the_simulator(tmp_path: Path) -> None:
     mode, echo, after = asyncio.run(scenario())
     assert mode == "OFFBOARD" and after in ("HOLD", "LAND", "RTL")
     assert echo is not None and echo.z == pytest.approx(-3.0) and echo.type_mask & 0b111 == 0
+
+
+@pytest.mark.timeout(60)
+def test_cancelled_upload_leaves_the_stored_mission_untouched(tmp_path: Path) -> None:
+    first = plan_to_mission(load_plan(PLAN_300))[:5]
+    second = plan_to_mission(load_plan(PLAN_300))
+    port = free_udp_port()
+
+    async def scenario() -> tuple[list[MissionItem], list[Any]]:
+        with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"]) as sim:
+            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+                await link.wait_vehicle(timeout_s=20)
+                await link.upload_mission(first, timings=SIM_TIMINGS)
+                progress: list[int] = []
+                upload = asyncio.create_task(
+                    link.upload_mission(second, timings=SIM_TIMINGS, progress=lambda s: progress.append(s.done))
+                )
+                while not progress or progress[-1] < 20:
+                    await asyncio.sleep(0.005)
+                upload.cancel()
+                with pytest.raises(asyncio.CancelledError):
+                    await upload
+                await asyncio.sleep(0.2)
+                stored = await link.download_mission(timings=SIM_TIMINGS)
+                return stored, list(sim.history)
+
+    stored, history = asyncio.run(scenario())
+    assert len(stored) == 5 and all(a.same_content(b) for a, b in zip(first, stored, strict=True))
+    assert any("cancelled by the partner" in str(event) for event in history)
