@@ -213,6 +213,15 @@ class MavutilTransport:
         self.poll_s = 0.002
         self.bad_data = 0
 
+    @property
+    def local_port(self) -> int:
+        """The local port of a ``udpin``/``tcpin`` connection (so ``udpin:HOST:0`` can let the OS pick one)."""
+        sock = getattr(self._conn, "listen", None) or getattr(self._conn, "port", None)
+        if sock is None or not hasattr(sock, "getsockname"):
+            raise ValueError(f"{self.url}: not a socket connection")
+        port: int = sock.getsockname()[1]
+        return port
+
     def _attach(self) -> None:
         if self._loop is None and not self._inbox.closed:
             self._loop = asyncio.get_running_loop()

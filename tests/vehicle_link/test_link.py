@@ -11,7 +11,7 @@ import pytest
 
 from tests.vehicle_link.fake_vehicle import FakeVehicle
 from tests.vehicle_link.plans import PLAN_300
-from tests.vehicle_link.relay import LossyRelay, free_udp_port
+from tests.vehicle_link.relay import LossyRelay
 from vehicle_link.command import CommandTimings
 from vehicle_link.errors import CommandTimeout, LinkError, LinkLost, MissionRejected, MissionTimeout, VehicleNotFound
 from vehicle_link.heartbeat import HeartbeatTimings
@@ -126,9 +126,8 @@ def test_link_upload_times_out_when_the_vehicle_goes_silent() -> None:
 
 def _udp_upload(items: list[Any], loss: float, seed: int) -> tuple[TransferStats, list[Any], list[Any], Any]:
     async def scenario() -> tuple[TransferStats, list[Any], list[Any], Any]:
-        ground_port = free_udp_port()
-        async with LossyRelay(("127.0.0.1", ground_port), loss=loss, seed=seed) as relay:
-            ground = MavutilTransport(f"udpin:127.0.0.1:{ground_port}")
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        async with LossyRelay(("127.0.0.1", ground.local_port), loss=loss, seed=seed) as relay:
             vehicle_end = MavutilTransport(f"udpout:127.0.0.1:{relay.vehicle_port}", system_id=1, component_id=1)
             async with FakeVehicle(vehicle_end, rerequest_s=0.02) as vehicle, VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=10)
@@ -186,9 +185,8 @@ def test_link_commands_offboard_and_link_lost() -> None:
 @pytest.mark.timeout(30)
 def test_link_over_tcp() -> None:
     async def scenario() -> int:
-        port = free_udp_port()  # a free TCP port is as likely; the OS picks it
-        ground = MavutilTransport(f"tcpin:127.0.0.1:{port}")
-        vehicle_end = MavutilTransport(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
+        ground = MavutilTransport("tcpin:127.0.0.1:0")  # the OS picks the port
+        vehicle_end = MavutilTransport(f"tcp:127.0.0.1:{ground.local_port}", system_id=1, component_id=1)
         async with FakeVehicle(vehicle_end) as vehicle, VehicleLink(ground) as link:
             await link.wait_vehicle(timeout_s=10)
             await link.upload_mission(_mission(50))
@@ -247,9 +245,8 @@ def test_link_back_to_back_transfers_through_the_lossy_relay() -> None:
     relay reorders) arrive during the next one and must not break it."""
 
     async def scenario() -> list[int]:
-        ground_port = free_udp_port()
-        async with LossyRelay(("127.0.0.1", ground_port), loss=0.3, seed=0) as relay:
-            ground = MavutilTransport(f"udpin:127.0.0.1:{ground_port}")
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        async with LossyRelay(("127.0.0.1", ground.local_port), loss=0.3, seed=0) as relay:
             vehicle_end = MavutilTransport(f"udpout:127.0.0.1:{relay.vehicle_port}", system_id=1, component_id=1)
             async with FakeVehicle(vehicle_end, rerequest_s=0.02) as vehicle, VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=10)

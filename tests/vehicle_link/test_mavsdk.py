@@ -41,14 +41,14 @@ def test_plan_uploads_to_mavsdk_mission_raw_server() -> None:
     items = plan_to_mission(load_plan(PLAN_300))
 
     async def scenario() -> tuple[list[Any], list[MissionItem]]:
-        port = free_udp_port()
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
         vehicle = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
         try:
-            await vehicle.add_any_connection(f"udpout://127.0.0.1:{port}")
+            await vehicle.add_any_connection(f"udpout://127.0.0.1:{ground.local_port}")
             server = MissionRawServerAsync(await vehicle.server_component(0))
             incoming = server.subscribe_incoming_mission()
             first = asyncio.ensure_future(anext(incoming))
-            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+            async with VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=10)
                 await link.upload_mission(items)
                 _result, received = await asyncio.wait_for(first, 10)

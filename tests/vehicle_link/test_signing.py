@@ -7,7 +7,6 @@ import asyncio
 import pytest
 
 from tests.vehicle_link.fake_vehicle import FakeVehicle
-from tests.vehicle_link.relay import free_udp_port
 from tests.vehicle_link.scripted import items
 from vehicle_link.errors import MissionTimeout, VehicleNotFound
 from vehicle_link.link import VehicleLink
@@ -20,9 +19,10 @@ QUICK = TransferTimings(retry_s=0.05, inactivity_timeout_s=0.6)
 
 
 async def _try_upload(ground_key: bytes | None, vehicle_key: bytes | None) -> tuple[int, int]:
-    port = free_udp_port()
-    ground = MavutilTransport(f"udpin:127.0.0.1:{port}", signing_key=ground_key)
-    vehicle_end = MavutilTransport(f"udpout:127.0.0.1:{port}", system_id=1, component_id=1, signing_key=vehicle_key)
+    ground = MavutilTransport("udpin:127.0.0.1:0", signing_key=ground_key)  # the OS picks the port
+    vehicle_end = MavutilTransport(
+        f"udpout:127.0.0.1:{ground.local_port}", system_id=1, component_id=1, signing_key=vehicle_key
+    )
     async with FakeVehicle(vehicle_end, heartbeat_s=0.05) as vehicle, VehicleLink(ground) as link:
         await link.wait_vehicle(timeout_s=1.0)
         await link.upload_mission(items(5), timings=QUICK)
@@ -49,7 +49,7 @@ def test_signing_vehicle_ignores_an_unsigned_ground() -> None:
 
 def test_signing_key_must_be_32_bytes() -> None:
     with pytest.raises(ValueError, match="32 bytes"):
-        MavutilTransport(f"udpin:127.0.0.1:{free_udp_port()}", signing_key=b"short")
+        MavutilTransport("udpin:127.0.0.1:0", signing_key=b"short")
 
 
 def test_key_in_the_url() -> None:

@@ -46,13 +46,14 @@ async def _mavsdk_download(port: int) -> list[Any]:
 def test_acceptance_300_points_through_30_percent_loss_read_back_by_mavsdk(tmp_path: Path) -> None:
     plan = load_plan(PLAN_300)
     items = plan_to_mission(plan)
-    ground_port, mavsdk_port = free_udp_port(), free_udp_port()
+    mavsdk_port = free_udp_port()  # MAVSDK binds it itself
 
     async def scenario() -> tuple[list[MissionItem], list[Any], Any]:
-        async with LossyRelay(("127.0.0.1", ground_port), loss=0.3, seed=4) as relay:
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        async with LossyRelay(("127.0.0.1", ground.local_port), loss=0.3, seed=4) as relay:
             urls = [f"udpout:127.0.0.1:{relay.vehicle_port}", f"udpout:127.0.0.1:{mavsdk_port}"]
             with running_sim(tmp_path, urls):
-                async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{ground_port}")) as link:
+                async with VehicleLink(ground) as link:
                     await link.wait_vehicle(timeout_s=20)
                     await link.upload_mission(items, timings=SIM_TIMINGS)
                     ours = await link.download_mission(timings=SIM_TIMINGS)
@@ -79,11 +80,12 @@ def test_simulator_rejects_a_mission_outside_the_fence(tmp_path: Path) -> None:
     from vehicle_link.plan_file import plan_from_dict
 
     items = plan_to_mission(plan_from_dict(data))
-    port = free_udp_port()
 
     async def scenario() -> MissionRejected:
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        port = ground.local_port
         with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"]):
-            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+            async with VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=20)
                 with pytest.raises(MissionRejected) as info:
                     await link.upload_mission(items, timings=SIM_TIMINGS)
@@ -95,11 +97,12 @@ def test_simulator_rejects_a_mission_outside_the_fence(tmp_path: Path) -> None:
 
 @pytest.mark.timeout(60)
 def test_commands_and_telemetry_against_the_simulator(tmp_path: Path) -> None:
-    port = free_udp_port()
 
     async def scenario() -> tuple[Any, Any, list[str]]:
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        port = ground.local_port
         with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"]):
-            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+            async with VehicleLink(ground) as link:
                 beat = await link.wait_vehicle(timeout_s=20)
                 await asyncio.sleep(0.5)
                 before = link.telemetry
@@ -133,11 +136,12 @@ def test_commands_and_telemetry_against_the_simulator(tmp_path: Path) -> None:
 def test_simulator_nack_for_a_bad_latitude_is_invalid_param5_x(tmp_path: Path) -> None:
     items = plan_to_mission(load_plan(PLAN_300))[:3]
     bad = MissionItem(seq=2, frame=3, command=16, x_dege7=950_000_000, y_dege7=items[2].y_dege7, z_m=5.0)
-    port = free_udp_port()
 
     async def scenario() -> MissionRejected:
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        port = ground.local_port
         with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"]):
-            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+            async with VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=20)
                 with pytest.raises(MissionRejected) as info:
                     await link.upload_mission([*items[:2], bad], timings=SIM_TIMINGS)
@@ -159,11 +163,12 @@ async def _until(predicate: Any, timeout_s: float) -> bool:
 def test_flies_a_real_plan_with_mission_progress_in_telemetry(tmp_path: Path) -> None:
     plan = load_plan(PLAN_MAP4_REAL)
     items = plan_to_mission(plan, MissionOptions(land_at_end=True))
-    port = free_udp_port()
 
     async def scenario() -> tuple[Any, Any]:
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        port = ground.local_port
         with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"], plan_file=PLAN_MAP4_REAL, speedup=20.0):
-            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+            async with VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=20)
                 await link.upload_mission(items, timings=SIM_TIMINGS)
                 await link.arm()
@@ -181,11 +186,12 @@ def test_flies_a_real_plan_with_mission_progress_in_telemetry(tmp_path: Path) ->
 
 @pytest.mark.timeout(60)
 def test_offboard_streaming_against_the_simulator(tmp_path: Path) -> None:
-    port = free_udp_port()
 
     async def scenario() -> tuple[str, Any, str]:
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        port = ground.local_port
         with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"], speedup=2.0):
-            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+            async with VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=20)
                 with pytest.raises(CommandError):
                     await link.set_px4_mode("offboard")  # refused: no setpoints streaming yet
@@ -211,11 +217,12 @@ def test_offboard_streaming_against_the_simulator(tmp_path: Path) -> None:
 def test_cancelled_upload_leaves_the_stored_mission_untouched(tmp_path: Path) -> None:
     first = plan_to_mission(load_plan(PLAN_300))[:5]
     second = plan_to_mission(load_plan(PLAN_300))
-    port = free_udp_port()
 
     async def scenario() -> tuple[list[MissionItem], list[Any]]:
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        port = ground.local_port
         with running_sim(tmp_path, [f"udpout:127.0.0.1:{port}"]) as sim:
-            async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{port}")) as link:
+            async with VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=20)
                 await link.upload_mission(first, timings=SIM_TIMINGS)
                 progress: list[int] = []
