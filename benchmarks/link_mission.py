@@ -28,7 +28,7 @@ import time
 from dataclasses import dataclass
 
 from tests.vehicle_link.fake_vehicle import FakeVehicle
-from tests.vehicle_link.relay import LossyRelay, free_udp_port
+from tests.vehicle_link.relay import LossyRelay
 from tests.vehicle_link.scripted import PEER
 from tests.vehicle_link.scripted import items as make_items
 from tests.vehicle_link.vehicle_model import VehicleModel
@@ -55,10 +55,9 @@ CASES = {
 
 async def _run(case: Case, seed: int) -> str:
     mission = make_items(case.items)
-    ground_port = free_udp_port()
+    ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
     noise = {"duplicate": 0.05, "reorder": 0.1} if case.loss else {"duplicate": 0.0, "reorder": 0.0}
-    async with LossyRelay(("127.0.0.1", ground_port), loss=case.loss, seed=seed, **noise) as relay:
-        ground = MavutilTransport(f"udpin:127.0.0.1:{ground_port}")
+    async with LossyRelay(("127.0.0.1", ground.local_port), loss=case.loss, seed=seed, **noise) as relay:
         vehicle_end = MavutilTransport(f"udpout:127.0.0.1:{relay.vehicle_port}", system_id=1, component_id=1)
         vehicle = FakeVehicle(vehicle_end, rerequest_s=case.vehicle_rerequest_s)
         async with vehicle, VehicleLink(ground) as link:

@@ -47,17 +47,20 @@ async def _run(n_items: int, loss: float, speedup: float, seed: int) -> str:
     items = plan_to_mission(plan_from_dict(data))
     scale = 1.0 / speedup
     timings = TransferTimings(retry_s=0.5 * scale, request_retry_s=0.25 * scale, inactivity_timeout_s=5.0)
-    ground_port, mavsdk_port = free_udp_port(), free_udp_port()
+    ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+    mavsdk_port = free_udp_port()  # MAVSDK binds it itself
     with tempfile.TemporaryDirectory() as tmp:
         scenario_file = Path(tmp) / "scenario.json"
         scenario_file.write_text(json.dumps(data["scenario"]))
-        async with LossyRelay(("127.0.0.1", ground_port), loss=loss, duplicate=0.05, reorder=0.1, seed=seed) as relay:
+        async with LossyRelay(
+            ("127.0.0.1", ground.local_port), loss=loss, duplicate=0.05, reorder=0.1, seed=seed
+        ) as relay:
             urls = [f"udpout:127.0.0.1:{relay.vehicle_port}", f"udpout:127.0.0.1:{mavsdk_port}"]
             sim = Simulator(read_scenario(scenario_file), [parse_url(u) for u in urls], speedup=speedup)
             thread = threading.Thread(target=sim.run, daemon=True)
             thread.start()
             try:
-                async with VehicleLink(MavutilTransport(f"udpin:127.0.0.1:{ground_port}")) as link:
+                async with VehicleLink(ground) as link:
                     await link.wait_vehicle(timeout_s=20)
                     started = time.monotonic()
                     stats = await link.upload_mission(items, timings=timings)
