@@ -20,7 +20,7 @@ from tests.vehicle_link.relay import LossyRelay, free_udp_port
 from tests.vehicle_link.sim_helpers import running_sim
 from vehicle_link.errors import CommandError, MissionRejected
 from vehicle_link.link import VehicleLink
-from vehicle_link.mission_item import MissionItem
+from vehicle_link.mission_item import MissionItem, MissionType
 from vehicle_link.offboard import PositionTargetNed
 from vehicle_link.plan_file import load_plan
 from vehicle_link.plan_mission import MissionOptions, enu_to_geodetic, geodetic_to_enu, plan_to_mission
@@ -241,3 +241,24 @@ def test_cancelled_upload_leaves_the_stored_mission_untouched(tmp_path: Path) ->
     stored, history = asyncio.run(scenario())
     assert len(stored) == 5 and all(a.same_content(b) for a, b in zip(first, stored, strict=True))
     assert any("cancelled by the partner" in str(event) for event in history)
+
+
+@pytest.mark.timeout(60)
+def test_fence_and_rally_transfers_against_the_simulator(tmp_path: Path) -> None:
+    """The simulator has no fence or rally plans: uploads are UNSUPPORTED, downloads empty (mission types kept)."""
+    vertex = MissionItem(seq=0, frame=0, command=5001, param1=3.0, x_dege7=473977420, y_dege7=85455940, mission_type=1)
+
+    async def scenario() -> tuple[MissionRejected, list[MissionItem], list[MissionItem]]:
+        ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
+        with running_sim(tmp_path, [f"udpout:127.0.0.1:{ground.local_port}"]):
+            async with VehicleLink(ground) as link:
+                await link.wait_vehicle(timeout_s=20)
+                with pytest.raises(MissionRejected) as info:
+                    await link.upload_mission([vertex], mission_type=MissionType.FENCE, timings=SIM_TIMINGS)
+                fence = await link.download_mission(mission_type=MissionType.FENCE, timings=SIM_TIMINGS)
+                rally = await link.download_mission(mission_type=MissionType.RALLY, timings=SIM_TIMINGS)
+                return info.value, fence, rally
+
+    rejected, fence, rally = asyncio.run(scenario())
+    assert (rejected.result_name, rejected.mission_type) == ("UNSUPPORTED", 1)
+    assert fence == [] and rally == []
