@@ -45,27 +45,29 @@ def pack_obstacles(
     obstacles: tuple[Obstacle, ...],
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Pack scenario obstacles into ``(kinds, params, aabbs)`` arrays for the kernels."""
-    count = len(obstacles)
-    kinds = np.zeros(count, dtype=np.int64)
-    params = np.zeros((count, 6), dtype=np.float64)
-    aabbs = np.zeros((count, 6), dtype=np.float64)
-    for i, o in enumerate(obstacles):
+    kinds: list[int] = []
+    params: list[tuple[float, ...]] = []
+    aabbs: list[tuple[float, ...]] = []
+    for o in obstacles:
         if isinstance(o, Box):
-            kinds[i] = BOX
-            params[i] = (*o.min_enu_m, *o.max_enu_m)
-            aabbs[i] = params[i]
+            kinds.append(BOX)
+            params.append((*o.min_enu_m, *o.max_enu_m))
+            aabbs.append(params[-1])
         elif isinstance(o, Cylinder):
-            kinds[i] = CYLINDER
-            cx, cy = o.center_en_m
-            params[i] = (cx, cy, o.radius_m, o.z_min_m, o.z_max_m, 0.0)
-            aabbs[i] = (cx - o.radius_m, cy - o.radius_m, o.z_min_m, cx + o.radius_m, cy + o.radius_m, o.z_max_m)
+            kinds.append(CYLINDER)
+            (cx, cy), r = o.center_en_m, o.radius_m
+            params.append((cx, cy, r, o.z_min_m, o.z_max_m, 0.0))
+            aabbs.append((cx - r, cy - r, o.z_min_m, cx + r, cy + r, o.z_max_m))
         else:
-            kinds[i] = SPHERE
-            params[i] = (*o.center_enu_m, o.radius_m, 0.0, 0.0)
-            r = o.radius_m
-            c = o.center_enu_m
-            aabbs[i] = (c[0] - r, c[1] - r, c[2] - r, c[0] + r, c[1] + r, c[2] + r)
-    return kinds, params, aabbs
+            kinds.append(SPHERE)
+            (x, y, z), r = o.center_enu_m, o.radius_m
+            params.append((x, y, z, r, 0.0, 0.0))
+            aabbs.append((x - r, y - r, z - r, x + r, y + r, z + r))
+    return (
+        np.array(kinds, dtype=np.int64),
+        np.array(params, dtype=np.float64).reshape(-1, 6),
+        np.array(aabbs, dtype=np.float64).reshape(-1, 6),
+    )
 
 
 @njit(cache=True, inline="always")
