@@ -25,6 +25,7 @@ _STAGE_STYLE = {
     "search": ("0.45", ":", 1.2, "grid search"),
     "pruned": ("tab:blue", "--", 1.4, "inflection-point corrected"),
     "smoothed": ("tab:red", "-", 2.2, "tangent-circle smoothed"),
+    "flown": ("tab:orange", "-", 1.6, "flown (simulator log)"),
 }
 
 
