@@ -48,7 +48,7 @@ class Autopilot:
         self.world = World(scenario)
         self.frames = Frames(home=scenario.home, spawn_enu_m=scenario.spawn_enu_m)
         self.params = ParamTable(scenario.limits)
-        self.vparams = VehicleParams.from_limits(scenario.limits)
+        self.vparams = replace(VehicleParams.from_limits(scenario.limits), circle_area_ne_m=self._circle_area())
         self.dt_s = 1.0 / tick_hz
         self._ticks = 0
         self._log_every = max(1, round(tick_hz / log_hz))
@@ -80,6 +80,15 @@ class Autopilot:
         self._last_clamp_event_s = -math.inf
         self.prev_vel = np.zeros(3)
         self.accel = np.zeros(3)
+
+    def _circle_area(self) -> tuple[float, float, float, float]:
+        """The bounds in NED about the spawn point, less the clearance: where a climbing circle may go."""
+        margin = self.scenario.limits.r_safe_m
+        (x0, y0, _), (x1, y1, _) = self.scenario.bounds_min_enu_m, self.scenario.bounds_max_enu_m
+        sx, sy, _ = self.scenario.spawn_enu_m
+        north = sorted((y0 - sy + margin, y1 - sy - margin))
+        east = sorted((x0 - sx + margin, x1 - sx - margin))
+        return (north[0], north[1], east[0], east[1])
 
     # -- time ---------------------------------------------------------------------------------------------------
 

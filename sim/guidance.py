@@ -45,10 +45,30 @@ def _approach_speed(
     return min(speed_mps, math.sqrt(end_speed_mps**2 + 2.0 * brake * distance_m), tail)
 
 
+def _circle(target_ne: FloatArray, speed_mps: float, params: VehicleParams) -> tuple[FloatArray, float, float]:
+    """Centre, radius and speed of the climbing circle: about the target, moved (and shrunk, slowed) so that it
+    stays inside ``params.circle_area_ne_m``."""
+    rate = params.max_yaw_rate_rad_s
+    radius_m = max(1.0, 1.3 * speed_mps / rate)
+    area = params.circle_area_ne_m
+    if area is None:
+        return target_ne, radius_m, speed_mps
+    # entering the circle overshoots it by up to one turn radius (speed / yaw rate): keep that inside too
+    room = max(min(area[1] - area[0], area[3] - area[2]) / 2.0, 0.3)
+    if radius_m + speed_mps / rate > room:
+        speed_mps = min(speed_mps, room * rate / 2.3)
+        radius_m = 1.3 * speed_mps / rate
+    edge = radius_m + speed_mps / rate
+    low = np.array([area[0], area[2]]) + edge
+    high = np.array([area[1], area[3]]) - edge
+    center = np.clip(target_ne, np.minimum(low, high), np.maximum(low, high))
+    return center, radius_m, speed_mps
+
+
 def _helix_velocity(pos: FloatArray, target: FloatArray, speed_mps: float, params: VehicleParams) -> FloatArray:
-    """Circle the target's vertical axis while climbing/descending within the pitch limit."""
-    radius_m = max(1.0, 1.3 * speed_mps / params.max_yaw_rate_rad_s)
-    offset = pos[:2] - target[:2]
+    """Circle (near) the target's vertical axis while climbing/descending within the pitch limit."""
+    center, radius_m, speed_mps = _circle(target[:2], speed_mps, params)
+    offset = pos[:2] - center
     distance = float(np.hypot(offset[0], offset[1]))
     radial = offset / distance if distance > 1e-6 else np.array([1.0, 0.0])
     tangential = np.array([-radial[1], radial[0]])

@@ -47,6 +47,9 @@ class VehicleParams:
     max_yaw_rate_rad_s: float
     max_pitch_rad: float
     battery_drain_per_s: float = 1.0 / 1800.0
+    # (north_min, north_max, east_min, east_max) NED metres where guidance may circle (the fence, less the
+    # clearance); ``None``: anywhere. Not used by ``step`` itself.
+    circle_area_ne_m: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("max_speed_mps", "max_accel_mps2", "max_yaw_rate_rad_s"):
@@ -57,6 +60,9 @@ class VehicleParams:
             raise ValueError(f"max_pitch_rad: must be in (0, pi/2], got {self.max_pitch_rad!r}")
         if not (math.isfinite(self.battery_drain_per_s) and self.battery_drain_per_s >= 0.0):
             raise ValueError(f"battery_drain_per_s: must be >= 0, got {self.battery_drain_per_s!r}")
+        area = self.circle_area_ne_m
+        if area is not None and not (area[0] <= area[1] and area[2] <= area[3]):
+            raise ValueError(f"circle_area_ne_m: must be (n_min <= n_max, e_min <= e_max), got {area!r}")
 
     @classmethod
     def from_limits(cls, limits: SimLimits) -> VehicleParams:

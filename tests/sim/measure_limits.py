@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+from dataclasses import replace
 
 from sim.frames import Frames
 
@@ -16,7 +17,7 @@ from .test_mavsdk import SPEEDUP, _flight
 
 
 def main() -> None:
-    sc = scenario("paper-map1")
+    sc = replace(scenario("paper-map1"), boxes=(), cylinders=(), spheres=())  # as in the test
     frames = Frames(home=sc.home, spawn_enu_m=sc.spawn_enu_m)
     port = free_udp_port()
     with RunningSim(sc, [f"udpout:127.0.0.1:{port}"], SPEEDUP) as sim:

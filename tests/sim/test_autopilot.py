@@ -282,3 +282,21 @@ def test_hostile_offboard_setpoints_never_break_a_limit(sequence: list) -> None:
     run_checked(ap, 2.0)  # including the loss failsafe that follows
     assert ap.mode != Mode.OFFBOARD
     assert ap.world.inside_bounds(ap.pos_enu(), tolerance_m=5.0)
+
+
+def test_climbing_circle_near_the_fence_stays_inside_the_bounds() -> None:
+    ap, gcs = _airborne()
+    sc = ap.scenario
+    corner = ap.frames.enu_to_ned((sc.bounds_max_enu_m[0] - 1.0, sc.bounds_max_enu_m[1] - 1.0, 3.0))
+    above = (corner[0], corner[1], corner[2] - 4.0)
+    _setpoint(ap, gcs, 2552, pos=corner)
+    assert _ack(ap, gcs, 176, 1, 6, 0) == ACCEPTED
+    for target in (corner, above):
+        for _ in range(800):
+            _setpoint(ap, gcs, 2552, pos=target)
+            run_checked(ap, 0.05)
+            assert ap.world.inside_bounds(ap.pos_enu()), ap.pos_enu()
+            if math.dist(ap.state.pos_ned_m, target) < 0.1:
+                break
+        assert math.dist(ap.state.pos_ned_m, target) < 0.1 and ap.mode == Mode.OFFBOARD
+    assert not [e for e in ap.events if e["event"] == "geofence_breach"]

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import pytest
@@ -131,8 +131,8 @@ async def _flight(port: int, sc: SimScenario, frames: Frames, sim: Any) -> Recor
             (x0, y0, 3.0),
             (x0 + 1.5, y0, 3.5),
             (x0 + 3.0, y0 + 0.5, 4.0),
-            (x0 + 4.0, y0 + 1.5, 4.0),
-            (x0 + 4.5, y0 + 3.0, 4.0),
+            (x0 + 4.5, y0 + 1.0, 4.0),
+            (x0 + 6.0, y0 + 1.5, 4.0),
         ]
         await mis.upload_mission(MissionPlan([_mission_item(frames, *p) for p in route]))
         downloaded = await mis.download_mission()
@@ -149,7 +149,7 @@ async def _flight(port: int, sc: SimScenario, frames: Frames, sim: Any) -> Recor
 
         with pytest.raises(OffboardError):
             await off.start()  # no setpoint streamed yet: refused
-        target = (1.0, 1.0, -5.0)
+        target = (16.0, 14.0, -8.0)  # NED: 17 m away, long enough to reach max_speed_mps
         await off.set_position_ned(PositionNedYaw(*target, 0.0))
         await off.start()
         await _wait_for(tel.subscribe_flight_mode(), lambda m: m.name == "OFFBOARD")
@@ -158,6 +158,9 @@ async def _flight(port: int, sc: SimScenario, frames: Frames, sim: Any) -> Recor
             p = pv.position
             return math.dist((p.north_m, p.east_m, p.down_m), target) < 0.2
 
+        await _wait_for(tel.subscribe_position_velocity_ned(), near, timeout_s=60)
+        target = (16.0, 14.0, -11.0)  # then straight above: reached by the helical climb, within the pitch limit
+        await off.set_position_ned(PositionNedYaw(*target, 0.0))
         await _wait_for(tel.subscribe_position_velocity_ned(), near, timeout_s=60)
         echo = sim.autopilot.setpoint
         assert echo is not None and echo.pos_ned_m == pytest.approx(target)
@@ -174,12 +177,16 @@ async def _flight(port: int, sc: SimScenario, frames: Frames, sim: Any) -> Recor
 
 @pytest.mark.timeout(150)
 def test_mavsdk_flies_takeoff_mission_offboard_and_rtl() -> None:
-    sc = scenario("paper-map1")
+    sc = replace(scenario("paper-map1"), boxes=(), cylinders=(), spheres=())  # open space: a long offboard leg
     frames = Frames(home=sc.home, spawn_enu_m=sc.spawn_enu_m)
     port = free_udp_port()
     with RunningSim(sc, [f"udpout:127.0.0.1:{port}"], SPEEDUP) as sim:
         recorder = asyncio.run(_flight(port, sc, frames, sim))
+        with sim.lock:
+            events = [e["event"] for e in sim.history]
     recorder.check_limits(sc)
+    assert "collision" not in events and "geofence_breach" not in events and "failsafe" not in events
+    assert max(math.sqrt(n * n + e * e + d * d) for n, e, d, _ in recorder.velocities) > 0.95 * sc.limits.max_speed_mps
 
 
 async def _raw_flight(port: int, frames: Frames, sc: SimScenario) -> None:
