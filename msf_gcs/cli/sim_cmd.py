@@ -58,10 +58,17 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         fail(str(error))
         return 2
+    if args.log is not None:
+        try:
+            with open(args.log, "a", encoding="utf-8"):
+                pass
+        except OSError as error:
+            fail(f"--log: cannot write {args.log!r}: {error.strerror or error}")
+            return 2
     try:
         simulator = Simulator(scenario, links, speedup=speedup, log_path=args.log)
     except (OSError, ValueError) as error:
-        fail(f"--mavlink/--log: {error}")
+        fail(f"--mavlink: cannot open the links: {error}")
         return 2
 
     def _stop(signum: int, frame: FrameType | None) -> None:

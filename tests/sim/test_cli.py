@@ -27,6 +27,7 @@ MAP1 = str(SCENARIOS / "paper-map1.json")
         (["--scenario", MAP1, "--speedup", "0"], "--speedup"),
         (["--scenario", MAP1, "--speedup", "fast"], "--speedup"),
         (["--scenario", MAP1, "--duration-s", "-3"], "--duration-s"),
+        (["--scenario", MAP1, "--log", "/nonexistent-dir/flight.jsonl"], "--log"),
     ],
 )
 def test_bad_input_exits_2_with_one_line_naming_the_field(
@@ -83,3 +84,14 @@ def test_sigterm_stops_cleanly_and_the_vehicle_is_reachable() -> None:
             process.communicate()
     assert process.returncode == 0, err
     assert "Traceback" not in err and "stopped at t=" in out
+
+
+def test_address_in_use_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        port = busy.getsockname()[1]
+        assert main(["sim", "--scenario", MAP1, "--mavlink", f"udpin:127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--mavlink" in err
