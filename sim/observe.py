@@ -50,6 +50,7 @@ def snapshot(ap: Autopilot) -> Snapshot:
         mission_total=total,
         mission_state=mission_state,
         target=ap.setpoint_msg,
+        pitch_slope=ap.vparams.pitch_slope,
         adsb=adsb_tracks(ap),
     )
 

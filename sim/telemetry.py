@@ -89,6 +89,7 @@ class Snapshot:
     mission_total: int
     mission_state: int
     target: Any | None = None  # the last offboard setpoint message, echoed in offboard
+    pitch_slope: float = math.inf  # tan(max_pitch): the level-flight cone of the velocity
     adsb: tuple[AdsbTrack, ...] = field(default=())
 
     @property
@@ -169,17 +170,27 @@ def _heading_cdeg(snap: Snapshot) -> int:
     return round(math.degrees(snap.yaw_rad) * 100) % 36000
 
 
+def _velocity_cm_s(snap: Snapshot) -> tuple[int, int, int]:
+    """NED velocity in whole cm/s. In level flight the vertical part is rounded towards zero if rounding alone
+    would put the integer vector outside the pitch cone (at a few cm/s, rounding could show up to 90 deg)."""
+    n, e, d = (round(v * 100) for v in snap.vel_ned_mps)
+    if snap.landed_state == LandedState.IN_AIR and math.isfinite(snap.pitch_slope):
+        bound = math.floor(snap.pitch_slope * math.hypot(n, e) + 1e-9)
+        d = max(min(d, bound), -bound)
+    return n, e, d
+
+
 def _global_position(snap: Snapshot) -> Any:
-    n, e, d = snap.vel_ned_mps
+    n, e, d = _velocity_cm_s(snap)
     return mavlink.MAVLink_global_position_int_message(
         snap.time_boot_ms,
         round(snap.lat_deg * 1e7),
         round(snap.lon_deg * 1e7),
         round(snap.alt_amsl_m * 1000),
         round(snap.alt_rel_m * 1000),
-        round(n * 100),
-        round(e * 100),
-        round(d * 100),
+        n,
+        e,
+        d,
         _heading_cdeg(snap),
     )
 

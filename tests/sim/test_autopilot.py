@@ -315,3 +315,20 @@ def test_collision_with_a_moving_obstacle_is_reported() -> None:
     assert track.arc_m(hits[0]["t"]) / track.spec.circle_radius_m > 2.0  # it came round to the vehicle
     assert math.dist(ap.state.pos_ned_m, on_its_circle) < 1.0
     assert any(m.severity == 2 and "dyn-1" in m.text for m in of_type(out, "STATUSTEXT"))
+
+
+def test_integer_velocities_stay_inside_the_pitch_cone_in_level_flight() -> None:
+    from dataclasses import replace
+
+    from sim.telemetry import build
+
+    ap = Autopilot(scenario())
+    snap = replace(ap.snapshot(), vel_ned_mps=(0.0042, 0.0042, -0.0059), landed_state=LandedState.IN_AIR)
+    level = build("GLOBAL_POSITION_INT", snap)[0]
+    assert (level.vx, level.vy, level.vz) == (0, 0, 0)  # plain rounding would say (0, 0, -1): 90 deg
+    fast = build("GLOBAL_POSITION_INT", replace(snap, vel_ned_mps=(3.0, 0.0, -2.9)))[0]
+    assert (fast.vx, fast.vz) == (300, -290)
+    climbing = build(
+        "GLOBAL_POSITION_INT", replace(snap, vel_ned_mps=(0.0, 0.0, -1.5), landed_state=LandedState.TAKEOFF)
+    )[0]
+    assert climbing.vz == -150
