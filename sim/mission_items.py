@@ -152,17 +152,20 @@ def check_mission(
 ) -> str | None:
     """The geometric check; ``None`` if the mission is flyable, else a one-line reason naming item and angle.
 
-    Legs into a take-off or land item are vertical and exempt; so are turns next to them. Repeated points
+    Legs into a take-off or land item are vertical and exempt, as are legs to or from a point on the ground (a
+    QGC WPL file's item 0 is often home, at ground level); so are turns next to them. Repeated points
     (zero-length legs) are skipped, so the turn across them is still checked. Angles are judged with the benefit
     of the doubt of the degE7 rounding (about 1.5 cm per leg), so that a path planned exactly at a limit in ENU
     is not refused for the rounding of its coordinates; the angle reported is the one of the rounded points.
     """
     slack_m = quantisation_m(frames)
+    floor_m = frames.spawn_enu_m[2] + 0.05  # a point on the ground: legs to or from it are take-off / landing
     anchor: np.ndarray | None = None
     anchor_seq = -1
     previous_leg: np.ndarray | None = None
     for seq, command, point in _points(items, frames):
-        if command in (NAV_TAKEOFF, NAV_LAND) or point is None or anchor is None:
+        on_ground = point is not None and point[2] <= floor_m
+        if command in (NAV_TAKEOFF, NAV_LAND) or point is None or anchor is None or on_ground or anchor[2] <= floor_m:
             anchor, anchor_seq = (None if command == NAV_LAND else point), seq
             previous_leg = None
             continue

@@ -50,12 +50,14 @@ def test_mavproxy_loads_and_lists_a_wpl_mission(tmp_path: Path) -> None:
     sc = scenario("paper-map1")
     frames = Frames(home=sc.home, spawn_enu_m=sc.spawn_enu_m)
     points = [(2.0, 2.0, 3.0), (3.0, 2.0, 3.2), (4.0, 2.2, 3.4), (5.0, 2.6, 3.5)]
-    rows, expected = ["QGC WPL 110"], []
-    for seq, (x, y, z) in enumerate(points):
+    home_lat, home_lon, home_alt = frames.home_geodetic()
+    # item 0 is home (frame 0, AMSL, on the ground), as QGroundControl and MAVProxy write WPL files
+    rows = ["QGC WPL 110", f"0\t1\t0\t16\t0\t0\t0\t0\t{home_lat:.7f}\t{home_lon:.7f}\t{home_alt:.6f}\t1"]
+    expected = [(16, 0, round(home_lat * 1e7), round(home_lon * 1e7), home_alt)]
+    for seq, (x, y, z) in enumerate(points, start=1):
         lat, lon, _ = frames.enu_to_geodetic((x, y, 0.0))
-        command = 22 if seq == 0 else 16
-        rows.append(f"{seq}\t{int(seq == 0)}\t3\t{command}\t0\t0.5\t0\t0\t{lat:.7f}\t{lon:.7f}\t{z:.6f}\t1")
-        expected.append((command, round(lat * 1e7), round(lon * 1e7), z))
+        rows.append(f"{seq}\t0\t3\t16\t0\t0.5\t0\t0\t{lat:.7f}\t{lon:.7f}\t{z:.6f}\t1")
+        expected.append((16, 3, round(lat * 1e7), round(lon * 1e7), z))
     mission = tmp_path / "mission.txt"
     mission.write_text("\n".join(rows) + "\n")
     port = free_udp_port()
@@ -75,12 +77,11 @@ def test_mavproxy_loads_and_lists_a_wpl_mission(tmp_path: Path) -> None:
             process.stdin.write("wp list\n")
             process.stdin.flush()
             listed = []
-            while len(listed) < len(points):
+            while len(listed) < len(expected):
                 line = lines.wait_for(r"^\d+ \d+ -?\d+\.\d+ -?\d+\.\d+ ")
                 command, frame, lat, lon, alt = line.split()[:5]
-                assert frame == "3"
-                listed.append((int(command), round(float(lat) * 1e7), round(float(lon) * 1e7), float(alt)))
-            assert listed == [(c, la, lo, pytest.approx(z)) for c, la, lo, z in expected]
+                listed.append((int(command), int(frame), round(float(lat) * 1e7), round(float(lon) * 1e7), float(alt)))
+            assert listed == [(c, f, la, lo, pytest.approx(z, abs=1e-3)) for c, f, la, lo, z in expected]
             process.stdin.write("status HEARTBEAT\n")
             process.stdin.flush()
             heartbeat = lines.wait_for(r"HEARTBEAT \{")
@@ -102,6 +103,6 @@ def test_mavproxy_loads_and_lists_a_wpl_mission(tmp_path: Path) -> None:
                     process.wait(timeout=5)
             if process.stdout is not None:
                 process.stdout.close()
-        assert len(sim.autopilot.protocol.items) == len(points)
+        assert len(sim.autopilot.protocol.items) == len(expected)
     output = "".join(lines.seen)
     assert "fence breach" not in output.lower() and "Geofence" not in output

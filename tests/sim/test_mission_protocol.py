@@ -285,3 +285,16 @@ def test_bad_latitude_is_invalid_param5_x() -> None:
     _, lon = _latlon(2.0, 2.0)
     out = protocol.on_message(gcs.mission_item_int(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, 950_000_000, lon, 3.0, 0), 0.0)
     assert _acks(out) == [10]
+
+
+def test_a_ground_level_home_item_and_a_waypoint_above_it_are_not_a_steep_leg() -> None:
+    protocol, gcs = _protocol(), Gcs()
+    lat, lon = _latlon(2.0, 2.0)
+    home = gcs.mission_item_int(1, 1, 0, 0, 16, 1, 1, 0, 0, 0, 0, lat, lon, SC.home.alt_amsl_m, 0)
+    protocol.on_message(gcs.mission_count(1, 1, 3, 0), 0.0)
+    protocol.on_message(home, 0.0)
+    protocol.on_message(_item(gcs, 1, 2.0, 2.0, 3.0), 0.0)
+    assert _acks(protocol.on_message(_item(gcs, 2, 3.0, 2.0, 3.2), 0.0)) == [mi.MISSION_ACCEPTED]
+    # but the same vertical leg in the air is refused
+    out = _upload(_protocol(), gcs, [(2.0, 2.0, 3.0), (2.0, 2.0, 6.0)])
+    assert _acks(out) == [mi.MISSION_INVALID]
