@@ -100,6 +100,15 @@ class MissionExecutor:
     def total(self) -> int:
         return len(self._targets)
 
+    def last_waypoint_ned(self) -> FloatArray | None:
+        """Where the mission ends if its last position item is a waypoint (Hold there when complete)."""
+        for target in reversed(self._targets):
+            if target.command in (mi.NAV_WAYPOINT, mi.NAV_LOITER_TIME) and target.ned_m is not None:
+                return target.ned_m
+            if target.command != mi.DO_CHANGE_SPEED:
+                return None
+        return None
+
     def set_current(self, seq: int) -> bool:
         if not 0 <= seq < self.total:
             return False

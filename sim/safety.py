@@ -58,6 +58,9 @@ def check_transitions(ap: Autopilot) -> None:
         ap.set_mode(Mode.HOLD, reason="takeoff complete")
     if ap.mode == Mode.MISSION and ap.mission.state == COMPLETE:
         ap.set_mode(Mode.HOLD, reason="mission complete")
+        final = ap.mission.last_waypoint_ned()
+        if final is not None and not ap.state.landed:
+            ap.hold_target = ap.clamp_ned(final)  # hold at the last waypoint, not where it was reached
         ap.say(INFO, "Mission finished")
     if ap.mode == Mode.OFFBOARD and not ap.offboard_streaming():
         action = int(ap.params.get("COM_OBL_RC_ACT"))

@@ -208,3 +208,21 @@ def test_min_speed_is_kept_while_cruising_along_the_legs() -> None:
 
     run_checked(ap, 60.0, stop=record)
     assert len(cruise) > 100 and min(cruise) >= 1.2 - 1e-6
+
+
+def test_hold_at_the_last_waypoint_when_the_mission_is_complete() -> None:
+    ap, gcs = Autopilot(SC), Gcs()
+    route = [(2.0, 2.0, 3.0), (3.0, 2.0, 3.2), (4.0, 2.2, 3.3)]
+    items = []
+    for k, (x, y, z) in enumerate(route):
+        lat, lon, _ = FRAMES.enu_to_geodetic((x, y, 0.0))
+        items.append(gcs.mission_item_int(1, 1, k, 3, 16, 0, 1, 0, 0.5, 0, 0, round(lat * 1e7), round(lon * 1e7), z, 0))
+    _upload(ap, gcs, items)
+    ap.on_message(gcs.command_long(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), ap.t_s)
+    ap.on_message(gcs.command_long(1, 1, 176, 0, 1, 4, 4, 0, 0, 0, 0), ap.t_s)
+    out = run_checked(ap, 40.0, stop=lambda a: a.mode == Mode.HOLD)
+    assert [m.seq for m in of_type(out, "MISSION_ITEM_REACHED")] == [0, 1, 2]
+    out = run_checked(ap, 8.0)
+    assert ap.pos_enu() == pytest.approx(route[-1], abs=0.05)
+    current = of_type(out, "MISSION_CURRENT")[-1]
+    assert (current.seq, current.total, current.mission_state) == (2, 3, 5)
