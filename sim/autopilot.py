@@ -242,10 +242,17 @@ class Autopilot:
             self._reload_mission()
 
     def set_setpoint(self, msg: Any) -> None:
-        """Store an offboard SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED) if its used fields are finite."""
+        """Store an offboard SET_POSITION_TARGET_LOCAL_NED if its used fields are finite.
+
+        Frame LOCAL_NED (1), or BODY_NED (8): positions as LOCAL_NED, velocities forward/right/down in the body
+        frame (MAVSDK's ``set_velocity_body``), turned into NED with the current heading.
+        """
         mask = int(msg.type_mask)
         pos = None if mask & 0b111 else (float(msg.x), float(msg.y), float(msg.z))
         vel = None if mask & 0b111000 else (float(msg.vx), float(msg.vy), float(msg.vz))
+        if vel is not None and int(msg.coordinate_frame) == 8:
+            cos_y, sin_y = math.cos(self.state.yaw_rad), math.sin(self.state.yaw_rad)
+            vel = (vel[0] * cos_y - vel[1] * sin_y, vel[0] * sin_y + vel[1] * cos_y, vel[2])
         yaw = None if mask & 1024 or not math.isfinite(msg.yaw) else float(msg.yaw)  # NaN yaw: no yaw wanted
         used = [*(pos or ()), *(vel or ())]
         if not all(math.isfinite(v) for v in used) or (pos is None and vel is None):

@@ -261,7 +261,7 @@ def _on_param_set(ap: Autopilot, msg: Any, peer: Peer) -> list[Outgoing]:
 
 
 def _on_setpoint(ap: Autopilot, msg: Any, peer: Peer) -> list[Outgoing]:
-    if msg.target_system == 1 and int(msg.coordinate_frame) == 1:
+    if msg.target_system == 1 and int(msg.coordinate_frame) in (1, 8):  # LOCAL_NED, BODY_NED
         ap.set_setpoint(msg)
     return []
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -332,3 +333,12 @@ def test_integer_velocities_stay_inside_the_pitch_cone_in_level_flight() -> None
         "GLOBAL_POSITION_INT", replace(snap, vel_ned_mps=(0.0, 0.0, -1.5), landed_state=LandedState.TAKEOFF)
     )[0]
     assert climbing.vz == -150
+
+
+def test_body_frame_velocity_setpoints_are_turned_by_the_heading() -> None:
+    ap, gcs = _airborne()
+    ap.state = dataclasses.replace(ap.state, yaw_rad=math.pi / 2)  # facing east
+    ap.on_message(gcs.set_position_target_local_ned(0, 1, 1, 8, 1991, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0), ap.t_s)
+    assert ap.setpoint is not None and ap.setpoint.vel_ned_mps == pytest.approx((0.0, 1.0, 0.0))
+    ap.on_message(gcs.set_position_target_local_ned(0, 1, 1, 12, 1991, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0), ap.t_s)
+    assert ap.setpoint.vel_ned_mps == pytest.approx((0.0, 1.0, 0.0))  # other frames are ignored
