@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -282,3 +283,62 @@ def test_hostile_offboard_setpoints_never_break_a_limit(sequence: list) -> None:
     run_checked(ap, 2.0)  # including the loss failsafe that follows
     assert ap.mode != Mode.OFFBOARD
     assert ap.world.inside_bounds(ap.pos_enu(), tolerance_m=5.0)
+
+
+def test_climbing_circle_near_the_fence_stays_inside_the_bounds() -> None:
+    ap, gcs = _airborne()
+    sc = ap.scenario
+    corner = ap.frames.enu_to_ned((sc.bounds_max_enu_m[0] - 1.0, sc.bounds_max_enu_m[1] - 1.0, 3.0))
+    above = (corner[0], corner[1], corner[2] - 4.0)
+    _setpoint(ap, gcs, 2552, pos=corner)
+    assert _ack(ap, gcs, 176, 1, 6, 0) == ACCEPTED
+    for target in (corner, above):
+        for _ in range(800):
+            _setpoint(ap, gcs, 2552, pos=target)
+            run_checked(ap, 0.05)
+            assert ap.world.inside_bounds(ap.pos_enu()), ap.pos_enu()
+            if math.dist(ap.state.pos_ned_m, target) < 0.1:
+                break
+        assert math.dist(ap.state.pos_ned_m, target) < 0.1 and ap.mode == Mode.OFFBOARD
+    assert not [e for e in ap.events if e["event"] == "geofence_breach"]
+
+
+def test_collision_with_a_moving_obstacle_is_reported() -> None:
+    ap, gcs = _airborne(altitude_m=4.0, name="paper-dynamic")
+    track = next(t for t in ap.world.tracks if t.spec.id == "dyn-1")
+    cx, cy, cz = track.spec.center_enu_m
+    on_its_circle = ap.frames.enu_to_ned((cx - track.spec.circle_radius_m, cy, cz))  # phase pi, clear of boxes
+    lat, lon, _ = ap.frames.enu_to_geodetic((cx - track.spec.circle_radius_m, cy, 0.0))
+    assert _ack(ap, gcs, 192, -1, 0, 0, math.nan, lat, lon, ap.scenario.home.alt_amsl_m + cz) == ACCEPTED
+    out = run_checked(ap, 120.0, stop=lambda a: any(e["event"] == "collision" for e in a.events))
+    hits = [e for e in ap.events if e["event"] == "collision"]
+    assert hits and hits[0]["obstacle"] == "dyn-1"
+    assert track.arc_m(hits[0]["t"]) / track.spec.circle_radius_m > 2.0  # it came round to the vehicle
+    assert math.dist(ap.state.pos_ned_m, on_its_circle) < 1.0
+    assert any(m.severity == 2 and "dyn-1" in m.text for m in of_type(out, "STATUSTEXT"))
+
+
+def test_integer_velocities_stay_inside_the_pitch_cone_in_level_flight() -> None:
+    from dataclasses import replace
+
+    from sim.telemetry import build
+
+    ap = Autopilot(scenario())
+    snap = replace(ap.snapshot(), vel_ned_mps=(0.0042, 0.0042, -0.0059), landed_state=LandedState.IN_AIR)
+    level = build("GLOBAL_POSITION_INT", snap)[0]
+    assert (level.vx, level.vy, level.vz) == (0, 0, 0)  # plain rounding would say (0, 0, -1): 90 deg
+    fast = build("GLOBAL_POSITION_INT", replace(snap, vel_ned_mps=(3.0, 0.0, -2.9)))[0]
+    assert (fast.vx, fast.vz) == (300, -290)
+    climbing = build(
+        "GLOBAL_POSITION_INT", replace(snap, vel_ned_mps=(0.0, 0.0, -1.5), landed_state=LandedState.TAKEOFF)
+    )[0]
+    assert climbing.vz == -150
+
+
+def test_body_frame_velocity_setpoints_are_turned_by_the_heading() -> None:
+    ap, gcs = _airborne()
+    ap.state = dataclasses.replace(ap.state, yaw_rad=math.pi / 2)  # facing east
+    ap.on_message(gcs.set_position_target_local_ned(0, 1, 1, 8, 1991, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0), ap.t_s)
+    assert ap.setpoint is not None and ap.setpoint.vel_ned_mps == pytest.approx((0.0, 1.0, 0.0))
+    ap.on_message(gcs.set_position_target_local_ned(0, 1, 1, 12, 1991, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0), ap.t_s)
+    assert ap.setpoint.vel_ned_mps == pytest.approx((0.0, 1.0, 0.0))  # other frames are ignored
