@@ -48,7 +48,7 @@ class Autopilot:
         self.world = World(scenario)
         self.frames = Frames(home=scenario.home, spawn_enu_m=scenario.spawn_enu_m)
         self.params = ParamTable(scenario.limits)
-        self.vparams = VehicleParams.from_limits(scenario.limits)
+        self.vparams = replace(VehicleParams.from_limits(scenario.limits), circle_area_ne_m=self._circle_area())
         self.dt_s = 1.0 / tick_hz
         self._ticks = 0
         self._log_every = max(1, round(tick_hz / log_hz))
@@ -80,6 +80,15 @@ class Autopilot:
         self._last_clamp_event_s = -math.inf
         self.prev_vel = np.zeros(3)
         self.accel = np.zeros(3)
+
+    def _circle_area(self) -> tuple[float, float, float, float]:
+        """The bounds in NED about the spawn point, less the clearance: where a climbing circle may go."""
+        margin = self.scenario.limits.r_safe_m
+        (x0, y0, _), (x1, y1, _) = self.scenario.bounds_min_enu_m, self.scenario.bounds_max_enu_m
+        sx, sy, _ = self.scenario.spawn_enu_m
+        north = sorted((y0 - sy + margin, y1 - sy - margin))
+        east = sorted((x0 - sx + margin, x1 - sx - margin))
+        return (north[0], north[1], east[0], east[1])
 
     # -- time ---------------------------------------------------------------------------------------------------
 
@@ -233,10 +242,17 @@ class Autopilot:
             self._reload_mission()
 
     def set_setpoint(self, msg: Any) -> None:
-        """Store an offboard SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED) if its used fields are finite."""
+        """Store an offboard SET_POSITION_TARGET_LOCAL_NED if its used fields are finite.
+
+        Frame LOCAL_NED (1), or BODY_NED (8): positions as LOCAL_NED, velocities forward/right/down in the body
+        frame (MAVSDK's ``set_velocity_body``), turned into NED with the current heading.
+        """
         mask = int(msg.type_mask)
         pos = None if mask & 0b111 else (float(msg.x), float(msg.y), float(msg.z))
         vel = None if mask & 0b111000 else (float(msg.vx), float(msg.vy), float(msg.vz))
+        if vel is not None and int(msg.coordinate_frame) == 8:
+            cos_y, sin_y = math.cos(self.state.yaw_rad), math.sin(self.state.yaw_rad)
+            vel = (vel[0] * cos_y - vel[1] * sin_y, vel[0] * sin_y + vel[1] * cos_y, vel[2])
         yaw = None if mask & 1024 or not math.isfinite(msg.yaw) else float(msg.yaw)  # NaN yaw: no yaw wanted
         used = [*(pos or ()), *(vel or ())]
         if not all(math.isfinite(v) for v in used) or (pos is None and vel is None):
