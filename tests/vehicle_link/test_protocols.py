@@ -11,6 +11,7 @@ from vehicle_link.command import Command, CommandTimings
 from vehicle_link.errors import CommandError, CommandTimeout, OffboardError
 from vehicle_link.heartbeat import Heartbeat
 from vehicle_link.mavlink import dialect
+from vehicle_link.mission_item import MissionItem
 from vehicle_link.offboard import (
     OffboardStreamer,
     PositionTargetNed,
@@ -19,9 +20,10 @@ from vehicle_link.offboard import (
     plan_enu_to_vehicle_ned,
 )
 from vehicle_link.plan_file import Home
-from vehicle_link.plan_mission import enu_to_geodetic
+from vehicle_link.plan_mission import enu_to_geodetic, mission_to_enu
 from vehicle_link.telemetry import Telemetry, px4_mode_name
 from vehicle_link.traffic import Traffic
+from vehicle_link.transport import normalise_url
 
 TIMINGS = CommandTimings(retry_s=1.0, attempts=3, in_progress_timeout_s=10.0)
 
@@ -168,3 +170,37 @@ def test_traffic_tracks_move_and_expire() -> None:
     assert vel == pytest.approx((10.0, 0.0, -2.0), abs=1e-9)
     assert track.predicted_enu_m(home, 12.0)[0] == pytest.approx(120.0, abs=0.02)
     assert traffic.tracks(16.0) == []
+
+
+def test_mission_item_validation_and_frames() -> None:
+    with pytest.raises(ValueError, match="seq"):
+        MissionItem(seq=-1, frame=3, command=16)
+    with pytest.raises(ValueError, match="x_dege7"):
+        MissionItem(seq=0, frame=3, command=16, x_dege7=2**31)
+    with pytest.raises(ValueError, match="mission_type"):
+        MissionItem(seq=0, frame=3, command=16, mission_type=7)
+    home = Home(lat_deg=47.0, lon_deg=8.0, alt_amsl_m=400.0)
+    with pytest.raises(ValueError, match="frame must be 3"):
+        mission_to_enu([MissionItem(seq=0, frame=0, command=16)], home)
+    speed = MissionItem(seq=0, frame=3, command=178, param2=2.0)
+    assert mission_to_enu([speed], home) == []  # DO commands have no position
+
+
+@pytest.mark.parametrize(
+    ("url", "device"),
+    [
+        ("udpin:0.0.0.0:14550", "udpin:0.0.0.0:14550"),
+        ("udpin://127.0.0.1:14550", "udpin:127.0.0.1:14550"),
+        ("udp://:14540", "udpin:0.0.0.0:14540"),
+        ("tcp://10.0.0.2:5760", "tcp:10.0.0.2:5760"),
+        ("serial:///dev/ttyUSB0", "/dev/ttyUSB0"),
+    ],
+)
+def test_connection_strings(url: str, device: str) -> None:
+    assert normalise_url(url) == device
+
+
+@pytest.mark.parametrize("url", ["radio", "udpin:14550", "udpin:host:port", "tcp:h:70000"])
+def test_bad_connection_strings(url: str) -> None:
+    with pytest.raises(ValueError, match="connection string"):
+        normalise_url(url)
