@@ -23,8 +23,8 @@ demo: $(STAMP)
 	$(BIN)/msf-gcs demo --out $(OUT)
 
 lint: $(STAMP)
-	$(BIN)/ruff check planners msf_gcs vehicle_link sim tests benchmarks
-	$(BIN)/ruff format --check planners msf_gcs vehicle_link sim tests benchmarks
+	$(BIN)/ruff check planners msf_gcs vehicle_link sim tests benchmarks examples
+	$(BIN)/ruff format --check planners msf_gcs vehicle_link sim tests benchmarks examples
 
 typecheck: $(STAMP)
 	$(BIN)/mypy
