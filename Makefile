@@ -40,3 +40,4 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) $(OUT) .mypy_cache .ruff_cache .pytest_cache
+	find planners sim vehicle_link msf_gcs -name '*.nbi' -o -name '*.nbc' | xargs rm -f  # numba's on-disk cache
