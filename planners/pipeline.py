@@ -42,6 +42,9 @@ class PlanStatus(Enum):
     INVALID_START = "invalid_start"
     INVALID_GOAL = "invalid_goal"
     BUDGET_EXHAUSTED = "budget_exhausted"
+    INFEASIBLE = "infeasible"
+    """A path was found, but the end check says it breaks the clearance, the bounds or a vehicle limit (pitch,
+    turn); ``violations`` lists each finding. Never to be flown: only ``EXACT`` plans are."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -246,7 +249,7 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
     clock.lap("verify")
     return PlanResult(
         planner=planner,
-        status=PlanStatus.EXACT,
+        status=PlanStatus.INFEASIBLE if violations else PlanStatus.EXACT,
         path_enu_m=smoothed,
         waypoints_enu_m=pruned,
         stages={"search": raw, "pruned": pruned, "smoothed": smoothed},

@@ -60,7 +60,14 @@ def _check_path(name: str, scenario: Scenario, path: np.ndarray) -> None:
 def test_every_planner_finds_a_safe_exact_path(name: str, planner: str) -> None:
     scenario = load_scenario(BATTERY[name])
     result = plan(scenario, planner)
-    assert result.status is PlanStatus.EXACT
+    if planner == "msf-mtpo":
+        assert result.status is PlanStatus.EXACT
+    else:
+        # The raw and greedy baselines do not shape their paths for the turn limit: a 90 deg grid turn under a
+        # 60 deg limit must be reported as infeasible, never as exact.
+        turns = [v for v in result.violations if v.startswith("turn ")]
+        expected = PlanStatus.INFEASIBLE if turns else PlanStatus.EXACT
+        assert result.status is expected and len(turns) == len(result.violations)
     _check_path(name, scenario, result.path_enu_m)
     assert result.metrics is not None
     assert result.metrics.min_clearance_m >= scenario.vehicle.r_safe_m - 1e-9
