@@ -11,6 +11,9 @@ Layout (``../shared/STYLE.md`` rule 6): each protocol is a sans-I/O state machin
 ``link.VehicleLink`` is the one async facade that owns a transport and its tasks. ``plan_file`` reads
 ``msf-plan/1`` files, ``plan_mission`` turns a plan into mission items and back (the contract of issue 4),
 ``export`` writes QGroundControl ``.plan`` and ``QGC WPL 110`` files, ``errors`` the exception hierarchy.
+``frames`` splits and checks raw MAVLink frames; ``router`` is a sans-I/O MAVLink router (mavlink-router's
+rules) and ``mission_server`` the GCS-facing side of the mission protocol, for a gateway between ground stations
+and vehicles.
 Public API (checked by a test): the names in ``__all__``.
 """
 
@@ -30,6 +33,7 @@ from vehicle_link.errors import (
     VehicleNotFound,
 )
 from vehicle_link.export import to_qgc_plan, to_qgc_plan_text, to_wpl_text
+from vehicle_link.frames import Frame, FrameSplitter, parse_frame
 from vehicle_link.heartbeat import Heartbeat, HeartbeatTimings, VehicleHeartbeat
 from vehicle_link.link import LinkConfig, VehicleLink
 from vehicle_link.mission_clear import MissionClear
@@ -39,17 +43,23 @@ from vehicle_link.mission_upload import MissionUpload
 from vehicle_link.offboard import OffboardStreamer, PositionTargetNed, VelocityTargetNed, enu_to_ned
 from vehicle_link.plan_file import Home, Plan, VehicleLimits, load_plan, plan_from_dict
 from vehicle_link.plan_mission import MissionOptions, enu_to_geodetic, geodetic_to_enu, mission_to_enu, plan_to_mission
+from vehicle_link.router import ChannelCounters, ChannelOptions, Divert, Role, Router, RouterConfig, RouterEvent
 from vehicle_link.telemetry import Telemetry, TelemetrySnapshot
 from vehicle_link.traffic import Track, Traffic
 from vehicle_link.transfer import Peer, TransferOutcome, TransferStats, TransferTimings
 from vehicle_link.transport import MavutilTransport, MemoryTransport, Transport, TransportClosed, memory_pair
 
 __all__ = [
+    "ChannelCounters",
+    "ChannelOptions",
     "Command",
     "CommandError",
     "CommandOutcome",
     "CommandTimeout",
     "CommandTimings",
+    "Divert",
+    "Frame",
+    "FrameSplitter",
     "Heartbeat",
     "HeartbeatTimings",
     "Home",
@@ -75,6 +85,10 @@ __all__ = [
     "Plan",
     "PlanFileError",
     "PositionTargetNed",
+    "Role",
+    "Router",
+    "RouterConfig",
+    "RouterEvent",
     "Telemetry",
     "TelemetrySnapshot",
     "Track",
@@ -95,6 +109,7 @@ __all__ = [
     "load_plan",
     "memory_pair",
     "mission_to_enu",
+    "parse_frame",
     "plan_from_dict",
     "plan_to_mission",
     "to_qgc_plan",
