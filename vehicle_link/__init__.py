@@ -39,6 +39,14 @@ from vehicle_link.link import LinkConfig, VehicleLink
 from vehicle_link.mission_clear import MissionClear
 from vehicle_link.mission_download import MissionDownload
 from vehicle_link.mission_item import MissionItem, MissionType
+from vehicle_link.mission_server import (
+    ClearRequested,
+    MissionServer,
+    Rejection,
+    ServerTimings,
+    UploadEnded,
+    UploadReceived,
+)
 from vehicle_link.mission_upload import MissionUpload
 from vehicle_link.offboard import OffboardStreamer, PositionTargetNed, VelocityTargetNed, enu_to_ned
 from vehicle_link.plan_file import Home, Plan, VehicleLimits, load_plan, plan_from_dict
@@ -52,6 +60,7 @@ from vehicle_link.transport import MavutilTransport, MemoryTransport, Transport,
 __all__ = [
     "ChannelCounters",
     "ChannelOptions",
+    "ClearRequested",
     "Command",
     "CommandError",
     "CommandOutcome",
@@ -76,6 +85,7 @@ __all__ = [
     "MissionOptions",
     "MissionProtocolError",
     "MissionRejected",
+    "MissionServer",
     "MissionTimeout",
     "MissionType",
     "MissionUpload",
@@ -85,10 +95,12 @@ __all__ = [
     "Plan",
     "PlanFileError",
     "PositionTargetNed",
+    "Rejection",
     "Role",
     "Router",
     "RouterConfig",
     "RouterEvent",
+    "ServerTimings",
     "Telemetry",
     "TelemetrySnapshot",
     "Track",
@@ -98,6 +110,8 @@ __all__ = [
     "TransferTimings",
     "Transport",
     "TransportClosed",
+    "UploadEnded",
+    "UploadReceived",
     "VehicleHeartbeat",
     "VehicleLimits",
     "VehicleLink",

@@ -27,6 +27,10 @@ class Node:
         self.mav.seq = (self.mav.seq + 1) % 256  # as MAVLink.send does
         return raw
 
+    def message(self, name: str, *args: Any) -> Any:
+        """The message as a receiver decodes it (header ids set, floats rounded to float32)."""
+        return self.decode(self.frame(name, *args))
+
     def heartbeat(self, *, autopilot: bool = False) -> bytes:
         if autopilot:
             return self.frame("heartbeat", 2, 12, 0, 0, 3, 3)  # quadrotor, PX4
