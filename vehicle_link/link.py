@@ -65,12 +65,15 @@ Progress = Callable[[TransferStats], None]
 
 @dataclass(frozen=True, kw_only=True)
 class LinkConfig:
-    """Our MAVLink ids (default 245/190: never 255/190, which MAVSDK ignores) and protocol timings.
+    """Our MAVLink ids and protocol timings.
+
+    Default 246/195 (``MAV_COMP_ID_PATHPLANNER``): never 255/190 (QGroundControl's, which MAVSDK ignores) nor
+    245/190 (MAVSDK's own ground-station default), so a GCS routed through the service never shares our address.
 
     ``download_window``: requests outstanding at once on download (1 = stop-and-wait)."""
 
-    system_id: int = 245
-    component_id: int = 190
+    system_id: int = 246
+    component_id: int = 195
     tick_s: float = 0.01
     download_window: int = 4
     transfer: TransferTimings = field(default_factory=TransferTimings)
@@ -172,6 +175,11 @@ class VehicleLink:
     def connected(self) -> bool:
         """True while the vehicle's HEARTBEAT is younger than ``config.heartbeat.lost_after_s``."""
         return self._heartbeat.connected(self._clock())
+
+    @property
+    def transfer_running(self) -> bool:
+        """True while a mission transfer (upload, download or clear) holds the link."""
+        return self._mission_lock.locked()
 
     @property
     def telemetry(self) -> TelemetrySnapshot:

@@ -42,8 +42,8 @@ class TransferTimings:
 class Peer:
     """Our own MAVLink ids and the vehicle's (``target_component`` 0 accepts any component of the target)."""
 
-    own_system: int = 245
-    own_component: int = 190
+    own_system: int = 246
+    own_component: int = 195
     target_system: int = 1
     target_component: int = 1
 

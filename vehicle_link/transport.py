@@ -22,6 +22,7 @@ from pymavlink import mavutil
 from vehicle_link.mavlink import dialect
 
 __all__ = [
+    "ByteSink",
     "MavutilTransport",
     "MemoryTransport",
     "Transport",
@@ -78,18 +79,27 @@ class _Inbox:
         return msg
 
 
+class ByteSink(Protocol):
+    """Whatever receives the encoded bytes of a :class:`MemoryTransport` (its peer, or a router channel)."""
+
+    def deliver(self, data: bytes) -> None: ...
+
+
 class MemoryTransport:
-    """One end of an in-memory link (see :func:`memory_pair`)."""
+    """One end of an in-memory link (see :func:`memory_pair`).
+
+    :meth:`connect` may also take any :class:`ByteSink`, and :meth:`deliver` feeds this end raw bytes: so a
+    :class:`~vehicle_link.link.VehicleLink` can be one channel of an in-process router."""
 
     def __init__(self, system_id: int, component_id: int) -> None:
         self._encoder = dialect.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self._decoder = dialect.MAVLink(None)
         self._inbox = _Inbox()
-        self._peer: MemoryTransport | None = None
+        self._peer: ByteSink | None = None
         self.sent: list[str] = []
         self.drop: Callable[[Any], bool] | None = None
 
-    def connect(self, peer: MemoryTransport) -> None:
+    def connect(self, peer: ByteSink) -> None:
         self._peer = peer
 
     def send(self, msg: Any) -> None:
@@ -98,9 +108,12 @@ class MemoryTransport:
         self.sent.append(msg.get_type())
         if self.drop is not None and self.drop(msg):
             return
-        self._peer._deliver(bytes(msg.pack(self._encoder)))
+        data = bytes(msg.pack(self._encoder))
+        self._encoder.seq = (self._encoder.seq + 1) % 256  # as MAVLink.send does: a router tells repeats by seq
+        self._peer.deliver(data)
 
-    def _deliver(self, data: bytes) -> None:
+    def deliver(self, data: bytes) -> None:
+        """Parse received bytes (whole frames) into this end's inbox."""
         for msg in self._decoder.parse_buffer(data) or []:
             self._inbox.put(msg)
 
@@ -109,12 +122,12 @@ class MemoryTransport:
 
     def close(self) -> None:
         self._inbox.close()
-        if self._peer is not None:
+        if isinstance(self._peer, MemoryTransport):
             self._peer._inbox.close()
 
 
 def memory_pair(
-    ground_ids: tuple[int, int] = (245, 190), vehicle_ids: tuple[int, int] = (1, 1)
+    ground_ids: tuple[int, int] = (246, 195), vehicle_ids: tuple[int, int] = (1, 1)
 ) -> tuple[MemoryTransport, MemoryTransport]:
     """Two connected in-memory transports: (ground end, vehicle end)."""
     ground = MemoryTransport(*ground_ids)
@@ -180,8 +193,8 @@ class MavutilTransport:
         self,
         url: str,
         *,
-        system_id: int = 245,
-        component_id: int = 190,
+        system_id: int = 246,
+        component_id: int = 195,
         baud: int = 57600,
         signing_key: bytes | None = None,
         allow_unsigned: bool = False,

@@ -75,7 +75,7 @@ def _add_link_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--timeout-s", type=float, default=10.0, help="how long to wait for the vehicle (10 s)")
     parser.add_argument("--inactivity-s", type=float, default=5.0, help="give up a transfer after this silence")
-    parser.add_argument("--system-id", type=int, default=245, help="our MAVLink system id (245)")
+    parser.add_argument("--system-id", type=int, default=246, help="our MAVLink system id (246)")
 
 
 def register(sub: Any) -> None:

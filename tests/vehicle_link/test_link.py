@@ -216,7 +216,7 @@ def test_link_a_failing_progress_callback_ends_the_call_not_the_link() -> None:
 @pytest.mark.timeout(30)
 def test_link_only_the_allowlist_from_the_vehicle_changes_state() -> None:
     def inject(ground: Any, msg: Any, system_id: int) -> None:
-        ground._deliver(bytes(msg.pack(dialect.MAVLink(None, srcSystem=system_id, srcComponent=1))))
+        ground.deliver(bytes(msg.pack(dialect.MAVLink(None, srcSystem=system_id, srcComponent=1))))
 
     def position(lat_dege7: int) -> Any:
         return dialect.MAVLink_global_position_int_message(0, lat_dege7, 85455940, 498000, 10000, 0, 0, 0, 0)
