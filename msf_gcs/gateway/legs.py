@@ -129,9 +129,9 @@ def legs_of(items: Sequence[MissionItem], home: Home, launch_enu_m: Point) -> li
             here, here_seq = (launch[0], launch[1], altitude), item.seq
         elif item.command == NAV_LAND:
             if here is not None and point is not None and _has_position(item):
-                legs.append(
-                    Leg(from_seq=here_seq, to_seq=item.seq, start_enu_m=here, goal_enu_m=(point[0], point[1], here[2]))
-                )
+                above = (point[0], point[1], here[2])
+                if math.dist(here, above) > 0.05:  # else it lands where it is
+                    legs.append(Leg(from_seq=here_seq, to_seq=item.seq, start_enu_m=here, goal_enu_m=above))
             here = None
         elif item.command == NAV_RTL:
             if here is not None:
