@@ -19,6 +19,7 @@ from planners import Scenario, load_scenario
 from planners.world import CollisionChecker, build_world
 from sim import read_scenario
 from tests.sim.helpers import RunningSim
+from tests.vehicle_link.relay import LossyRelay
 from vehicle_link import LinkConfig, MavutilTransport, MissionItem, VehicleLink
 
 REPO = Path(__file__).resolve().parents[3]
@@ -78,30 +79,38 @@ async def running(
     gcs_urls: tuple[str, ...] = ("tcpin:127.0.0.1:0", "udpin:127.0.0.1:0"),
     broker: BrokerOptions | None = None,
     speedup: float = 5.0,
-    vehicle_url: str | None = None,
-    relay: Any = None,
+    lossy_seed: int | None = None,
+    sim_log: Path | None = None,
 ) -> AsyncIterator[Setup]:
     """A gateway (planning on 2 threads) and the simulator (its own thread) on paper-map4, wired over loopback.
 
-    The simulator has a second, direct link (``direct_port``) for reading its stored mission independently."""
+    The simulator has a second, direct link (``direct_port``) for reading its stored mission independently.
+    ``lossy_seed``: the vehicle link goes through the lossy relay (30 % loss each way, duplicates, reordering)."""
     scenario = map4()
     missions: list[Any] = []
     with ThreadPoolExecutor(2) as executor:
         settings = GatewaySettings(
-            vehicle_url=vehicle_url or "udpin:127.0.0.1:0", gcs_urls=gcs_urls, scenario=scenario,
+            vehicle_url="udpin:127.0.0.1:0", gcs_urls=gcs_urls, scenario=scenario,
             broker=broker or BrokerOptions(),
         )  # fmt: skip
         gateway = Gateway(settings, executor, on_mission=missions.append)
         await gateway.start()
+        relay: LossyRelay | None = None
         try:
             vehicle_port = gateway.vehicle_endpoint.local_port
+            if lossy_seed is not None:
+                relay = LossyRelay(ground=("127.0.0.1", vehicle_port), loss=0.3, seed=lossy_seed)
+                await relay.__aenter__()
+                vehicle_port = relay.vehicle_port
             direct = _free_udp_port()
             sim_urls = [f"udpout:127.0.0.1:{vehicle_port}", f"udpin:127.0.0.1:{direct}"]
-            with RunningSim(read_scenario(MAP4), sim_urls, speedup) as sim:
+            with RunningSim(read_scenario(MAP4), sim_urls, speedup, log_path=sim_log) as sim:
                 await gateway.link.wait_vehicle(timeout_s=20)
                 yield Setup(gateway=gateway, sim=sim, direct_port=direct, missions=missions)
         finally:
             await gateway.stop()
+            if relay is not None:
+                await relay.__aexit__()
 
 
 def _free_udp_port() -> int:
