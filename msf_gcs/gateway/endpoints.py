@@ -18,6 +18,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import socket
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -91,6 +92,14 @@ class _Datagrams(asyncio.DatagramProtocol):
         _log.debug("datagram error: %s", exc)  # ICMP port unreachable while a peer is away
 
 
+def _widen_buffer(transport: asyncio.DatagramTransport) -> None:
+    """1 MB of receive buffer: a burst (a GCS's parameter requests, a stalled event loop) is queued, not lost."""
+    sock = transport.get_extra_info("socket")
+    if sock is not None:
+        with contextlib.suppress(OSError):
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+
+
 class UdpServer(Endpoint):
     """``udpin``: one channel per remote peer, forgotten after ``idle_s`` of silence."""
 
@@ -105,6 +114,7 @@ class UdpServer(Endpoint):
         self._transport, _ = await loop.create_datagram_endpoint(
             lambda: _Datagrams(self._on_datagram), local_addr=(self.url.host, self.url.port)
         )
+        _widen_buffer(self._transport)
         self.local_port = int(self._transport.get_extra_info("sockname")[1])
 
     def _on_datagram(self, data: bytes, addr: Any) -> None:
@@ -147,6 +157,7 @@ class UdpClient(Endpoint):
         self._transport, _ = await loop.create_datagram_endpoint(
             lambda: _Datagrams(self._on_datagram), remote_addr=(self.url.host, self.url.port)
         )
+        _widen_buffer(self._transport)
         self.local_port = int(self._transport.get_extra_info("sockname")[1])
         self.hub.open_channel(self.prefix, self)
 

@@ -30,6 +30,7 @@ class UploadResult:
     statustext: list[str] = field(default_factory=list)
     requests: int = 0
     failure: str = ""
+    ack_seconds: float | None = None  # MISSION_COUNT sent -> final MISSION_ACK received
 
 
 class QgcClient:
@@ -95,6 +96,7 @@ class QgcClient:
                 deadline = now + ACK_TIMEOUT_S  # QGC restarts its timer on every request, repeated ones too
             elif kind == "MISSION_ACK" and msg.mission_type == mission_type and msg.target_system == self.own:
                 result.ack_type = int(msg.type)
+                result.ack_seconds = time.monotonic() - start
                 break
         end = time.monotonic() + 0.3  # the STATUSTEXT follows the ACK
         while time.monotonic() < end:
