@@ -173,6 +173,7 @@ def processing(frames: int) -> dict[str, Any]:
                                    scenario=scenario, mission="pass", warm_planner=False)  # fmt: skip
         with ThreadPoolExecutor(1) as executor:
             gateway = Gateway(settings, executor)
+            gateway.link_factory(settings.vehicle_url, settings.link)
             sent: list[bytes] = []
             for endpoint in (gateway.vehicle_endpoint, *gateway.gcs_endpoints):
                 endpoint.send = lambda _channel, raw: sent.append(raw)  # type: ignore[method-assign]

@@ -4,6 +4,9 @@
         await gw.link.wait_vehicle()
         ...                                  # GCSs fly the vehicle through gw; gw.link is the REST side's link
 
+In ``msf-gcs serve`` the service opens its vehicle links through one factory: pass :meth:`Gateway.link_factory`
+there, so the REST side's ``VehicleLink`` is the gateway's ``link`` channel, then ``start()`` the gateway.
+
 Channels (``vehicle_link.Role``): the vehicle endpoint (``VEHICLE``), every GCS peer (``GCS``; REQUEST_DATA_STREAM
 from GCSs is dropped, as mavp2p does), ``link`` (the service's own :class:`vehicle_link.VehicleLink`, 246/195 by
 default, over an in-memory transport: ``SERVICE``) and, in ``mission="plan"`` mode, ``broker`` (the mission broker,
@@ -101,27 +104,47 @@ class Gateway:
         self._roles[self.vehicle_endpoint] = ChannelOptions(role=Role.VEHICLE)
         for endpoint in self.gcs_endpoints:
             self._roles[endpoint] = ChannelOptions(role=Role.GCS, block_in=frozenset({REQUEST_DATA_STREAM}))
-        ids = settings.link
-        self._link_transport = MemoryTransport(ids.system_id, ids.component_id)
-        self._link_transport.connect(_LinkPort(self))
-        self.router.add_channel(LINK, ChannelOptions(role=Role.SERVICE))
-        self.link = VehicleLink(self._link_transport, settings.link)
+        self._on_mission = on_mission
+        self._link: VehicleLink | None = None
+        self._link_transport: MemoryTransport | None = None
         self.broker: MissionBroker | None = None
-        if settings.mission == "plan":
-            self.broker = MissionBroker(
-                scenario=settings.scenario,
-                executor=executor,
-                link=self.link,
-                send=lambda raw: self._from_local(BROKER, raw, only_roles=_TO_GCS),
-                options=settings.broker,
-                on_mission=on_mission,
-                clock=clock,
-            )
-            self.router.add_channel(BROKER, ChannelOptions(role=Role.SERVICE, learn=False, routed=False))
-            self.router.add_divert(Divert(match=self.broker.wants, to=BROKER, instead_of=frozenset(Role)))
-            self.router.add_divert(Divert(match=self.broker.wants_progress, to=BROKER, instead_of=_TO_GCS))
         self._housekeeping: asyncio.Task[None] | None = None
         self._events_seen = 0
+
+    @property
+    def link(self) -> VehicleLink:
+        """The service's own link to the vehicle (made by :meth:`link_factory`, or by :meth:`start`)."""
+        if self._link is None:
+            raise RuntimeError("no vehicle link yet: call link_factory() or start() first")
+        return self._link
+
+    def link_factory(self, url: str, config: LinkConfig) -> VehicleLink:
+        """The ``VehicleLink`` for ``url`` (the gateway's vehicle URL), attached to the router over an in-memory
+        transport with ``config``'s ids and timers: the seam ``msf-gcs serve`` opens its vehicle links through
+        (``msf_gcs.vehicles.LinkFactory``). Called once; the mission broker is built on that link."""
+        if url != self.settings.vehicle_url:
+            raise ValueError(f"the gateway serves the vehicle {self.settings.vehicle_url!r}, not {url!r}")
+        if self._link is not None:
+            return self._link
+        self._link_transport = MemoryTransport(config.system_id, config.component_id)
+        self._link_transport.connect(_LinkPort(self))
+        self.router.add_channel(LINK, ChannelOptions(role=Role.SERVICE))
+        self._link = VehicleLink(self._link_transport, config, clock=self._clock)
+        if self.settings.mission == "plan":
+            broker = MissionBroker(
+                scenario=self.settings.scenario,
+                executor=self._executor,
+                link=self._link,
+                send=lambda raw: self._from_local(BROKER, raw, only_roles=_TO_GCS),
+                options=self.settings.broker,
+                on_mission=self._on_mission,
+                clock=self._clock,
+            )
+            self.router.add_channel(BROKER, ChannelOptions(role=Role.SERVICE, learn=False, routed=False))
+            self.router.add_divert(Divert(match=broker.wants, to=BROKER, instead_of=frozenset(Role)))
+            self.router.add_divert(Divert(match=broker.wants_progress, to=BROKER, instead_of=_TO_GCS))
+            self.broker = broker
+        return self._link
 
     async def __aenter__(self) -> Gateway:
         await self.start()
@@ -131,10 +154,12 @@ class Gateway:
         await self.stop()
 
     async def start(self) -> None:
-        """Open the endpoints, start the link, the broker and the housekeeping; warm the planner pool."""
+        """Open the endpoints, start the link (made now with ``settings.link`` unless :meth:`link_factory` made
+        it), the broker and the housekeeping; warm the planner pool."""
+        link = self.link_factory(self.settings.vehicle_url, self.settings.link)
         for endpoint in (self.vehicle_endpoint, *self.gcs_endpoints):
             await endpoint.start()
-        self.link.start()
+        link.start()
         if self.broker is not None:
             self.broker.start()
             if self.settings.warm_planner:
@@ -150,7 +175,8 @@ class Gateway:
                 await self._housekeeping
         if self.broker is not None:
             await self.broker.stop()
-        await self.link.close()
+        if self._link is not None:
+            await self._link.close()
         for endpoint in (*self.gcs_endpoints, self.vehicle_endpoint):
             await endpoint.close()
 
@@ -179,6 +205,7 @@ class Gateway:
     def _dispatch(self, out: list[tuple[str, bytes]]) -> None:
         for name, raw in out:
             if name == LINK:
+                assert self._link_transport is not None
                 self._link_transport.deliver(raw)
             elif name == BROKER:
                 assert self.broker is not None

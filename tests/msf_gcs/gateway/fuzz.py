@@ -139,7 +139,7 @@ class Harness:
         self._errors = _Errors()
         logging.getLogger().addHandler(self._errors)
         asyncio.get_running_loop().set_exception_handler(lambda _loop, ctx: self.crashes.append(str(ctx)))
-        gateway.link.start()
+        gateway.link_factory(settings.vehicle_url, settings.link).start()
         assert gateway.broker is not None
         gateway.broker.start()
         gateway.open_channel("vehicle", gateway.vehicle_endpoint)
