@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from planners.dynamic import CircleMotion, ErraticMotion, LineMotion, Motion, WaypointsMotion, motion_states
+
 __all__ = [
     "Bounds",
     "Box",
@@ -26,6 +28,7 @@ __all__ = [
     "Obstacle",
     "Scenario",
     "Sphere",
+    "Traffic",
     "VehicleLimits",
     "load_scenario",
     "scenario_to_dict",
@@ -104,30 +107,38 @@ Obstacle = Box | Cylinder | Sphere
 
 @dataclass(frozen=True, kw_only=True)
 class DynamicObstacle:
-    """A sphere moving counter-clockwise on a horizontal circle about ``center_enu_m``.
+    """A sphere of ``radius_m`` whose centre follows ``motion`` (``planners.dynamic``); ``id`` is its ADS-B callsign.
 
-    It starts at phase 0 (``center + [circle_radius_m, 0, 0]``); its speed is redrawn uniformly from
-    ``speed_range_mps`` once per second by a generator seeded with ``seed``.
+    Positions are a pure function of the obstacle and the simulation time; it never reacts to the vehicle.
     """
 
     id: str
     radius_m: float
-    center_enu_m: Vec3
-    circle_radius_m: float
-    speed_range_mps: tuple[float, float]
-    seed: int
+    motion: Motion
+
+    def states(self, t_s: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Centre positions (ENU m) and velocities (ENU m/s), ``(n, 3)`` each, at the times ``t_s`` (s, >= 0)."""
+        return motion_states(self.motion, t_s)
 
     def position_enu_m(self, t_s: float) -> npt.NDArray[np.float64]:
-        """Position at time ``t_s`` >= 0 (a pure function of the obstacle and the time)."""
-        if not math.isfinite(t_s) or t_s < 0.0:
-            raise ValueError(f"t_s: must be a finite time >= 0, got {t_s!r}")
-        whole = math.floor(t_s)
-        speeds = np.random.default_rng(self.seed).uniform(*self.speed_range_mps, size=whole + 1)
-        arc_m = float(np.sum(speeds[:whole]) + speeds[whole] * (t_s - whole))
-        phase = arc_m / self.circle_radius_m if self.circle_radius_m > 0 else 0.0
-        cx, cy, cz = self.center_enu_m
-        r = self.circle_radius_m
-        return np.array([cx + r * math.cos(phase), cy + r * math.sin(phase), cz])
+        """Centre position at time ``t_s`` >= 0, ENU m, shape ``(3,)``."""
+        return np.asarray(motion_states(self.motion, t_s)[0][0], dtype=np.float64)
+
+    def velocity_enu_mps(self, t_s: float) -> npt.NDArray[np.float64]:
+        """Centre velocity at time ``t_s`` >= 0 (right-continuous), ENU m/s, shape ``(3,)``."""
+        return np.asarray(motion_states(self.motion, t_s)[1][0], dtype=np.float64)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Traffic:
+    """How the simulator reports moving obstacles as ADSB_VEHICLE: report rate, latency, noise, dropout."""
+
+    rate_hz: float = 2.0
+    latency_s: float = 0.0
+    pos_sigma_m: float = 0.0
+    vel_sigma_mps: float = 0.0
+    dropout: float = 0.0
+    seed: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -144,6 +155,7 @@ class Scenario:
     vehicle: VehicleLimits
     obstacles: tuple[Obstacle, ...]
     dynamic_obstacles: tuple[DynamicObstacle, ...] = field(default=())
+    traffic: Traffic = field(default_factory=Traffic)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -280,25 +292,134 @@ def _obstacle(value: object, path: str) -> Obstacle:
     raise _fail(f"{path}.type", f"unknown obstacle type {kind!r} (expected 'box', 'cylinder' or 'sphere')")
 
 
-def _dynamic(value: object, path: str) -> DynamicObstacle:
-    raw = _obj(value, path, {"id", "radius_m", "center", "motion"}, set())
-    motion = _obj(raw["motion"], f"{path}.motion", {"type", "radius_m", "speed_mps"}, {"seed"})
-    if motion["type"] != "circle":
-        raise _fail(f"{path}.motion.type", f"unknown motion type {motion['type']!r} (expected 'circle')")
-    low, high = _vec(motion["speed_mps"], f"{path}.motion.speed_mps", 2)
+def _seed(value: object, path: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise _fail(path, f"must be a non-negative integer, got {value!r}")
+    return value
+
+
+def _inside(point: Vec3, low: Vec3, high: Vec3, path: str) -> Vec3:
+    for axis in range(3):
+        if not low[axis] <= point[axis] <= high[axis]:
+            raise _fail(
+                f"{path}[{axis}]",
+                f"must be within the bounds shrunk by the radius [{low[axis]:g}, {high[axis]:g}], got {point[axis]:g}",
+            )
+    return point
+
+
+def _circle_motion(raw: Mapping[str, Any], path: str, center: Vec3) -> CircleMotion:
+    motion = _obj(raw, path, {"type", "radius_m", "speed_mps"}, {"seed"})
+    low, high = _vec(motion["speed_mps"], f"{path}.speed_mps", 2)
     if low < 0.0 or high < low:
-        raise _fail(f"{path}.motion.speed_mps", f"must be [low, high] with 0 <= low <= high, got [{low:g}, {high:g}]")
-    seed = motion.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise _fail(f"{path}.motion.seed", f"must be a non-negative integer, got {seed!r}")
-    return DynamicObstacle(
-        id=_text(raw["id"], f"{path}.id"),
-        radius_m=_num(raw["radius_m"], f"{path}.radius_m", positive=True),
-        center_enu_m=_vec3(raw["center"], f"{path}.center"),
-        circle_radius_m=_num(motion["radius_m"], f"{path}.motion.radius_m", non_negative=True),
+        raise _fail(f"{path}.speed_mps", f"must be [low, high] with 0 <= low <= high, got [{low:g}, {high:g}]")
+    return CircleMotion(
+        center_enu_m=center,
+        radius_m=_num(motion["radius_m"], f"{path}.radius_m", non_negative=True),
         speed_range_mps=(low, high),
-        seed=seed,
+        seed=_seed(motion.get("seed", 0), f"{path}.seed"),
     )
+
+
+def _waypoints_motion(raw: Mapping[str, Any], path: str) -> WaypointsMotion:
+    motion = _obj(raw, path, {"type", "points", "speed_mps"}, {"dwell_s", "loop"})
+    points = motion["points"]
+    if not isinstance(points, list) or not points:
+        raise _fail(f"{path}.points", "must be a non-empty list of [x, y, z] points")
+    pts = tuple(_vec3(p, f"{path}.points[{j}]") for j, p in enumerate(points))
+    dwell = motion.get("dwell_s", [0.0] * len(pts))
+    if not isinstance(dwell, list) or len(dwell) != len(pts):
+        raise _fail(f"{path}.dwell_s", f"must be a list with one entry per point ({len(pts)})")
+    loop = motion.get("loop", False)
+    if not isinstance(loop, bool):
+        raise _fail(f"{path}.loop", f"must be true or false, got {loop!r}")
+    return WaypointsMotion(
+        points_enu_m=pts,
+        speed_mps=_num(motion["speed_mps"], f"{path}.speed_mps", positive=True),
+        dwell_s=tuple(_num(d, f"{path}.dwell_s[{j}]", non_negative=True) for j, d in enumerate(dwell)),
+        loop=loop,
+    )
+
+
+def _erratic_motion(raw: Mapping[str, Any], path: str, low: Vec3, high: Vec3) -> ErraticMotion:
+    required = {"type", "start", "speed_mps", "period_s", "turn_max_deg"}
+    motion = _obj(raw, path, required, {"climb_mps", "seed"})
+    period = _num(motion["period_s"], f"{path}.period_s")
+    if period < MIN_PERIOD_S:
+        raise _fail(f"{path}.period_s", f"must be >= {MIN_PERIOD_S:g} s, got {period:g}")
+    turn = _in_range(_num(motion["turn_max_deg"], f"{path}.turn_max_deg"), f"{path}.turn_max_deg", 0.0, 180.0)
+    return ErraticMotion(
+        start_enu_m=_inside(_vec3(motion["start"], f"{path}.start"), low, high, f"{path}.start"),
+        speed_mps=_num(motion["speed_mps"], f"{path}.speed_mps", non_negative=True),
+        period_s=period,
+        turn_max_deg=turn,
+        climb_mps=_num(motion.get("climb_mps", 0.0), f"{path}.climb_mps", non_negative=True),
+        seed=_seed(motion.get("seed", 0), f"{path}.seed"),
+        box_min_enu_m=low,
+        box_max_enu_m=high,
+    )
+
+
+MOTION_TYPES = ("circle", "line", "waypoints", "erratic")
+MIN_PERIOD_S = 0.01  # erratic: a shorter period would mean millions of draws per simulated minute
+
+
+def _callsign(value: object, path: str) -> str:
+    text = _text(value, path)
+    if not 1 <= len(text) <= 8 or not text.isascii():
+        raise _fail(path, f"must be 1 to 8 ASCII characters (the ADS-B callsign), got {text!r}")
+    return text
+
+
+def _dynamic(value: object, path: str, bounds: Bounds) -> DynamicObstacle:
+    raw = _obj(value, path, {"id", "radius_m", "motion"}, {"center"})
+    ident = _callsign(raw["id"], f"{path}.id")
+    radius = _num(raw["radius_m"], f"{path}.radius_m", positive=True)
+    motion = raw["motion"]
+    if not isinstance(motion, Mapping):
+        raise _fail(f"{path}.motion", f"must be an object, got {type(motion).__name__}")
+    kind = motion.get("type")
+    if kind not in MOTION_TYPES:
+        raise _fail(f"{path}.motion.type", f"unknown motion type {kind!r} (expected {', '.join(MOTION_TYPES)})")
+    if kind == "circle":
+        if "center" not in raw:
+            raise _fail(path, "missing required field(s) 'center' (a circle motion needs it)")
+        moved: Motion = _circle_motion(motion, f"{path}.motion", _vec3(raw["center"], f"{path}.center"))
+        return DynamicObstacle(id=ident, radius_m=radius, motion=moved)
+    if "center" in raw:
+        raise _fail(f"{path}.center", f"only a circle motion has a center, not {kind!r}")
+    if kind == "waypoints":
+        return DynamicObstacle(id=ident, radius_m=radius, motion=_waypoints_motion(motion, f"{path}.motion"))
+    low = tuple(v + radius for v in bounds.min_enu_m)
+    high = tuple(v - radius for v in bounds.max_enu_m)
+    if any(h < lo for lo, h in zip(low, high, strict=True)):
+        raise _fail(f"{path}.radius_m", f"must be at most half the smallest extent of the bounds, got {radius:g}")
+    box_low, box_high = (low[0], low[1], low[2]), (high[0], high[1], high[2])
+    if kind == "erratic":
+        moved = _erratic_motion(motion, f"{path}.motion", box_low, box_high)
+    else:
+        line = _obj(motion, f"{path}.motion", {"type", "start", "velocity_mps"}, set())
+        moved = LineMotion(
+            start_enu_m=_inside(
+                _vec3(line["start"], f"{path}.motion.start"), box_low, box_high, f"{path}.motion.start"
+            ),
+            velocity_enu_mps=_vec3(line["velocity_mps"], f"{path}.motion.velocity_mps"),
+            box_min_enu_m=box_low,
+            box_max_enu_m=box_high,
+        )
+    return DynamicObstacle(id=ident, radius_m=radius, motion=moved)
+
+
+def _traffic(value: object) -> Traffic:
+    raw = _obj({} if value is None else value, "traffic", set(), set(Traffic.__dataclass_fields__))
+    defaults = Traffic()
+    rate = _num(raw.get("rate_hz", defaults.rate_hz), "traffic.rate_hz", positive=True)
+    values = {
+        name: _num(raw.get(name, getattr(defaults, name)), f"traffic.{name}", non_negative=True)
+        for name in ("latency_s", "pos_sigma_m", "vel_sigma_mps", "dropout")
+    }
+    _in_range(values["dropout"], "traffic.dropout", 0.0, 1.0)
+    return Traffic(rate_hz=rate, **values, seed=_seed(raw.get("seed", 0), "traffic.seed"))
 
 
 def _list(value: object, path: str) -> list[object]:
@@ -308,7 +429,7 @@ def _list(value: object, path: str) -> list[object]:
 
 
 _TOP_REQUIRED = {"format", "bounds", "start", "goal", "home"}
-_TOP_OPTIONAL = {"name", "note", "frame", "resolution_m", "vehicle", "obstacles", "dynamic_obstacles"}
+_TOP_OPTIONAL = {"name", "note", "frame", "resolution_m", "vehicle", "obstacles", "dynamic_obstacles", "traffic"}
 
 
 def _point_in_bounds(point: Vec3, bounds: Bounds, path: str) -> None:
@@ -363,9 +484,10 @@ def _scenario(raw_value: object) -> Scenario:
         _obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_list(raw.get("obstacles", []), "obstacles"))
     )
     dynamic = tuple(
-        _dynamic(o, f"dynamic_obstacles[{i}]")
+        _dynamic(o, f"dynamic_obstacles[{i}]", bounds)
         for i, o in enumerate(_list(raw.get("dynamic_obstacles", []), "dynamic_obstacles"))
     )
+    traffic = _traffic(raw.get("traffic"))
     ids = [d.id for d in dynamic]
     if len(set(ids)) != len(ids):
         raise _fail("dynamic_obstacles", "ids must be unique")
@@ -384,6 +506,7 @@ def _scenario(raw_value: object) -> Scenario:
         vehicle=vehicle,
         obstacles=obstacles,
         dynamic_obstacles=dynamic,
+        traffic=traffic,
     )
 
 
@@ -448,18 +571,35 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         },
         "vehicle": {name: getattr(scenario.vehicle, name) for name in VehicleLimits.__dataclass_fields__},
         "obstacles": obstacles,
-        "dynamic_obstacles": [
-            {
-                "id": d.id,
-                "radius_m": d.radius_m,
-                "center": list(d.center_enu_m),
-                "motion": {
-                    "type": "circle",
-                    "radius_m": d.circle_radius_m,
-                    "speed_mps": list(d.speed_range_mps),
-                    "seed": d.seed,
-                },
-            }
-            for d in scenario.dynamic_obstacles
-        ],
+        "dynamic_obstacles": [_dynamic_to_dict(d) for d in scenario.dynamic_obstacles],
+        "traffic": {name: getattr(scenario.traffic, name) for name in Traffic.__dataclass_fields__},
     }
+
+
+def _dynamic_to_dict(obstacle: DynamicObstacle) -> dict[str, Any]:
+    m = obstacle.motion
+    out: dict[str, Any] = {"id": obstacle.id, "radius_m": obstacle.radius_m}
+    if isinstance(m, CircleMotion):
+        out["center"] = list(m.center_enu_m)
+        out["motion"] = {"type": "circle", "radius_m": m.radius_m, "speed_mps": list(m.speed_range_mps), "seed": m.seed}
+    elif isinstance(m, LineMotion):
+        out["motion"] = {"type": "line", "start": list(m.start_enu_m), "velocity_mps": list(m.velocity_enu_mps)}
+    elif isinstance(m, WaypointsMotion):
+        out["motion"] = {
+            "type": "waypoints",
+            "points": [list(p) for p in m.points_enu_m],
+            "speed_mps": m.speed_mps,
+            "dwell_s": list(m.dwell_s),
+            "loop": m.loop,
+        }
+    else:
+        out["motion"] = {
+            "type": "erratic",
+            "start": list(m.start_enu_m),
+            "speed_mps": m.speed_mps,
+            "period_s": m.period_s,
+            "turn_max_deg": m.turn_max_deg,
+            "climb_mps": m.climb_mps,
+            "seed": m.seed,
+        }
+    return out

@@ -55,7 +55,7 @@ class Autopilot:
         self.state = VehicleState()
         self.mode = Mode.HOLD
         self.phase = "hold"
-        self.streams = StreamScheduler()
+        self.streams = StreamScheduler({"ADSB_VEHICLE": scenario.traffic.rate_hz})
         self.protocol = MissionProtocol(check_item=self._check_item, check_mission=self._check_mission)
         self.mission = MissionExecutor([], self.params.get("NAV_ACC_RAD"))
         self._mission_version = 0
@@ -301,7 +301,9 @@ class Autopilot:
             vel, self.rtl_landing = flight.rtl_velocity(pos, self.rtl_down_m, self.rtl_landing, speeds, self.vparams)
             return vel, "landing" if self.rtl_landing else "cruise", []
         if mode == Mode.OFFBOARD:
-            return flight.offboard_velocity(pos, self.setpoint, p.get("MPC_XY_VEL_MAX"), self.vparams), "cruise", []
+            gains = (p.get("MPC_XY_P"), p.get("MPC_Z_P"))
+            vel = flight.offboard_velocity(pos, self.setpoint, p.get("MPC_XY_VEL_MAX"), self.vparams, gains)
+            return vel, "cruise", []
         if mode == Mode.MISSION:
             result = self.mission.update(
                 pos, np.asarray(self.state.vel_ned_mps), self.state.landed, self.t_s, cruise, self.vparams
@@ -364,8 +366,9 @@ class Autopilot:
         total = self.mission.total
         return (self.mission.current if total else 0, total, self.mission.state)
 
-    def snapshot(self) -> Snapshot:
-        return observe.snapshot(self)
+    def snapshot(self, *, adsb: bool = True) -> Snapshot:
+        """The telemetry snapshot now; ``adsb``: include the ADS-B reports due now (``sim.observe.adsb_tracks``)."""
+        return observe.snapshot(self, adsb=adsb)
 
     def log_record(self) -> dict[str, Any]:
         return observe.log_record(self)
@@ -387,5 +390,5 @@ class Autopilot:
         self._last_mission_current = current
         if not names:
             return []
-        snap = self.snapshot()
+        snap = self.snapshot(adsb="ADSB_VEHICLE" in names)
         return [Outgoing(msg=msg) for name in names for msg in build(name, snap)]

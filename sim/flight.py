@@ -11,7 +11,9 @@ Offboard (SET_POSITION_TARGET_LOCAL_NED, LOCAL_NED): a position setpoint is flow
 (through ``goto_velocity``, so a target straight above is reached by a helix within the pitch limit); a velocity
 setpoint is passed to the model, which clips it to the limits (a purely vertical velocity request therefore gives
 no vertical motion: climbing needs horizontal motion within ``max_pitch_deg``). Position targets are clamped into
-the bounds.
+the bounds. A position **and** a velocity (type mask 2496, MAVSDK ``set_position_velocity_ned``) are PX4's
+position control with feed-forward: ``v = v_ff + K (p_sp - p)`` with ``K = MPC_XY_P`` horizontally and
+``MPC_Z_P`` vertically, the horizontal part capped at ``MPC_XY_VEL_MAX``, then the model's limits.
 """
 
 from __future__ import annotations
@@ -25,7 +27,15 @@ import numpy.typing as npt
 from sim.guidance import goto_velocity
 from sim.vehicle import VehicleParams
 
-__all__ = ["Setpoint", "hold_velocity", "land_velocity", "offboard_velocity", "rtl_velocity", "takeoff_velocity"]
+__all__ = [
+    "Setpoint",
+    "hold_velocity",
+    "land_velocity",
+    "offboard_velocity",
+    "position_feedforward_velocity",
+    "rtl_velocity",
+    "takeoff_velocity",
+]
 
 FloatArray = npt.NDArray[np.float64]
 ARRIVED_M = 0.15
@@ -76,11 +86,37 @@ def rtl_velocity(
     return goto_velocity(pos, np.array([0.0, 0.0, return_down_m]), cruise_mps, params), False
 
 
-def offboard_velocity(
-    pos: FloatArray, setpoint: Setpoint | None, speed_mps: float, params: VehicleParams
+def position_feedforward_velocity(
+    pos: FloatArray,
+    target_ned_m: FloatArray,
+    feedforward_ned_mps: FloatArray,
+    speed_mps: float,
+    gains: tuple[float, float],
 ) -> FloatArray:
+    """PX4's position controller with velocity feed-forward: ``v_ff + K (p_sp - p)``, horizontal part capped at
+    ``speed_mps`` (``MPC_XY_VEL_MAX``); ``gains`` = (``MPC_XY_P``, ``MPC_Z_P``) in 1/s."""
+    error = np.asarray(target_ned_m, dtype=np.float64) - pos
+    vel = np.asarray(feedforward_ned_mps, dtype=np.float64) + np.array([gains[0], gains[0], gains[1]]) * error
+    horizontal = math.hypot(vel[0], vel[1])
+    if horizontal > speed_mps:
+        vel[:2] *= speed_mps / horizontal
+    return vel
+
+
+def offboard_velocity(
+    pos: FloatArray,
+    setpoint: Setpoint | None,
+    speed_mps: float,
+    params: VehicleParams,
+    gains: tuple[float, float] = (0.95, 1.0),
+) -> FloatArray:
+    """Desired velocity in offboard: position (goto), velocity, or position with velocity feed-forward."""
     if setpoint is None:
         return np.zeros(3)
+    if setpoint.pos_ned_m is not None and setpoint.vel_ned_mps is not None:
+        return position_feedforward_velocity(
+            pos, np.asarray(setpoint.pos_ned_m), np.asarray(setpoint.vel_ned_mps), speed_mps, gains
+        )
     if setpoint.pos_ned_m is not None:
         return goto_velocity(pos, np.asarray(setpoint.pos_ned_m), speed_mps, params)
     if setpoint.vel_ned_mps is not None:

@@ -6,6 +6,7 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from sim.telemetry import AdsbTrack, Snapshot
 
@@ -14,9 +15,11 @@ if TYPE_CHECKING:
 
 __all__ = ["adsb_tracks", "log_record", "snapshot"]
 
+FloatArray = npt.NDArray[np.float64]
 
-def snapshot(ap: Autopilot) -> Snapshot:
-    """What the telemetry builders need, now."""
+
+def snapshot(ap: Autopilot, *, adsb: bool = True) -> Snapshot:
+    """What the telemetry builders need, now (the ADS-B reports only if ``adsb``: they are due less often)."""
     enu = ap.pos_enu()
     lat, lon, _ = ap.frames.enu_to_geodetic((float(enu[0]), float(enu[1]), float(enu[2])))
     home_lat, home_lon, home_alt = ap.frames.home_geodetic()
@@ -51,15 +54,36 @@ def snapshot(ap: Autopilot) -> Snapshot:
         mission_state=mission_state,
         target=ap.setpoint_msg,
         pitch_slope=ap.vparams.pitch_slope,
-        adsb=adsb_tracks(ap),
+        adsb=adsb_tracks(ap) if adsb else (),
     )
 
 
+def _report_noise(seed: int, index: int, t_s: float) -> tuple[float, FloatArray]:
+    """The dropout draw and six standard normal draws of obstacle ``index``'s report sent at ``t_s``: a pure
+    function of (traffic seed, obstacle, send time in ms), so reports do not depend on what else was sent."""
+    rng = np.random.default_rng([seed, index, round(t_s * 1000.0)])
+    return float(rng.random()), rng.standard_normal(6)
+
+
 def adsb_tracks(ap: Autopilot) -> tuple[AdsbTrack, ...]:
-    """The moving obstacles, as ADS-B traffic, now."""
+    """The moving obstacles as ADS-B reports sent now, per the scenario's ``traffic`` block.
+
+    A report describes the obstacle ``latency_s`` ago (none is sent before ``latency_s``), plus Gaussian noise of
+    ``pos_sigma_m`` (each ENU axis) and ``vel_sigma_mps`` (each axis); it is dropped with probability
+    ``dropout``; ``tslc`` is the latency in whole seconds.
+    """
+    traffic = ap.scenario.traffic
+    seen_s = ap.t_s - traffic.latency_s
+    if seen_s < -1e-9:
+        return ()
     tracks = []
-    for track in ap.world.tracks:
-        p, v = track.position_enu_m(ap.t_s), track.velocity_enu_mps(ap.t_s)
+    for index, track in enumerate(ap.world.tracks):
+        draw, noise = _report_noise(traffic.seed, index, ap.t_s)
+        if draw < traffic.dropout:
+            continue
+        p, v = track.state(max(seen_s, 0.0))
+        p = p + traffic.pos_sigma_m * noise[:3]
+        v = v + traffic.vel_sigma_mps * noise[3:]
         lat, lon, _ = ap.frames.enu_to_geodetic((float(p[0]), float(p[1]), float(p[2])))
         tracks.append(
             AdsbTrack(
@@ -70,16 +94,20 @@ def adsb_tracks(ap: Autopilot) -> tuple[AdsbTrack, ...]:
                 heading_rad=math.atan2(float(v[0]), float(v[1])),
                 speed_mps=float(np.hypot(v[0], v[1])),
                 climb_mps=float(v[2]),
+                tslc_s=math.floor(traffic.latency_s),
+                climb_valid=True,
             )
         )
     return tuple(tracks)
 
 
 def log_record(ap: Autopilot) -> dict[str, Any]:
-    """One flight-log state record (ENU, SI units, distances to the nearest static and to each moving obstacle)."""
+    """One flight-log state record (ENU, SI units): distances to the nearest static obstacle (``None`` when there
+    is none) and to each moving obstacle, and each moving obstacle's true centre (``dynamic_enu_m``)."""
     enu = ap.pos_enu()
     n, e, d = ap.state.vel_ned_mps
     dynamic = ap.world.dynamic_distances_m(enu, ap.t_s)
+    nearest = ap.world.nearest_static_m(enu)
     return {
         "t": round(ap.t_s, 3),
         "pos_enu_m": [round(float(v), 4) for v in enu],
@@ -88,6 +116,9 @@ def log_record(ap: Autopilot) -> dict[str, Any]:
         "mode": ap.mode.name,
         "armed": ap.state.armed,
         "landed_state": ap.landed_state().name,
-        "nearest_static_m": round(ap.world.nearest_static_m(enu), 4),
+        "nearest_static_m": None if math.isinf(nearest) else round(nearest, 4),
         "dynamic_m": {key: round(value, 4) for key, value in dynamic.items()},
+        "dynamic_enu_m": {
+            key: [round(float(v), 4) for v in pos] for key, pos in ap.world.dynamic_positions_enu_m(ap.t_s).items()
+        },
     }

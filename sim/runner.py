@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import threading
 import time
 from collections import deque
@@ -22,11 +23,27 @@ from sim.messages import Outgoing
 from sim.scenario import SimScenario
 from sim.transport import Endpoint, LinkSpec, Listener, open_link
 
-__all__ = ["DEFAULT_LINKS", "Simulator"]
+__all__ = ["DEFAULT_LINKS", "Simulator", "json_line"]
 
 log = logging.getLogger(__name__)
 
 DEFAULT_LINKS = ("udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540")  # like PX4 SITL: GCS and offboard API
+
+
+def _finite(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by ``None`` (JSON has no Infinity or NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: _finite(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(item) for item in value]
+    return value
+
+
+def json_line(record: dict[str, Any]) -> str:
+    """One flight-log record as strict JSON (non-finite numbers become ``null``)."""
+    return json.dumps(_finite(record), separators=(",", ":"), allow_nan=False)
 
 
 class Simulator:
@@ -106,7 +123,7 @@ class Simulator:
         self.history.extend(ap.events)
         if self._log_file is not None:
             for record in [*ap.events, *ap.records]:
-                self._log_file.write(json.dumps(record, separators=(",", ":")) + "\n")
+                self._log_file.write(json_line(record) + "\n")
         ap.events.clear()
         ap.records.clear()
 

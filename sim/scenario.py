@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sim.motion import SimCircle, SimErratic, SimLine, SimMotion, SimWaypoints
+
 __all__ = [
     "SimBox",
     "SimCylinder",
@@ -22,6 +24,7 @@ __all__ = [
     "SimLimits",
     "SimScenario",
     "SimSphere",
+    "SimTraffic",
     "read_scenario",
 ]
 
@@ -104,15 +107,23 @@ class SimSphere:
 
 @dataclass(frozen=True, kw_only=True)
 class SimDynamic:
-    """A sphere of ``radius_m`` moving on a horizontal circle (see ``sim.world.dynamic_position_enu_m``)."""
+    """A sphere of ``radius_m`` whose centre follows ``motion`` (``sim.motion``); ``id`` is its ADS-B callsign."""
 
     id: str
     radius_m: float
-    center_enu_m: Vec3
-    circle_radius_m: float
-    speed_low_mps: float
-    speed_high_mps: float
-    seed: int
+    motion: SimMotion
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimTraffic:
+    """The ``traffic`` block: ADSB_VEHICLE report rate, latency, Gaussian noise, dropout probability, seed."""
+
+    rate_hz: float = 2.0
+    latency_s: float = 0.0
+    pos_sigma_m: float = 0.0
+    vel_sigma_mps: float = 0.0
+    dropout: float = 0.0
+    seed: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -129,6 +140,7 @@ class SimScenario:
     cylinders: tuple[SimCylinder, ...]
     spheres: tuple[SimSphere, ...]
     dynamic: tuple[SimDynamic, ...]
+    traffic: SimTraffic = SimTraffic()
 
     @property
     def spawn_enu_m(self) -> Vec3:
@@ -198,31 +210,126 @@ def _obstacle(value: object, index: int) -> SimBox | SimCylinder | SimSphere:
     raise ValueError(f"{path}.type: must be 'box', 'cylinder' or 'sphere', got {kind!r}")
 
 
-def _dynamic(value: object, path: str) -> SimDynamic:
-    raw = _obj(value, path, {"id", "radius_m", "center", "motion"}, set())
-    motion = _obj(raw["motion"], f"{path}.motion", {"type", "radius_m", "speed_mps"}, {"seed"})
-    if motion["type"] != "circle":
-        raise ValueError(f"{path}.motion.type: must be 'circle', got {motion['type']!r}")
-    low, high = _vec(motion["speed_mps"], f"{path}.motion.speed_mps", 2)
+def _seed(value: object, path: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ValueError(f"{path}: must be a non-negative integer, got {value!r}")
+    return value
+
+
+def _circle(motion: Mapping[str, Any], path: str, center: Vec3) -> SimCircle:
+    raw = _obj(motion, path, {"type", "radius_m", "speed_mps"}, {"seed"})
+    low, high = _vec(raw["speed_mps"], f"{path}.speed_mps", 2)
     if not 0.0 <= low <= high:
-        raise ValueError(f"{path}.motion.speed_mps: must be [low, high] with 0 <= low <= high, got [{low:g}, {high:g}]")
-    seed = motion.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"{path}.motion.seed: must be a non-negative integer, got {seed!r}")
-    if not isinstance(raw["id"], str) or not raw["id"]:
-        raise ValueError(f"{path}.id: must be a non-empty string, got {raw['id']!r}")
+        raise ValueError(f"{path}.speed_mps: must be [low, high] with 0 <= low <= high, got [{low:g}, {high:g}]")
+    return SimCircle(
+        center_enu_m=center,
+        radius_m=_num(raw["radius_m"], f"{path}.radius_m", 0.0),
+        speed_low_mps=low,
+        speed_high_mps=high,
+        seed=_seed(raw.get("seed", 0), f"{path}.seed"),
+    )
+
+
+def _start(value: object, path: str, low: Vec3, high: Vec3) -> Vec3:
+    start = _vec3(value, path)
+    for axis in range(3):
+        if not low[axis] <= start[axis] <= high[axis]:
+            raise ValueError(
+                f"{path}[{axis}]: must lie in the bounds less the radius [{low[axis]:g}, {high[axis]:g}], "
+                f"got {start[axis]:g}"
+            )
+    return start
+
+
+def _waypoints(motion: Mapping[str, Any], path: str) -> SimWaypoints:
+    raw = _obj(motion, path, {"type", "points", "speed_mps"}, {"dwell_s", "loop"})
+    if not isinstance(raw["points"], list) or not raw["points"]:
+        raise ValueError(f"{path}.points: must be a non-empty list of points")
+    points = tuple(_vec3(p, f"{path}.points[{j}]") for j, p in enumerate(raw["points"]))
+    dwell = raw.get("dwell_s", [0] * len(points))
+    if not isinstance(dwell, list) or len(dwell) != len(points):
+        raise ValueError(f"{path}.dwell_s: needs exactly one entry per point ({len(points)})")
+    if not isinstance(raw.get("loop", False), bool):
+        raise ValueError(f"{path}.loop: must be a boolean, got {raw['loop']!r}")
+    speed = _num(raw["speed_mps"], f"{path}.speed_mps", 0.0)
+    if speed <= 0.0:
+        raise ValueError(f"{path}.speed_mps: must be > 0, got {speed:g}")
+    return SimWaypoints(
+        points_enu_m=points,
+        speed_mps=speed,
+        dwell_s=tuple(_num(d, f"{path}.dwell_s[{j}]", 0.0) for j, d in enumerate(dwell)),
+        loop=bool(raw.get("loop", False)),
+    )
+
+
+def _erratic(motion: Mapping[str, Any], path: str, low: Vec3, high: Vec3) -> SimErratic:
+    raw = _obj(motion, path, {"type", "start", "speed_mps", "period_s", "turn_max_deg"}, {"climb_mps", "seed"})
+    period = _num(raw["period_s"], f"{path}.period_s", 0.01)
+    turn = _num(raw["turn_max_deg"], f"{path}.turn_max_deg", 0.0)
+    if turn > 180.0:
+        raise ValueError(f"{path}.turn_max_deg: must be <= 180, got {turn:g}")
+    return SimErratic(
+        start_enu_m=_start(raw["start"], f"{path}.start", low, high),
+        speed_mps=_num(raw["speed_mps"], f"{path}.speed_mps", 0.0),
+        period_s=period,
+        turn_max_deg=turn,
+        climb_mps=_num(raw.get("climb_mps", 0.0), f"{path}.climb_mps", 0.0),
+        seed=_seed(raw.get("seed", 0), f"{path}.seed"),
+        low_enu_m=low,
+        high_enu_m=high,
+    )
+
+
+def _dynamic(value: object, path: str, bounds: tuple[Vec3, Vec3]) -> SimDynamic:
+    raw = _obj(value, path, {"id", "radius_m", "motion"}, {"center"})
+    ident = raw["id"]
+    if not isinstance(ident, str) or not 1 <= len(ident) <= 8 or not ident.isascii():
+        raise ValueError(f"{path}.id: must be a callsign of 1 to 8 ASCII characters, got {ident!r}")
     radius = _num(raw["radius_m"], f"{path}.radius_m", 0.0)
     if radius <= 0.0:
         raise ValueError(f"{path}.radius_m: must be > 0, got {radius:g}")
-    return SimDynamic(
-        id=raw["id"],
-        radius_m=radius,
-        center_enu_m=_vec3(raw["center"], f"{path}.center"),
-        circle_radius_m=_num(motion["radius_m"], f"{path}.motion.radius_m", 0.0),
-        speed_low_mps=low,
-        speed_high_mps=high,
-        seed=seed,
+    motion = raw["motion"]
+    if not isinstance(motion, Mapping):
+        raise ValueError(f"{path}.motion: must be an object, got {type(motion).__name__}")
+    kind = motion.get("type")
+    if kind == "circle":
+        if "center" not in raw:
+            raise ValueError(f"{path}: missing required field(s) 'center' for a circle")
+        return SimDynamic(
+            id=ident, radius_m=radius, motion=_circle(motion, f"{path}.motion", _vec3(raw["center"], f"{path}.center"))
+        )
+    if kind not in ("line", "waypoints", "erratic"):
+        raise ValueError(f"{path}.motion.type: must be 'circle', 'line', 'waypoints' or 'erratic', got {kind!r}")
+    if "center" in raw:
+        raise ValueError(f"{path}.center: not allowed with a {kind!r} motion (circle only)")
+    if kind == "waypoints":
+        return SimDynamic(id=ident, radius_m=radius, motion=_waypoints(motion, f"{path}.motion"))
+    lo, hi = bounds
+    low = (lo[0] + radius, lo[1] + radius, lo[2] + radius)
+    high = (hi[0] - radius, hi[1] - radius, hi[2] - radius)
+    if any(high[axis] < low[axis] for axis in range(3)):
+        raise ValueError(f"{path}.radius_m: too large for the bounds (more than half an extent), got {radius:g}")
+    if kind == "erratic":
+        return SimDynamic(id=ident, radius_m=radius, motion=_erratic(motion, f"{path}.motion", low, high))
+    line = _obj(motion, f"{path}.motion", {"type", "start", "velocity_mps"}, set())
+    moved = SimLine(
+        start_enu_m=_start(line["start"], f"{path}.motion.start", low, high),
+        velocity_enu_mps=_vec3(line["velocity_mps"], f"{path}.motion.velocity_mps"),
+        low_enu_m=low,
+        high_enu_m=high,
     )
+    return SimDynamic(id=ident, radius_m=radius, motion=moved)
+
+
+def _traffic(value: object) -> SimTraffic:
+    names = {"rate_hz", "latency_s", "pos_sigma_m", "vel_sigma_mps", "dropout", "seed"}
+    raw = _obj({} if value is None else value, "traffic", set(), names)
+    values = {n: _num(raw[n], f"traffic.{n}", 0.0) for n in sorted(names - {"seed"}) if n in raw}
+    if values.get("rate_hz", 1.0) <= 0.0:
+        raise ValueError(f"traffic.rate_hz: must be > 0, got {values['rate_hz']:g}")
+    if values.get("dropout", 0.0) > 1.0:
+        raise ValueError(f"traffic.dropout: must be a probability in [0, 1], got {values['dropout']:g}")
+    return SimTraffic(**values, seed=_seed(raw.get("seed", 0), "traffic.seed"))
 
 
 def _list(value: object, path: str) -> list[object]:
@@ -232,7 +339,7 @@ def _list(value: object, path: str) -> list[object]:
 
 
 _REQUIRED = {"format", "bounds", "start", "goal", "home"}
-_OPTIONAL = {"name", "note", "frame", "resolution_m", "vehicle", "obstacles", "dynamic_obstacles"}
+_OPTIONAL = {"name", "note", "frame", "resolution_m", "vehicle", "obstacles", "dynamic_obstacles", "traffic"}
 
 
 def _home(value: object) -> SimHome:
@@ -265,7 +372,7 @@ def _parse(data: object) -> SimScenario:
             )
     shapes = [_obstacle(o, i) for i, o in enumerate(_list(raw.get("obstacles", []), "obstacles"))]
     dynamic = tuple(
-        _dynamic(o, f"dynamic_obstacles[{i}]")
+        _dynamic(o, f"dynamic_obstacles[{i}]", (low, high))
         for i, o in enumerate(_list(raw.get("dynamic_obstacles", []), "dynamic_obstacles"))
     )
     if len({d.id for d in dynamic}) != len(dynamic):
@@ -284,6 +391,7 @@ def _parse(data: object) -> SimScenario:
         cylinders=tuple(s for s in shapes if isinstance(s, SimCylinder)),
         spheres=tuple(s for s in shapes if isinstance(s, SimSphere)),
         dynamic=dynamic,
+        traffic=_traffic(raw.get("traffic")),
     )
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,7 +16,16 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from sim.modes import LandedState, Mode
 
-__all__ = ["DEFAULT_RATES_HZ", "Snapshot", "StreamScheduler", "autopilot_version", "build", "message_id"]
+__all__ = [
+    "DEFAULT_RATES_HZ",
+    "AdsbTrack",
+    "Snapshot",
+    "StreamScheduler",
+    "autopilot_version",
+    "build",
+    "icao_address",
+    "message_id",
+]
 
 # SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, rate/attitude/yaw/z/xy control, motors, geofence, AHRS,
 # battery, pre-arm check. RC is absent (there is none).
@@ -51,15 +60,17 @@ DEFAULT_RATES_HZ: dict[str, float] = {
 
 @dataclass(frozen=True, kw_only=True)
 class AdsbTrack:
-    """A moving obstacle as an ADS-B report."""
+    """A moving obstacle as an ADS-B report: its state ``tslc_s`` (whole seconds) or more before the send time."""
 
     callsign: str
     lat_deg: float
     lon_deg: float
     alt_amsl_m: float
-    heading_rad: float
+    heading_rad: float  # course over ground, clockwise from north
     speed_mps: float
-    climb_mps: float
+    climb_mps: float  # positive up
+    tslc_s: int = 0
+    climb_valid: bool = True
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -255,13 +266,23 @@ def _position_target(snap: Snapshot) -> Any | None:
     )
 
 
+ADSB_FLAGS = 1 | 2 | 4 | 8 | 16  # coords, altitude, heading, velocity, callsign valid
+ADSB_VERTICAL_VELOCITY_VALID = 128
+
+
+def icao_address(callsign: str) -> int:
+    """The 24-bit ICAO address of a moving obstacle: stable per id (CRC-32 of the callsign)."""
+    return zlib.crc32(callsign.encode()) & 0xFFFFFF
+
+
 def adsb_messages(snap: Snapshot) -> list[Any]:
-    """One ADSB_VEHICLE per moving obstacle (emitter UAV, geometric altitude, callsign from its id)."""
+    """One ADSB_VEHICLE per report (emitter UAV, geometric altitude, callsign = id, ``tslc``, flag 128 when the
+    vertical speed is valid)."""
     messages = []
     for track in snap.adsb:
-        icao = zlib.crc32(track.callsign.encode()) & 0xFFFFFF
+        icao = icao_address(track.callsign)
         heading = round(math.degrees(track.heading_rad) * 100) % 36000
-        flags = 1 | 2 | 4 | 8 | 16  # coords, altitude, heading, velocity, callsign valid
+        flags = ADSB_FLAGS | (ADSB_VERTICAL_VELOCITY_VALID if track.climb_valid else 0)
         callsign = track.callsign.encode("ascii", "replace")[:8]
         messages.append(
             mavlink.MAVLink_adsb_vehicle_message(
@@ -271,11 +292,11 @@ def adsb_messages(snap: Snapshot) -> list[Any]:
                 1,
                 round(track.alt_amsl_m * 1000),
                 heading,
-                round(track.speed_mps * 100),
-                round(track.climb_mps * 100),
+                min(round(track.speed_mps * 100), 65535),
+                min(max(round(track.climb_mps * 100), -32768), 32767),
                 callsign,
                 14,
-                0,
+                min(max(track.tslc_s, 0), 255),
                 flags,
                 0,
             )
@@ -325,8 +346,10 @@ _NAME_BY_ID = {message_id(name): name for name in DEFAULT_RATES_HZ}
 class StreamScheduler:
     """Which streams are due, in simulation time; rates changeable per message id (SET_MESSAGE_INTERVAL)."""
 
-    def __init__(self) -> None:
-        self.interval_s: dict[str, float | None] = {name: 1.0 / hz for name, hz in DEFAULT_RATES_HZ.items()}
+    def __init__(self, rates_hz: Mapping[str, float] | None = None) -> None:
+        """``rates_hz`` overrides default rates (the scenario's ``traffic.rate_hz`` for ADSB_VEHICLE)."""
+        self.default_hz = {**DEFAULT_RATES_HZ, **(rates_hz or {})}
+        self.interval_s: dict[str, float | None] = {name: 1.0 / hz for name, hz in self.default_hz.items()}
         self._next_s: dict[str, float] = dict.fromkeys(DEFAULT_RATES_HZ, 0.0)
 
     @staticmethod
@@ -338,7 +361,7 @@ class StreamScheduler:
         if interval_us < 0:
             self.interval_s[name] = None
         elif interval_us == 0:
-            self.interval_s[name] = 1.0 / DEFAULT_RATES_HZ[name]
+            self.interval_s[name] = 1.0 / self.default_hz[name]
         else:
             self.interval_s[name] = max(interval_us * 1e-6, 0.001)
         self._next_s[name] = now_s

@@ -4,20 +4,18 @@ All positions are local ENU metres about the scenario home. Distances are from a
 surface (0 inside), computed exactly in closed form; the simulator's own implementation, independent of the
 planner's collision checker.
 
-Moving obstacles follow ``scenarios/README.md``: with ``speeds = default_rng(seed).uniform(low, high, size=n)``,
-``speeds[k]`` applies during second ``[k, k+1)``; the arc length is
-``s(t) = sum(speeds[:floor(t)]) + speeds[floor(t)] * (t - floor(t))``, the phase ``s / radius`` and the position
-``center + radius * (cos phase, sin phase, 0)``.
+Moving obstacles follow ``scenarios/README.md`` (circle, line, waypoints, erratic); their motion model is
+``sim.motion``, the simulator's own.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
+from sim.motion import MotionModel
 from sim.scenario import SimBox, SimCylinder, SimDynamic, SimScenario, SimSphere
 
 __all__ = ["DynamicTrack", "World"]
@@ -25,53 +23,29 @@ __all__ = ["DynamicTrack", "World"]
 FloatArray = npt.NDArray[np.float64]
 
 
-@dataclass(kw_only=True)
 class DynamicTrack:
-    """One moving obstacle with its speed table, extended on demand (``uniform`` draws are prefix-stable)."""
+    """One moving obstacle: its scenario entry and its motion model (``sim.motion``)."""
 
-    spec: SimDynamic
-    _cumulative_m: FloatArray = field(default_factory=lambda: np.zeros(1))
-    _speeds_mps: FloatArray = field(default_factory=lambda: np.zeros(0))
-
-    def _ensure(self, seconds: int) -> None:
-        if self._speeds_mps.size > seconds:
-            return
-        size = max(64, 2 * (seconds + 1))
-        rng = np.random.default_rng(self.spec.seed)
-        self._speeds_mps = rng.uniform(self.spec.speed_low_mps, self.spec.speed_high_mps, size=size)
-        self._cumulative_m = np.concatenate(([0.0], np.cumsum(self._speeds_mps)))
+    def __init__(self, spec: SimDynamic) -> None:
+        self.spec = spec
+        self.model = MotionModel(spec.motion)
 
     def arc_m(self, t_s: float) -> float:
-        """Arc length travelled at time ``t_s`` >= 0."""
-        if not math.isfinite(t_s) or t_s < 0.0:
-            raise ValueError(f"t_s: must be a finite time >= 0, got {t_s!r}")
-        whole = math.floor(t_s)
-        self._ensure(whole)
-        return float(self._cumulative_m[whole] + self._speeds_mps[whole] * (t_s - whole))
-
-    def speed_mps(self, t_s: float) -> float:
-        """Speed along the circle during the second containing ``t_s``."""
-        whole = math.floor(t_s)
-        self._ensure(whole)
-        return float(self._speeds_mps[whole])
-
-    def phase_rad(self, t_s: float) -> float:
-        radius = self.spec.circle_radius_m
-        return self.arc_m(t_s) / radius if radius > 0.0 else 0.0
+        """Arc length travelled at time ``t_s`` (circle motions only)."""
+        return self.model.arc_m(t_s)
 
     def position_enu_m(self, t_s: float) -> FloatArray:
         """Centre of the moving sphere at ``t_s``, ENU metres."""
-        phase = self.phase_rad(t_s)
-        cx, cy, cz = self.spec.center_enu_m
-        r = self.spec.circle_radius_m
-        return np.array([cx + r * math.cos(phase), cy + r * math.sin(phase), cz])
+        return np.array(self.model.state(t_s)[0])
 
     def velocity_enu_mps(self, t_s: float) -> FloatArray:
-        """Velocity at ``t_s`` (tangent to the circle, counter-clockwise), ENU m/s."""
-        if self.spec.circle_radius_m <= 0.0:
-            return np.zeros(3)
-        phase, speed = self.phase_rad(t_s), self.speed_mps(t_s)
-        return np.array([-speed * math.sin(phase), speed * math.cos(phase), 0.0])
+        """Velocity of the centre at ``t_s``, ENU m/s (right-continuous at bounces and corners)."""
+        return np.array(self.model.state(t_s)[1])
+
+    def state(self, t_s: float) -> tuple[FloatArray, FloatArray]:
+        """Position (ENU m) and velocity (ENU m/s) at ``t_s``."""
+        pos, vel = self.model.state(t_s)
+        return np.array(pos), np.array(vel)
 
 
 class World:
@@ -100,6 +74,10 @@ class World:
         cyl = np.hypot(radial, vertical)
         sph = np.maximum(np.linalg.norm(self._sph_c - p, axis=1) - self._sph_r, 0.0)
         return np.concatenate((box, cyl, sph))
+
+    def dynamic_positions_enu_m(self, t_s: float) -> dict[str, FloatArray]:
+        """Centre of each moving sphere at time ``t_s``, by obstacle id, ENU metres."""
+        return {track.spec.id: track.position_enu_m(t_s) for track in self.tracks}
 
     def nearest_static_m(self, pos_enu_m: FloatArray) -> float:
         """Distance to the nearest static obstacle surface (``inf`` when there is none)."""

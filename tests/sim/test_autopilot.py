@@ -306,14 +306,15 @@ def test_climbing_circle_near_the_fence_stays_inside_the_bounds() -> None:
 def test_collision_with_a_moving_obstacle_is_reported() -> None:
     ap, gcs = _airborne(altitude_m=4.0, name="paper-dynamic")
     track = next(t for t in ap.world.tracks if t.spec.id == "dyn-1")
-    cx, cy, cz = track.spec.center_enu_m
-    on_its_circle = ap.frames.enu_to_ned((cx - track.spec.circle_radius_m, cy, cz))  # phase pi, clear of boxes
-    lat, lon, _ = ap.frames.enu_to_geodetic((cx - track.spec.circle_radius_m, cy, 0.0))
+    cx, cy, cz = track.spec.motion.center_enu_m
+    circle_radius_m = track.spec.motion.radius_m
+    on_its_circle = ap.frames.enu_to_ned((cx - circle_radius_m, cy, cz))  # phase pi, clear of boxes
+    lat, lon, _ = ap.frames.enu_to_geodetic((cx - circle_radius_m, cy, 0.0))
     assert _ack(ap, gcs, 192, -1, 0, 0, math.nan, lat, lon, ap.scenario.home.alt_amsl_m + cz) == ACCEPTED
     out = run_checked(ap, 120.0, stop=lambda a: any(e["event"] == "collision" for e in a.events))
     hits = [e for e in ap.events if e["event"] == "collision"]
     assert hits and hits[0]["obstacle"] == "dyn-1"
-    assert track.arc_m(hits[0]["t"]) / track.spec.circle_radius_m > 2.0  # it came round to the vehicle
+    assert track.arc_m(hits[0]["t"]) / circle_radius_m > 2.0  # it came round to the vehicle
     assert math.dist(ap.state.pos_ned_m, on_its_circle) < 1.0
     assert any(m.severity == 2 and "dyn-1" in m.text for m in of_type(out, "STATUSTEXT"))
 

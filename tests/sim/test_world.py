@@ -27,17 +27,16 @@ def _reference_position(
 def test_dynamic_position_matches_definition(t: float) -> None:
     world = World(scenario("paper-dynamic"))
     for track in world.tracks:
-        spec = track.spec
-        expected = _reference_position(
-            spec.center_enu_m, spec.circle_radius_m, spec.speed_low_mps, spec.speed_high_mps, spec.seed, t
-        )
+        m = track.spec.motion
+        expected = _reference_position(m.center_enu_m, m.radius_m, m.speed_low_mps, m.speed_high_mps, m.seed, t)
         np.testing.assert_allclose(track.position_enu_m(t), expected, atol=1e-12)
 
 
 def test_dynamic_starts_at_phase_zero_and_velocity_is_tangent() -> None:
     track = World(scenario("paper-dynamic")).tracks[0]
     np.testing.assert_allclose(
-        track.position_enu_m(0.0), np.array(track.spec.center_enu_m) + np.array([track.spec.circle_radius_m, 0, 0])
+        track.position_enu_m(0.0),
+        np.array(track.spec.motion.center_enu_m) + np.array([track.spec.motion.radius_m, 0, 0]),
     )
     t, h = 5.5, 1e-6
     numeric = (track.position_enu_m(t + h) - track.position_enu_m(t - h)) / (2 * h)
