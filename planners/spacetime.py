@@ -50,6 +50,7 @@ class SpaceTimeParams:
     dt_s: float = 0.25
     weight: float = 2.0
     max_expansions: int = 2_000_000
+    max_speed_mps: float | None = None  # a tighter speed cap than the vehicle's max_speed_mps (None: the vehicle's)
 
     def __post_init__(self) -> None:
         for name in ("time_limit_s", "resolution_m", "dt_s"):
@@ -60,6 +61,8 @@ class SpaceTimeParams:
             raise ValueError(f"weight: must be >= 1, got {self.weight!r}")
         if self.max_expansions < 1:
             raise ValueError(f"max_expansions: must be >= 1, got {self.max_expansions!r}")
+        if self.max_speed_mps is not None and not (math.isfinite(self.max_speed_mps) and self.max_speed_mps > 0.0):
+            raise ValueError(f"max_speed_mps: must be a finite number > 0, got {self.max_speed_mps!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,14 +185,15 @@ def certify(scenario: Scenario, *, depart_s: float, params: SpaceTimeParams) -> 
     world = build_world(scenario)
     checker = CollisionChecker(world)
     r_safe = v.r_safe_m
-    moves = lattice_moves(res, dt, v.max_speed_mps, v.max_pitch_deg)
+    speed_cap = v.max_speed_mps if params.max_speed_mps is None else min(params.max_speed_mps, v.max_speed_mps)
+    moves = lattice_moves(res, dt, speed_cap, v.max_pitch_deg)
     move_len = res * np.linalg.norm(moves, axis=1)
     cap = r_safe + float(move_len.max()) + 0.01
     clearance = clearance_field(origin, res, shape, world.kinds, world.params, world.aabbs, cap)
     ny, nz = int(shape[1]), int(shape[2])
     si = np.clip(np.round((start - origin) / res).astype(np.int64), 0, shape - 1)
     start_node = int((si[0] * ny + si[1]) * nz + si[2])
-    goal_node = _goal_node(goal, origin, res, shape, clearance, checker, v.max_speed_mps * dt, v.max_pitch_deg)
+    goal_node = _goal_node(goal, origin, res, shape, clearance, checker, speed_cap * dt, v.max_pitch_deg)
     if goal_node < 0:
         return _failed(CertificateStatus.INVALID)
     horizon = math.ceil(params.time_limit_s / dt)

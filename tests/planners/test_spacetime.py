@@ -83,6 +83,11 @@ def test_crossers_on_the_straight_line_are_avoided() -> None:
     np.testing.assert_allclose(cert.path_enu_m[[0, -1]], [[1, 5, 2], [19, 5, 2]])
     assert cert.min_dynamic_m >= scenario.vehicle.r_safe_m and cert.duration_s <= 30.0
     _recheck(scenario, cert.path_enu_m, cert.times_s)
+    slow = certify(scenario, depart_s=0.0, params=SpaceTimeParams(time_limit_s=30.0, max_speed_mps=3.0))
+    assert slow.found and slow.duration_s >= cert.duration_s
+    speeds = np.linalg.norm(np.diff(slow.path_enu_m, axis=0), axis=1) / np.diff(slow.times_s)
+    assert speeds.max() <= 3.0 + 1e-9
+    _recheck(scenario, slow.path_enu_m, slow.times_s)
 
 
 def test_waiting_for_a_blocker_in_a_narrow_corridor() -> None:
