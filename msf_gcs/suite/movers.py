@@ -1,9 +1,9 @@
 """The moving obstacles of each tier, every one anchored on the nominal trajectory (``placement``).
 
-Each ``*_movers`` function returns candidate obstacles (``msf-scenario/1`` mappings without ``id`` and a
-``radius_m``); the episode builder checks each against the start and goal and redraws it when it comes too close.
-Radii are 0.5 m in T0-T2 and drawn from {0.3, 0.5, 1.0} m in T3-T6; in T1, T3-T5 a fifth of the movers climb or
-descend at up to 0.5 m/s.
+Each factory returns candidate obstacles (``msf-scenario/1`` mappings with ``radius_m``, without ``id``); the
+episode builder checks each against the start and goal and redraws it when it comes too close. Radii are 0.5 m in
+T0-T2, drawn from {0.3, 0.5, 1.0} m in T3-T5 and 1 m for the T6 blockers; in T1, T3-T5 a fifth of the movers
+climb or descend at up to 0.5 m/s.
 """
 
 from __future__ import annotations
@@ -143,9 +143,10 @@ def blocker(
     nominal: Nominal, rng: np.random.Generator, bounds: Box, hints: dict[str, np.ndarray]
 ) -> list[dict[str, Any]] | None:
     """T6: at the centre of the window the path goes through (hints: its arc length and centre) either a
-    waypoints mover (r 1 m: no position in the window keeps r_safe from it) hovering there from before departure
-    until 5-20 s after the vehicle's nominal arrival, or a slow convoy of 3-5 movers (r 0.5 or 1 m, 0.2-0.5 m/s,
-    2.5-3 m apart) through the window against the vehicle, occupying it from before departure on."""
+    waypoints mover hovering there from before departure until 5-20 s after the vehicle's nominal arrival, or a
+    slow convoy of 3-5 movers (0.2-0.5 m/s, 2.5-3 m apart) through the window against the vehicle, occupying it
+    from before departure on. Radius 1 m: no position in the 2.4 m window keeps r_safe from a sphere at its
+    centre, and the nominal path (within 0.7 m of the centre in each axis) runs into it."""
     s = float(hints["arcs"][0])
     door = np.asarray(hints["door"], dtype=np.float64)
     t_arrive = nominal.depart_s + s / nominal.speed_mps
@@ -156,16 +157,15 @@ def blocker(
         arrive = nominal.depart_s - float(rng.uniform(0.5, 2.0))
         leave = t_arrive + float(rng.uniform(5.0, 20.0))
         return [{"radius_m": 1.0, **hover_blocker(door, approach, speed, arrive, leave)}]
-    radius = float(rng.choice((0.5, 1.0)))
     speed, spacing = float(rng.uniform(0.2, 0.5)), float(rng.uniform(2.5, 3.0))
     count = int(rng.integers(3, 6))
     out = []
     for j in range(-(count - 2), 2):
         place = Anchor(arc_m=s, t_s=t_arrive, point_enu_m=door + tangent * spacing * j, tangent=tangent)
-        mover = line_through(place, -speed * tangent, *_shrunk(bounds, radius))
+        mover = line_through(place, -speed * tangent, *_shrunk(bounds, 1.0))
         if mover is None:
             return None
-        out.append({"radius_m": radius, **mover})
+        out.append({"radius_m": 1.0, **mover})
     return out
 
 
