@@ -4,9 +4,11 @@
 advances the simulation in fixed steps of ``dt_s`` up to ``now_s`` (simulation time) and returns what to
 broadcast. The I/O loop owns the clock and the sockets (``sim.runner``).
 
-Each step: mode guidance -> ``vehicle.step`` -> safety (geofence, exact distances to every static and moving
-obstacle, collisions as STATUSTEXT CRITICAL and log events) -> mode transitions and timers (take-off done,
-landing, auto-disarm, offboard loss failsafe).
+Each step: mode guidance -> ``vehicle.step`` -> safety (the bounds as a geofence, the uploaded geofence and its
+``GF_ACTION``, exact distances to every static and moving obstacle, collisions as STATUSTEXT CRITICAL and log
+events) -> mode transitions and timers (take-off done, landing, auto-disarm, offboard loss failsafe).
+Fence and rally plans (``sim.fence``, ``sim.rally``) arrive over the mission protocol; RTL goes to the closest
+rally point or home; DO_ORBIT flies ``sim.orbit``.
 """
 
 from __future__ import annotations
@@ -19,12 +21,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from sim import commands, flight, observe, safety
+from sim import commands, fence_guard, flight, observe, rally, safety
+from sim import fence as fn
 from sim import mission_items as mi
+from sim import orbit as ob
 from sim.frames import Frames
-from sim.messages import Outgoing, is_for_us, peer_of, statustext
+from sim.messages import CRITICAL, Outgoing, is_for_us, peer_of, statustext
 from sim.mission_exec import MissionExecutor
-from sim.mission_protocol import MissionProtocol
+from sim.mission_protocol import FENCE, RALLY, MissionProtocol, PlanChecks
 from sim.modes import LandedState, Mode
 from sim.params import ParamTable
 from sim.scenario import SimScenario
@@ -56,7 +60,19 @@ class Autopilot:
         self.mode = Mode.HOLD
         self.phase = "hold"
         self.streams = StreamScheduler()
-        self.protocol = MissionProtocol(check_item=self._check_item, check_mission=self._check_mission)
+        rally_checks = PlanChecks(check_item=self._check_rally_point, check_plan=rally.check_plan)
+        plans = {FENCE: PlanChecks(check_item=fn.check_item, check_plan=fn.check_plan), RALLY: rally_checks}
+        self.protocol = MissionProtocol(
+            check_item=self._check_item, check_mission=self._check_mission, plan_checks=plans
+        )
+        self._plan_versions = dict(self.protocol.versions)
+        self.fence = fn.Fence()  # the uploaded fence's active zones
+        self.plan_fence_ok = True
+        self.rally_enu_m: tuple[tuple[float, float, float], ...] = ()
+        self.rtl_home_ne_m = np.zeros(2)  # where RTL lands: home (the NED origin) or a rally point
+        self.orbit: ob.OrbitFlight | None = None
+        self.heading: tuple[float | None, bool] = (None, False)  # heading command (yaw, free of the course)
+        self.terminated = False
         self.mission = MissionExecutor([], self.params.get("NAV_ACC_RAD"))
         self._mission_version = 0
         self.events: list[dict[str, Any]] = []  # flight-log records, drained by the I/O loop
@@ -131,6 +147,9 @@ class Autopilot:
     def _check_item(self, item: mi.MissionItem) -> tuple[int, str] | None:
         return mi.check_item(item, self.scenario, self.frames)
 
+    def _check_rally_point(self, item: mi.MissionItem) -> tuple[int, str] | None:
+        return rally.check_item(item, self.scenario, self.frames)
+
     def _check_mission(self, items: list[mi.MissionItem]) -> str | None:
         limits = self.scenario.limits
         return mi.check_mission(items, self.frames, limits.max_pitch_deg, limits.max_turn_deg)
@@ -164,8 +183,10 @@ class Autopilot:
         """Switch mode if allowed now (PX4's rules, simplified); returns whether the mode is now ``mode``."""
         if mode == self.mode:
             return True
-        if mode in (Mode.MANUAL, Mode.POSCTL):
+        if mode in (Mode.MANUAL, Mode.POSCTL) or self.terminated:
             return False  # no RC: PX4 refuses manual modes without manual control
+        if mode == Mode.ORBIT and self.orbit is None:
+            return False  # entered by DO_ORBIT only
         if mode == Mode.MISSION and self.mission.total == 0:
             return False
         if mode == Mode.OFFBOARD and not self.offboard_streaming():
@@ -191,6 +212,9 @@ class Autopilot:
             wanted = max(alt_now, self.params.get("RTL_RETURN_ALT"))
             self.rtl_down_m = float(self.clamp_ned(np.array([0.0, 0.0, self.alt_to_down(wanted)]))[2])
             self.rtl_landing = False
+            self.rtl_home_ne_m, index = rally.return_destination_ne_m(self.pos(), self.frames, self.rally_enu_m)
+            if index >= 0:
+                self.event("rtl_destination", rally_point=index)
         elif mode == Mode.MISSION:
             self.mission.restart_if_complete()
 
@@ -202,7 +226,10 @@ class Autopilot:
     def arm(self) -> bool:
         if self.state.armed:
             return True
-        if not self.state.landed or self.mode in (Mode.LAND, Mode.RTL):
+        if not self.state.landed or self.mode in (Mode.LAND, Mode.RTL) or self.terminated:
+            return False
+        if not self.plan_fence_ok and int(self.params.get("GF_ACTION")) != 0:
+            self.say(CRITICAL, "Arming denied: vehicle outside geofence")
             return False
         self.state = replace(self.state, armed=True)
         self.armed_at_s, self.flew, self.landed_since_s = self.t_s, False, None
@@ -240,6 +267,10 @@ class Autopilot:
         self.protocol.events.clear()
         if self.protocol.version != self._mission_version:
             self._reload_mission()
+        if self.protocol.versions != self._plan_versions:
+            self._plan_versions = dict(self.protocol.versions)
+            fence_guard.reload_fence(self)
+            self.rally_enu_m = rally.rally_points_enu(self.protocol.plans[RALLY], self.frames)
 
     def set_setpoint(self, msg: Any) -> None:
         """Store an offboard SET_POSITION_TARGET_LOCAL_NED if its used fields are finite.
@@ -287,6 +318,8 @@ class Autopilot:
         cruise = self.speed_override_mps or p.get("MPC_XY_CRUISE")
         if not self.state.armed:
             return np.zeros(3), "hold", []
+        if self.terminated:
+            return fence_guard.termination_velocity(self), "landing", []
         if mode == Mode.TAKEOFF:
             return (
                 flight.takeoff_velocity(pos, self.takeoff_down_m, p.get("MPC_TKO_SPEED"), self.vparams),
@@ -298,8 +331,14 @@ class Autopilot:
             return vel, "landing", []
         if mode == Mode.RTL:
             speeds = (cruise, p.get("MPC_LAND_SPEED"))
-            vel, self.rtl_landing = flight.rtl_velocity(pos, self.rtl_down_m, self.rtl_landing, speeds, self.vparams)
+            vel, self.rtl_landing = flight.rtl_velocity(
+                pos, self.rtl_down_m, self.rtl_landing, speeds, self.vparams, home_ne_m=self.rtl_home_ne_m
+            )
             return vel, "landing" if self.rtl_landing else "cruise", []
+        if mode == Mode.ORBIT and self.orbit is not None:
+            turn = self.orbit.update(pos, np.asarray(self.state.vel_ned_mps), cruise, self.vparams, self.dt_s)
+            self.heading = (turn.yaw_rad, turn.heading_free)
+            return turn.vel_ned_mps, "cruise", []
         if mode == Mode.OFFBOARD:
             return flight.offboard_velocity(pos, self.setpoint, p.get("MPC_XY_VEL_MAX"), self.vparams), "cruise", []
         if mode == Mode.MISSION:
@@ -314,18 +353,22 @@ class Autopilot:
         return flight.hold_velocity(pos, self.hold_target, self.hold_speed_mps or cruise, self.vparams), "hold", []
 
     def _step_once(self) -> list[Outgoing]:
+        self.heading = (None, False)
         vel, phase, reached = self._guidance()
         vertical = phase in ("takeoff", "landing")
         if not vertical and self.phase in ("takeoff", "landing") and not self._vertically_settled():
             # A vertical phase was cut short (e.g. Hold during a landing): first stop the vertical motion,
             # still reported as take-off/landing, so the pitch limit is never broken in level flight.
             vel, phase, vertical = np.zeros(3), self.phase, True
-        yaw = self.setpoint.yaw_rad if self.mode == Mode.OFFBOARD and self.setpoint is not None else None
+        yaw, free = self.heading
+        if self.mode == Mode.OFFBOARD and self.setpoint is not None:
+            yaw = self.setpoint.yaw_rad
         command = Command(
             vel_ned_mps=(float(vel[0]), float(vel[1]), float(vel[2])),
             vertical_ok=vertical,
             yaw_rad=yaw,
             armed=self.state.armed,
+            heading_free=free,
         )
         self.prev_vel = np.asarray(self.state.vel_ned_mps)
         self.state = step(self.state, command, self.dt_s, self.vparams)
@@ -346,6 +389,7 @@ class Autopilot:
     def _after_step(self) -> None:
         safety.check_transitions(self)
         safety.check_fence(self)
+        fence_guard.check_plan_fence(self)
         safety.check_collisions(self)
 
     def _vertically_settled(self) -> bool:

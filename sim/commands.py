@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from sim.messages import Outgoing, Peer, is_for_us
+from sim import orbit as ob
+from sim.messages import NOTICE, WARNING, Outgoing, Peer, is_for_us
 from sim.modes import Mode, mode_from_custom
 from sim.params import decode_param_value, encode_param_value
 from sim.telemetry import DEFAULT_RATES_HZ, StreamScheduler, autopilot_version, build, message_id
@@ -144,12 +145,69 @@ def _reposition(ap: Autopilot, a: _Args) -> int:
         z = alt if a.frame in (3, 6, 10, 11) else alt - ap.scenario.home.alt_amsl_m
     else:
         z = float(pos_enu[2])
-    if not ap.world.inside_bounds(np.array([x, y, z])):
-        return DENIED
+    if not ap.world.inside_bounds(np.array([x, y, z])) or not ap.fence.allows((x, y, z)):
+        return DENIED  # PX4 refuses a reposition the geofence does not allow
     ap.set_mode(Mode.HOLD, reason="reposition")
     ap.hold_target = np.asarray(ap.frames.enu_to_ned((x, y, z)))
     speed = a.params[0]
     ap.hold_speed_mps = min(speed, ap.scenario.limits.max_speed_mps) if math.isfinite(speed) and speed > 0 else None
+    return ACCEPTED
+
+
+def _orbit_request(ap: Autopilot, a: _Args) -> ob.OrbitRequest:
+    """The command's parameters, centre and altitude in NED (the altitude clamped into the bounds).
+
+    A latitude/longitude out of range counts as unset: MAVSDK sends a NaN centre as INT32_MIN in a COMMAND_INT.
+    """
+    radius, speed, yaw_mode, _, lat, lon, alt = a.params
+    center: tuple[float, float] | None = None
+    if math.isfinite(lat) and math.isfinite(lon) and abs(lat) <= 90.0 and abs(lon) <= 180.0:
+        x, y, _ = ap.frames.geodetic_to_enu(lat, lon, ap.scenario.home.alt_amsl_m)
+        n, e, _ = ap.frames.enu_to_ned((x, y, 0.0))
+        center = (n, e)
+    down = None
+    if math.isfinite(alt):  # AMSL whatever the frame, as PX4 reads it
+        down = float(ap.clamp_ned(np.array([0.0, 0.0, ap.alt_to_down(alt - ap.scenario.home.alt_amsl_m)]))[2])
+    return ob.OrbitRequest(radius_m=radius, speed_mps=speed, yaw_behaviour=yaw_mode, center_ne_m=center, down_m=down)
+
+
+def _orbit_inside_bounds(ap: Autopilot, orbit: ob.Orbit) -> bool:
+    x, y, _ = ap.frames.ned_to_enu((orbit.center_ne_m[0], orbit.center_ne_m[1], 0.0))
+    reach = orbit.radius_m + ap.scenario.limits.r_safe_m
+    low, high = ap.scenario.bounds_min_enu_m, ap.scenario.bounds_max_enu_m
+    return low[0] <= x - reach and x + reach <= high[0] and low[1] <= y - reach and y + reach <= high[1]
+
+
+def _orbit(ap: Autopilot, a: _Args) -> int:
+    """MAV_CMD_DO_ORBIT (``sim.orbit``): DENIED for bad parameters or a circle leaving the bounds."""
+    if ap.state.landed or not ap.state.armed:
+        return TEMPORARILY_REJECTED
+    request = _orbit_request(ap, a)
+    current = ap.orbit.orbit if ap.orbit is not None and ap.mode == Mode.ORBIT else None
+    try:
+        orbit = ob.make_orbit(
+            request,
+            current=current,
+            pos_ned_m=ap.pos(),
+            yaw_rad=ap.state.yaw_rad,
+            default_yaw_behaviour=int(ap.params.get("MC_ORBIT_YAW_MOD")),
+            max_radius_m=ap.params.get("MC_ORBIT_RAD_MAX"),
+            params=ap.vparams,
+        )
+    except ValueError as error:
+        ap.say(WARNING, f"Orbit refused: {error}")
+        return DENIED
+    if not _orbit_inside_bounds(ap, orbit):
+        ap.say(WARNING, "Orbit refused: circle outside the bounds")
+        return DENIED
+    if orbit.speed_mps < orbit.requested_speed_mps - 1e-9:
+        ap.say(NOTICE, f"Orbit speed limited to {orbit.speed_mps:.2f} m/s")
+        ap.event("limit_clamp", detail=f"orbit speed {orbit.requested_speed_mps:g} -> {orbit.speed_mps:.3f} m/s")
+    previous, ap.orbit = ap.orbit, ob.OrbitFlight(orbit, ap.pos(), ap.state.yaw_rad)
+    if not ap.set_mode(Mode.ORBIT, reason="DO_ORBIT"):
+        ap.orbit = previous
+        return TEMPORARILY_REJECTED
+    ap.event("orbit", radius_m=orbit.signed_radius_m, speed_mps=round(orbit.speed_mps, 3), yaw=orbit.yaw_behaviour)
     return ACCEPTED
 
 
@@ -171,6 +229,7 @@ _SIMPLE: dict[int, Callable[[Autopilot, _Args], int]] = {
     224: _set_current,
     178: _change_speed,
     192: _reposition,
+    34: _orbit,
     511: _message_interval,
 }
 

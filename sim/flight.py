@@ -63,17 +63,25 @@ def hold_velocity(pos: FloatArray, target: FloatArray, speed_mps: float, params:
 
 
 def rtl_velocity(
-    pos: FloatArray, return_down_m: float, landing: bool, speeds_mps: tuple[float, float], params: VehicleParams
+    pos: FloatArray,
+    return_down_m: float,
+    landing: bool,
+    speeds_mps: tuple[float, float],
+    params: VehicleParams,
+    *,
+    home_ne_m: FloatArray | None = None,
 ) -> tuple[FloatArray, bool]:
-    """RTL: return above home (NED origin) at the return altitude, then land vertically.
+    """RTL: return above home (the NED origin, or ``home_ne_m``: a rally point) at the return altitude, then
+    land vertically.
 
     Returns the desired velocity and whether the vertical landing phase has begun (it begins once the vehicle is
     within ``ARRIVED_M`` of home horizontally and stays begun).
     """
     cruise_mps, land_mps = speeds_mps
-    if landing or math.hypot(pos[0], pos[1]) <= ARRIVED_M:
-        return land_velocity(pos, np.zeros(2), land_mps, params), True  # default dt: the 100 Hz tick
-    return goto_velocity(pos, np.array([0.0, 0.0, return_down_m]), cruise_mps, params), False
+    home = np.zeros(2) if home_ne_m is None else np.asarray(home_ne_m, dtype=np.float64)
+    if landing or math.hypot(pos[0] - home[0], pos[1] - home[1]) <= ARRIVED_M:
+        return land_velocity(pos, home, land_mps, params), True  # default dt: the 100 Hz tick
+    return goto_velocity(pos, np.array([home[0], home[1], return_down_m]), cruise_mps, params), False
 
 
 def offboard_velocity(

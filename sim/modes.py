@@ -1,7 +1,8 @@
 """PX4 flight modes and their MAVLink encoding (``custom_mode = main << 16 | sub << 24``).
 
 Source: PX4 ``src/modules/commander/px4_custom_mode.h`` (main modes MANUAL 1, POSCTL 3, AUTO 4, OFFBOARD 6; AUTO sub
-modes READY 1, TAKEOFF 2, LOITER 3, MISSION 4, RTL 5, LAND 6).
+modes READY 1, TAKEOFF 2, LOITER 3, MISSION 4, RTL 5, LAND 6; POSCTL sub mode ORBIT 1, PX4's
+NAVIGATION_STATE_ORBIT).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ class Mode(enum.Enum):
 
     MANUAL = (1, 0)
     POSCTL = (3, 0)
+    ORBIT = (3, 1)
     READY = (4, 1)
     TAKEOFF = (4, 2)
     HOLD = (4, 3)
@@ -31,11 +33,15 @@ class Mode(enum.Enum):
 
 
 def mode_from_custom(main: int, sub: int) -> Mode | None:
-    """The mode for a (main, sub) pair; AUTO with sub 0 means Hold as in PX4, unknown pairs give ``None``."""
+    """The mode for a (main, sub) pair; AUTO with sub 0 means Hold as in PX4, another main mode with an unknown
+    sub mode is that main mode; unknown pairs give ``None``."""
     if main == 4 and sub == 0:
         return Mode.HOLD
     for mode in Mode:
-        if mode.value == (main, sub) or (main != 4 and mode.value[0] == main):
+        if mode.value == (main, sub):
+            return mode
+    for mode in Mode:
+        if main != 4 and mode.value == (main, 0):
             return mode
     return None
 

@@ -7,12 +7,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sim.telemetry import AdsbTrack, Snapshot
+from sim.modes import Mode
+from sim.telemetry import AdsbTrack, OrbitStatus, Snapshot
 
 if TYPE_CHECKING:
     from sim.autopilot import Autopilot
 
-__all__ = ["adsb_tracks", "log_record", "snapshot"]
+__all__ = ["adsb_tracks", "log_record", "orbit_status", "snapshot"]
 
 
 def snapshot(ap: Autopilot) -> Snapshot:
@@ -45,13 +46,27 @@ def snapshot(ap: Autopilot) -> Snapshot:
         mode=ap.mode,
         landed_state=ap.landed_state(),
         battery_frac=ap.state.battery_frac,
-        fence_ok=ap.fence_ok,
+        fence_ok=ap.fence_ok and ap.plan_fence_ok,
         mission_seq=seq,
         mission_total=total,
         mission_state=mission_state,
         target=ap.setpoint_msg,
         pitch_slope=ap.vparams.pitch_slope,
         adsb=adsb_tracks(ap),
+        orbit=orbit_status(ap),
+        terminated=ap.terminated,
+    )
+
+
+def orbit_status(ap: Autopilot) -> OrbitStatus | None:
+    """The orbit being flown, for ORBIT_EXECUTION_STATUS (``None`` outside ORBIT)."""
+    if ap.mode != Mode.ORBIT or ap.orbit is None:
+        return None
+    orbit = ap.orbit.orbit
+    enu = ap.frames.ned_to_enu((orbit.center_ne_m[0], orbit.center_ne_m[1], orbit.down_m))
+    lat, lon, _ = ap.frames.enu_to_geodetic((enu[0], enu[1], 0.0))
+    return OrbitStatus(
+        radius_m=orbit.signed_radius_m, lat_deg=lat, lon_deg=lon, alt_amsl_m=ap.scenario.home.alt_amsl_m + enu[2]
     )
 
 

@@ -67,6 +67,10 @@ def _specs(limits: SimLimits) -> tuple[ParamSpec, ...]:
         ParamSpec(name="MPC_XY_VEL_MAX", type=REAL32, default=top, low=0.1, high=top),
         ParamSpec(name="MPC_TKO_SPEED", type=REAL32, default=min(1.5, top), low=0.1, high=top),
         ParamSpec(name="MPC_LAND_SPEED", type=REAL32, default=min(0.7, top), low=0.1, high=top),
+        # geofence breach action: 0 none, 1 warning, 2 hold, 3 return, 4 terminate, 5 land (PX4's default 2)
+        ParamSpec(name="GF_ACTION", type=INT32, default=2, low=0, high=5),
+        ParamSpec(name="MC_ORBIT_RAD_MAX", type=REAL32, default=1000.0, low=1.0, high=10000.0),
+        ParamSpec(name="MC_ORBIT_YAW_MOD", type=INT32, default=0, low=0, high=4),
         ParamSpec(name="MAV_SYS_ID", type=INT32, default=1, low=1, high=1, read_only=True),
         ParamSpec(name="MAV_TYPE", type=INT32, default=2, low=2, high=2, read_only=True),
         ParamSpec(name="SYS_AUTOSTART", type=INT32, default=4001, low=4001, high=4001, read_only=True),

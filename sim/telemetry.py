@@ -16,7 +16,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from sim.modes import LandedState, Mode
 
-__all__ = ["DEFAULT_RATES_HZ", "Snapshot", "StreamScheduler", "autopilot_version", "build", "message_id"]
+__all__ = ["DEFAULT_RATES_HZ", "OrbitStatus", "Snapshot", "StreamScheduler", "autopilot_version", "build", "message_id"]
 
 # SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, rate/attitude/yaw/z/xy control, motors, geofence, AHRS,
 # battery, pre-arm check. RC is absent (there is none).
@@ -25,9 +25,9 @@ _SENSORS = (
 )
 GEOFENCE_BIT = 1 << 20
 
-# MAV_PROTOCOL_CAPABILITY: MISSION_FLOAT, PARAM_FLOAT, MISSION_INT, COMMAND_INT, SET_POSITION_TARGET_LOCAL_NED,
-# PARAM_ENCODE_BYTEWISE, MAVLINK2. No fence/rally plans (so no MISSION_FENCE/MISSION_RALLY), no FTP.
-CAPABILITIES = 1 | 2 | 4 | 8 | 128 | 4096 | 8192
+# MAV_PROTOCOL_CAPABILITY: MISSION_FLOAT, PARAM_FLOAT, MISSION_INT, COMMAND_INT, MISSION_FENCE, MISSION_RALLY,
+# SET_POSITION_TARGET_LOCAL_NED, PARAM_ENCODE_BYTEWISE, MAVLINK2. No FTP.
+CAPABILITIES = 1 | 2 | 4 | 8 | 16 | 32 | 128 | 4096 | 8192
 FLIGHT_SW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # "1.14.0 official", as PX4 encodes it
 
 DEFAULT_RATES_HZ: dict[str, float] = {
@@ -46,6 +46,7 @@ DEFAULT_RATES_HZ: dict[str, float] = {
     "MISSION_CURRENT": 1.0,
     "POSITION_TARGET_LOCAL_NED": 5.0,
     "ADSB_VEHICLE": 2.0,
+    "ORBIT_EXECUTION_STATUS": 2.0,  # while orbiting, as PX4
 }
 
 
@@ -60,6 +61,16 @@ class AdsbTrack:
     heading_rad: float
     speed_mps: float
     climb_mps: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class OrbitStatus:
+    """ORBIT_EXECUTION_STATUS: signed radius (> 0 clockwise), centre latitude/longitude, altitude AMSL."""
+
+    radius_m: float
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,6 +102,8 @@ class Snapshot:
     target: Any | None = None  # the last offboard setpoint message, echoed in offboard
     pitch_slope: float = math.inf  # tan(max_pitch): the level-flight cone of the velocity
     adsb: tuple[AdsbTrack, ...] = field(default=())
+    orbit: OrbitStatus | None = None  # set while orbiting
+    terminated: bool = False  # flight termination (MAV_STATE_FLIGHT_TERMINATION)
 
     @property
     def time_boot_ms(self) -> int:
@@ -107,7 +120,7 @@ def _voltage_mv(snap: Snapshot) -> int:
 
 
 def _heartbeat(snap: Snapshot) -> Any:
-    status = 4 if snap.armed else 3
+    status = 7 if snap.terminated else 4 if snap.armed else 3
     return mavlink.MAVLink_heartbeat_message(2, 12, _base_mode(snap), snap.mode.custom_mode, status, 3)
 
 
@@ -255,6 +268,15 @@ def _position_target(snap: Snapshot) -> Any | None:
     )
 
 
+def _orbit_execution_status(snap: Snapshot) -> Any | None:
+    orbit = snap.orbit
+    if orbit is None:
+        return None
+    return mavlink.MAVLink_orbit_execution_status_message(
+        int(snap.t_s * 1e6), orbit.radius_m, 0, round(orbit.lat_deg * 1e7), round(orbit.lon_deg * 1e7), orbit.alt_amsl_m
+    )  # frame 0: MAV_FRAME_GLOBAL, altitude AMSL (as PX4)
+
+
 def adsb_messages(snap: Snapshot) -> list[Any]:
     """One ADSB_VEHICLE per moving obstacle (emitter UAV, geometric altitude, callsign from its id)."""
     messages = []
@@ -298,6 +320,7 @@ _BUILDERS: dict[str, Callable[[Snapshot], Any]] = {
     "HOME_POSITION": _home_position,
     "MISSION_CURRENT": _mission_current,
     "POSITION_TARGET_LOCAL_NED": _position_target,
+    "ORBIT_EXECUTION_STATUS": _orbit_execution_status,
 }
 
 

@@ -5,7 +5,8 @@ The model is a velocity-commanded point mass whose every step enforces the scena
 - speed ``|v| <= max_speed_mps``;
 - acceleration ``|dv| <= max_accel_mps2 * dt``;
 - the horizontal course turns at most ``max_yaw_rate`` per second while moving (so the track's curvature is
-  bounded by ``yaw_rate / speed``), and the heading follows the course with yaw rate ``<= max_yaw_rate``;
+  bounded by ``yaw_rate / speed``), and the heading follows the course (or a commanded heading, for an orbit's
+  yaw behaviours) with yaw rate ``<= max_yaw_rate``;
 - outside take-off and landing (``Command.vertical_ok``), the climb or dive angle of the velocity
   ``atan(|v_d| / |v_ne|) <= max_pitch_deg``, exactly, at every magnitude (a vertical velocity request yields no
   vertical motion unless there is horizontal motion to carry it);
@@ -105,13 +106,16 @@ class Command:
     """What the autopilot asks of the airframe for one step.
 
     ``vel_ned_mps`` is the desired velocity (non-finite components count as 0); ``vertical_ok`` marks take-off
-    and landing, where the pitch limit does not apply; ``yaw_rad`` is a heading to turn to while hovering.
+    and landing, where the pitch limit does not apply; ``yaw_rad`` is a heading to turn to while hovering, or
+    always with ``heading_free`` (the heading then leaves the course: an orbit facing its centre; ``yaw_rad``
+    ``None`` holds the heading).
     """
 
     vel_ned_mps: Vec3 = (0.0, 0.0, 0.0)
     vertical_ok: bool = False
     yaw_rad: float | None = None
     armed: bool = False
+    heading_free: bool = False
 
 
 def initial_state() -> VehicleState:
@@ -172,8 +176,11 @@ def _next_velocity(v: FloatArray, command: Command, dt_s: float, params: Vehicle
 
 
 def _next_yaw(yaw_rad: float, vel: FloatArray, command: Command, dt_s: float, params: VehicleParams) -> float:
-    if math.hypot(vel[0], vel[1]) >= _HEADING_MIN_SPEED_MPS:
-        wanted: float | None = math.atan2(vel[1], vel[0])
+    if command.heading_free:
+        yaw = command.yaw_rad
+        wanted: float | None = yaw if yaw is not None and math.isfinite(yaw) else None
+    elif math.hypot(vel[0], vel[1]) >= _HEADING_MIN_SPEED_MPS:
+        wanted = math.atan2(vel[1], vel[0])
     elif command.yaw_rad is not None and math.isfinite(command.yaw_rad):
         wanted = command.yaw_rad
     else:

@@ -1,7 +1,8 @@
-"""Test helpers: a scripted ground station that builds addressed MAVLink messages, and scenario fixtures."""
+"""Test helpers: a scripted ground station that builds addressed MAVLink messages, scenario fixtures, MAVSDK."""
 
 from __future__ import annotations
 
+import asyncio
 import socket
 from pathlib import Path
 from typing import Any
@@ -142,3 +143,26 @@ def run_checked(ap: Autopilot, seconds: float, stop: Any = None) -> list[Outgoin
         if stop is not None and stop(ap):
             break
     return out
+
+
+async def connect_mavsdk(port: int) -> tuple[Any, Any]:
+    """A MAVSDK ground station on ``udpin`` at ``port`` and the autopilot it found (within 5 s)."""
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+
+    mv = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await mv.add_any_connection(f"udpin://127.0.0.1:{port}")
+    drone = await mv.first_autopilot(timeout_s=5.0)  # the acceptance bound, as MAVSDK's own timeout
+    assert drone is not None, "MAVSDK did not find the autopilot within 5 s"
+    return mv, drone
+
+
+async def wait_for(stream: Any, predicate: Any, timeout_s: float = 30.0) -> Any:
+    """The first value of an async stream that satisfies ``predicate`` (``TimeoutError`` after ``timeout_s``)."""
+
+    async def wait() -> Any:
+        async for value in stream:
+            if predicate(value):
+                return value
+        return None
+
+    return await asyncio.wait_for(wait(), timeout_s)

@@ -10,7 +10,6 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import pytest
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionError, MissionItem, MissionPlan
 from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
@@ -23,6 +22,8 @@ from sim.frames import Frames
 from sim.scenario import SimScenario
 
 from .helpers import RunningSim, free_udp_port, scenario
+from .helpers import connect_mavsdk as _connect
+from .helpers import wait_for as _wait_for
 
 SPEEDUP = 3.0  # MAVSDK streams offboard setpoints at 20 Hz wall: keep that well above 1 Hz sim
 
@@ -79,24 +80,6 @@ def _mission_item(frames: Frames, x: float, y: float, z: float) -> MissionItem:
         is_fly_through=True,
         acceptance_radius_m=0.5,
     )
-
-
-async def _connect(port: int) -> tuple[Mavsdk, Any]:
-    mv = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await mv.add_any_connection(f"udpin://127.0.0.1:{port}")
-    drone = await mv.first_autopilot(timeout_s=5.0)  # the acceptance bound, as MAVSDK's own timeout
-    assert drone is not None, "MAVSDK did not find the autopilot within 5 s"
-    return mv, drone
-
-
-async def _wait_for(stream: Any, predicate: Any, timeout_s: float = 30.0) -> Any:
-    async def wait() -> Any:
-        async for value in stream:
-            if predicate(value):
-                return value
-        return None
-
-    return await asyncio.wait_for(wait(), timeout_s)
 
 
 async def _flight(port: int, sc: SimScenario, frames: Frames, sim: Any) -> Recorder:

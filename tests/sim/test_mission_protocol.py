@@ -214,8 +214,8 @@ def test_download_answers_pipelined_and_legacy_requests_without_final_ack() -> N
     assert len(protocol.items) == 2
 
 
-def test_fence_and_rally_plans_are_not_supported() -> None:
-    protocol, gcs = _protocol(), Gcs()
+def test_plan_types_without_checks_are_not_supported() -> None:
+    protocol, gcs = _protocol(), Gcs()  # built with mission checks only: fence and rally are refused
     assert _acks(protocol.on_message(gcs.mission_count(1, 1, 3, 1), 0.0)) == [mi.MISSION_UNSUPPORTED]
     assert of_type(protocol.on_message(gcs.mission_request_list(1, 1, 2), 0.0), "MISSION_COUNT")[0].count == 0
 

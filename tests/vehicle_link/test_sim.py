@@ -245,8 +245,14 @@ def test_cancelled_upload_leaves_the_stored_mission_untouched(tmp_path: Path) ->
 
 @pytest.mark.timeout(60)
 def test_fence_and_rally_transfers_against_the_simulator(tmp_path: Path) -> None:
-    """The simulator has no fence or rally plans: uploads are UNSUPPORTED, downloads empty (mission types kept)."""
-    vertex = MissionItem(seq=0, frame=0, command=5001, param1=3.0, x_dege7=473977420, y_dege7=85455940, mission_type=1)
+    """Fence and rally plans round-trip (mission types kept); a polygon short of its vertex count is INVALID."""
+    lat, lon = 473977420, 85455940
+    vertices = [(lat, lon), (lat, lon + 300), (lat + 300, lon + 300)]
+    fence = [
+        MissionItem(seq=k, frame=0, command=5001, param1=3.0, x_dege7=x, y_dege7=y, mission_type=MissionType.FENCE)
+        for k, (x, y) in enumerate(vertices)
+    ]
+    rally = [MissionItem(seq=0, frame=3, command=5100, x_dege7=lat + 50, y_dege7=lon + 50, mission_type=2)]
 
     async def scenario() -> tuple[MissionRejected, list[MissionItem], list[MissionItem]]:
         ground = MavutilTransport("udpin:127.0.0.1:0")  # the OS picks the port
@@ -254,11 +260,14 @@ def test_fence_and_rally_transfers_against_the_simulator(tmp_path: Path) -> None
             async with VehicleLink(ground) as link:
                 await link.wait_vehicle(timeout_s=20)
                 with pytest.raises(MissionRejected) as info:
-                    await link.upload_mission([vertex], mission_type=MissionType.FENCE, timings=SIM_TIMINGS)
-                fence = await link.download_mission(mission_type=MissionType.FENCE, timings=SIM_TIMINGS)
-                rally = await link.download_mission(mission_type=MissionType.RALLY, timings=SIM_TIMINGS)
-                return info.value, fence, rally
+                    await link.upload_mission(fence[:1], mission_type=MissionType.FENCE, timings=SIM_TIMINGS)
+                await link.upload_mission(fence, mission_type=MissionType.FENCE, timings=SIM_TIMINGS)
+                await link.upload_mission(rally, mission_type=MissionType.RALLY, timings=SIM_TIMINGS)
+                fence_back = await link.download_mission(mission_type=MissionType.FENCE, timings=SIM_TIMINGS)
+                rally_back = await link.download_mission(mission_type=MissionType.RALLY, timings=SIM_TIMINGS)
+                return info.value, fence_back, rally_back
 
-    rejected, fence, rally = asyncio.run(scenario())
-    assert (rejected.result_name, rejected.mission_type) == ("UNSUPPORTED", 1)
-    assert fence == [] and rally == []
+    rejected, fence_back, rally_back = asyncio.run(scenario())
+    assert (rejected.result_name, rejected.mission_type) == ("INVALID", 1)
+    assert len(fence_back) == 3 and all(a.same_content(b) for a, b in zip(fence, fence_back, strict=True))
+    assert len(rally_back) == 1 and rally[0].same_content(rally_back[0])
