@@ -195,10 +195,10 @@ def _orbit(ap: Autopilot, a: _Args) -> int:
             params=ap.vparams,
         )
     except ValueError as error:
-        ap.say(WARNING, f"Orbit refused: {error}")
+        ap.say(WARNING, f"Orbit: {error}")
         return DENIED
     if not _orbit_inside_bounds(ap, orbit):
-        ap.say(WARNING, "Orbit refused: circle outside the bounds")
+        ap.say(WARNING, "Orbit: circle outside the bounds")
         return DENIED
     if orbit.speed_mps < orbit.requested_speed_mps - 1e-9:
         ap.say(NOTICE, f"Orbit speed limited to {orbit.speed_mps:.2f} m/s")

@@ -216,16 +216,14 @@ def _polygon_problem(vertices: list[tuple[int, int]]) -> str | None:
     n = len(vertices)
     if len(set(vertices)) < n:
         return "repeated vertex"
-    area2 = sum(vertices[i][0] * vertices[(i + 1) % n][1] - vertices[(i + 1) % n][0] * vertices[i][1] for i in range(n))
-    if area2 == 0:
-        return "zero area"
     for i in range(n):
         for j in range(i + 1, n):
             if j == i + 1 or (i == 0 and j == n - 1):
                 continue  # neighbouring edges share a vertex
             if _segments_touch(vertices[i], vertices[(i + 1) % n], vertices[j], vertices[(j + 1) % n]):
                 return f"edges {i} and {j} cross"
-    return None
+    area2 = sum(vertices[i][0] * vertices[(i + 1) % n][1] - vertices[(i + 1) % n][0] * vertices[i][1] for i in range(n))
+    return "zero area" if area2 == 0 else None
 
 
 def check_plan(items: Sequence[MissionItem]) -> str | None:

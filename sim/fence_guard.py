@@ -2,7 +2,7 @@
 
 - Loading, on every new fence plan (PX4 ``Geofence::_updateFence``): a zone that home violates is dropped with
   STATUSTEXT CRITICAL "Geofence invalid, doesn't contain Home position"; when flying with ``GF_ACTION`` != 0, so is
-  a zone the vehicle's position violates ("... doesn't contain current vehicle position"), so an upload never
+  a zone the vehicle's position violates ("... doesn't contain vehicle position"), so an upload never
   triggers a breach by itself. The upload is still accepted, and a download returns every item.
 - Every step, armed and in the air: leaving the fence (the rising edge; once per breach) takes the action of
   ``GF_ACTION``: 0 none, 1 warning (the STATUSTEXT only), 2 hold (Hold where the vehicle stops), 3 return (RTL,
@@ -52,7 +52,7 @@ def reload_fence(ap: Autopilot) -> None:
     if flying and int(ap.params.get("GF_ACTION")) != NONE:
         active, dropped = active.keep_allowing(ap.pos_enu())
         for zone in dropped:
-            ap.say(CRITICAL, "Geofence invalid, doesn't contain current vehicle position")
+            ap.say(CRITICAL, "Geofence invalid, doesn't contain vehicle position")
             ap.event("geofence_zone_dropped", zone=zone.label, reason="current position")
     ap.fence = active
     ap.plan_fence_ok = active.allows(ap.pos_enu())

@@ -116,7 +116,7 @@ def make_orbit(
     """
     radius = request.radius_m
     if math.isfinite(radius) and radius == 0.0:
-        raise ValueError("param1 (radius): must not be 0")
+        raise ValueError("param1 (radius) must not be 0")
     if math.isfinite(radius):
         clockwise, size = radius > 0.0, abs(radius)
     elif current is not None:
@@ -126,14 +126,14 @@ def make_orbit(
     size = min(max(size, MIN_RADIUS_M), max(max_radius_m, MIN_RADIUS_M))
     speed = request.speed_mps
     if math.isfinite(speed) and speed <= 0.0:
-        raise ValueError(f"param2 (velocity): must be > 0 m/s, got {speed:g}")
+        raise ValueError(f"param2 (velocity) must be > 0, got {speed:g}")
     if not math.isfinite(speed):
         speed = current.requested_speed_mps if current is not None else DEFAULT_SPEED_MPS
     yaw_mode = request.yaw_behaviour
     if not math.isfinite(yaw_mode):
         yaw_mode = current.yaw_behaviour if current is not None else default_yaw_behaviour
     if round(yaw_mode) not in (FRONT_TO_CENTER, HOLD_INITIAL_HEADING, UNCONTROLLED, FRONT_TANGENT, RC_CONTROLLED):
-        raise ValueError(f"param3 (yaw behaviour): must be 0-4, got {yaw_mode:g}")
+        raise ValueError(f"param3 (yaw behaviour) must be 0-4, got {yaw_mode:g}")
     if request.center_ne_m is not None:
         center = request.center_ne_m
     else:

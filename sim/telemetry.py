@@ -25,9 +25,19 @@ _SENSORS = (
 )
 GEOFENCE_BIT = 1 << 20
 
-# MAV_PROTOCOL_CAPABILITY: MISSION_FLOAT, PARAM_FLOAT, MISSION_INT, COMMAND_INT, MISSION_FENCE, MISSION_RALLY,
-# SET_POSITION_TARGET_LOCAL_NED, PARAM_ENCODE_BYTEWISE, MAVLINK2. No FTP.
-CAPABILITIES = 1 | 2 | 4 | 8 | 16 | 32 | 128 | 4096 | 8192
+# MAV_PROTOCOL_CAPABILITY: what this vehicle implements (no FTP, no terrain). Named from the dialect: the bits are
+# easy to get wrong (4096 is COMPASS_CALIBRATION, not PARAM_ENCODE_BYTEWISE, which is 16).
+CAPABILITIES = (
+    mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+)
 FLIGHT_SW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # "1.14.0 official", as PX4 encodes it
 
 DEFAULT_RATES_HZ: dict[str, float] = {
@@ -120,7 +130,7 @@ def _voltage_mv(snap: Snapshot) -> int:
 
 
 def _heartbeat(snap: Snapshot) -> Any:
-    status = 7 if snap.terminated else 4 if snap.armed else 3
+    status = mavlink.MAV_STATE_FLIGHT_TERMINATION if snap.terminated else 4 if snap.armed else 3
     return mavlink.MAVLink_heartbeat_message(2, 12, _base_mode(snap), snap.mode.custom_mode, status, 3)
 
 

@@ -55,6 +55,52 @@ def run_for(ap: Autopilot, seconds: float) -> list[Outgoing]:
     return out
 
 
+def command_ack(ap: Autopilot, gcs: Gcs, command: int, *params: float) -> int:
+    """Send a COMMAND_LONG; check exactly one COMMAND_ACK comes back to the sender; return its result."""
+    acks = of_type(ap.on_message(gcs.command(command, *params), ap.t_s), "COMMAND_ACK")
+    assert len(acks) == 1 and acks[0].command == command
+    assert (acks[0].target_system, acks[0].target_component) == (245, 190)
+    return int(acks[0].result)
+
+
+def airborne(scenario_: SimScenario, altitude_m: float = 3.0) -> tuple[Autopilot, Gcs]:
+    """An autopilot armed, taken off to ``altitude_m`` and holding there, and its ground station."""
+    import math
+
+    from sim.modes import Mode
+
+    ap, gcs = Autopilot(scenario_), Gcs()
+    ap.params.set("MIS_TAKEOFF_ALT", altitude_m)
+    assert command_ack(ap, gcs, 400, 1) == 0
+    assert command_ack(ap, gcs, 22, *([math.nan] * 7)) == 0
+    run_checked(ap, 15.0, stop=lambda a: a.mode == Mode.HOLD)
+    assert ap.mode == Mode.HOLD and not ap.state.landed
+    return ap, gcs
+
+
+def send_setpoint(
+    ap: Autopilot,
+    gcs: Gcs,
+    mask: int,
+    *,
+    pos: tuple[float, float, float] = (0, 0, 0),
+    vel: tuple[float, float, float] = (0, 0, 0),
+) -> None:
+    """One SET_POSITION_TARGET_LOCAL_NED (LOCAL_NED) with ``mask``."""
+    ap.on_message(gcs.set_position_target_local_ned(0, 1, 1, 1, mask, *pos, *vel, 0, 0, 0, 0, 0), ap.t_s)
+
+
+def stream_setpoints(
+    ap: Autopilot, gcs: Gcs, seconds: float, mask: int, **kwargs: tuple[float, float, float]
+) -> list[Outgoing]:
+    """Setpoints at 20 Hz (simulation time) for ``seconds``, every step checked against the limits."""
+    out: list[Outgoing] = []
+    for _ in range(round(seconds / 0.05)):
+        send_setpoint(ap, gcs, mask, **kwargs)
+        out += run_checked(ap, 0.05)
+    return out
+
+
 def free_udp_port() -> int:
     """An ephemeral UDP port that was free a moment ago (never a fixed port)."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:

@@ -14,26 +14,16 @@ from sim.autopilot import Autopilot
 from sim.modes import LandedState, Mode, mode_from_custom
 from sim.params import INT32, decode_param_value, encode_param_value
 
-from .helpers import Gcs, of_type, run_checked, run_for, scenario
+from .helpers import Gcs, airborne, of_type, run_checked, run_for, scenario
+from .helpers import command_ack as _ack
+from .helpers import send_setpoint as _setpoint
+from .helpers import stream_setpoints as _stream
 
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED = 0, 1, 2, 3
 
 
-def _ack(ap: Autopilot, gcs: Gcs, command: int, *params: float) -> int:
-    acks = of_type(ap.on_message(gcs.command(command, *params), ap.t_s), "COMMAND_ACK")
-    assert len(acks) == 1 and acks[0].command == command
-    assert (acks[0].target_system, acks[0].target_component) == (245, 190)
-    return int(acks[0].result)
-
-
 def _airborne(altitude_m: float = 3.0, name: str = "paper-map1") -> tuple[Autopilot, Gcs]:
-    ap, gcs = Autopilot(scenario(name)), Gcs()
-    ap.params.set("MIS_TAKEOFF_ALT", altitude_m)
-    assert _ack(ap, gcs, 400, 1) == ACCEPTED
-    assert _ack(ap, gcs, 22, *([math.nan] * 7)) == ACCEPTED
-    run_checked(ap, 15.0, stop=lambda a: a.mode == Mode.HOLD)
-    assert ap.mode == Mode.HOLD and not ap.state.landed
-    return ap, gcs
+    return airborne(scenario(name), altitude_m)
 
 
 def test_px4_mode_encoding() -> None:
@@ -138,25 +128,6 @@ def test_parameters_list_read_set_and_bytewise_ints() -> None:
     echo = of_type(ap.on_message(gcs.param_set(1, 1, b"SIM_MAX_SPEED", 99.0, 9), 0.0), "PARAM_VALUE")
     assert echo[0].param_value == pytest.approx(ap.scenario.limits.max_speed_mps)  # read-only: unchanged echo
     assert of_type(ap.on_message(gcs.param_request_read(1, 1, b"NO_SUCH", -1), 0.0), "PARAM_VALUE") == []
-
-
-def _setpoint(
-    ap: Autopilot,
-    gcs: Gcs,
-    mask: int,
-    *,
-    pos: tuple[float, float, float] = (0, 0, 0),
-    vel: tuple[float, float, float] = (0, 0, 0),
-) -> None:
-    ap.on_message(gcs.set_position_target_local_ned(0, 1, 1, 1, mask, *pos, *vel, 0, 0, 0, 0, 0), ap.t_s)
-
-
-def _stream(ap: Autopilot, gcs: Gcs, seconds: float, mask: int, **kwargs: tuple[float, float, float]) -> list:
-    out = []
-    for _ in range(round(seconds / 0.05)):
-        _setpoint(ap, gcs, mask, **kwargs)
-        out += run_checked(ap, 0.05)
-    return out
 
 
 def test_offboard_target_straight_above_is_reached_within_the_pitch_limit() -> None:
