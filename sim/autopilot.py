@@ -267,10 +267,12 @@ class Autopilot:
         self.protocol.events.clear()
         if self.protocol.version != self._mission_version:
             self._reload_mission()
-        if self.protocol.versions != self._plan_versions:
-            self._plan_versions = dict(self.protocol.versions)
+        versions = self.protocol.versions
+        if versions[FENCE] != self._plan_versions[FENCE]:
             fence_guard.reload_fence(self)
+        if versions[RALLY] != self._plan_versions[RALLY]:
             self.rally_enu_m = rally.rally_points_enu(self.protocol.plans[RALLY], self.frames)
+        self._plan_versions = dict(versions)
 
     def set_setpoint(self, msg: Any) -> None:
         """Store an offboard SET_POSITION_TARGET_LOCAL_NED if its used fields are finite.

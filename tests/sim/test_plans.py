@@ -201,3 +201,13 @@ def test_rtl_lands_at_the_nearest_of_home_and_the_rally_points(
     run_checked(ap, 40.0, stop=lambda a: not a.state.armed)
     enu = ap.pos_enu()
     assert not ap.state.armed and math.hypot(enu[0] - lands_enu[0], enu[1] - lands_enu[1]) < 0.2
+
+
+def test_a_mission_upload_outside_the_fence_leaves_the_fence_alone() -> None:
+    ap, _ = _breach(1)  # warning only: the vehicle flies on, outside
+    gcs = Gcs()
+    mission = [gcs.mission_item_int(1, 1, 0, 3, 16, 0, 1, 0, 0.5, 0, 0, *_latlon(4.0, 4.0), 3.0, 0)]
+    assert _acks(_upload(ap, gcs, mission, 0)) == [(0, 0)]
+    run_for(ap, 0.1)
+    assert len(ap.fence.zones) == 1 and not ap.plan_fence_ok
+    assert not [e for e in ap.events if e["event"] == "geofence_zone_dropped"]
