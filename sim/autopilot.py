@@ -26,7 +26,7 @@ from sim import fence as fn
 from sim import mission_items as mi
 from sim import orbit as ob
 from sim.frames import Frames
-from sim.messages import CRITICAL, Outgoing, is_for_us, peer_of, statustext
+from sim.messages import Outgoing, is_for_us, peer_of, statustext
 from sim.mission_exec import MissionExecutor
 from sim.mission_protocol import FENCE, RALLY, MissionProtocol, PlanChecks
 from sim.modes import LandedState, Mode
@@ -226,10 +226,7 @@ class Autopilot:
     def arm(self) -> bool:
         if self.state.armed:
             return True
-        if not self.state.landed or self.mode in (Mode.LAND, Mode.RTL) or self.terminated:
-            return False
-        if not self.plan_fence_ok and int(self.params.get("GF_ACTION")) != 0:
-            self.say(CRITICAL, "Arming denied: vehicle outside geofence")
+        if not self.state.landed or self.mode in (Mode.LAND, Mode.RTL) or fence_guard.arming_denied(self):
             return False
         self.state = replace(self.state, armed=True)
         self.armed_at_s, self.flew, self.landed_since_s = self.t_s, False, None

@@ -31,7 +31,7 @@ from sim.modes import Mode
 if TYPE_CHECKING:
     from sim.autopilot import Autopilot
 
-__all__ = ["check_plan_fence", "reload_fence", "termination_velocity"]
+__all__ = ["arming_denied", "check_plan_fence", "reload_fence", "termination_velocity"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -101,6 +101,16 @@ def check_plan_fence(ap: Autopilot) -> None:
     if action != NONE:
         ap.say(CRITICAL, f"Geofence breached: {_ACTION_TEXT.get(action, 'holding')}")
         _act(ap, action)
+
+
+def arming_denied(ap: Autopilot) -> bool:
+    """Arming refused: after a flight termination, or outside the fence unless ``GF_ACTION`` is 0."""
+    if ap.terminated:
+        return True
+    if not ap.plan_fence_ok and int(ap.params.get("GF_ACTION")) != NONE:
+        ap.say(CRITICAL, "Arming denied: vehicle outside geofence")
+        return True
+    return False
 
 
 def termination_velocity(ap: Autopilot) -> FloatArray:
