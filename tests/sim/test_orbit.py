@@ -133,3 +133,17 @@ def test_orbit_refusals() -> None:
     assert _orbit_command(ap, gcs, 3.0, -2.0, 0.0, 5.0).result == mavlink.MAV_RESULT_DENIED
     assert ap.mode == Mode.HOLD
     assert command_ack(ap, gcs, 176, 1, 3, 1) == mavlink.MAV_RESULT_TEMPORARILY_REJECTED  # ORBIT only by DO_ORBIT
+
+
+def test_unset_centre_orbits_about_the_current_position() -> None:
+    """MAVSDK rounds a NaN centre to INT32_MIN in its COMMAND_INT: that is 'unset', like NaN in a COMMAND_LONG."""
+    ap, gcs = airborne(SC, altitude_m=4.0)
+    ap.hold_target = np.asarray(ap.frames.enu_to_ned((*CENTER_ENU, 4.0)))  # as a reposition would
+    run_checked(ap, 12.0)
+    start = np.asarray(ap.state.pos_ned_m)
+    msg = gcs.command_int(1, 1, 6, 34, 0, 0, 2.0, 1.5, 0.0, math.nan, -(2**31), -(2**31), math.nan)
+    assert of_type(ap.on_message(msg, ap.t_s), "COMMAND_ACK")[0].result == mavlink.MAV_RESULT_ACCEPTED
+    assert ap.orbit is not None and ap.orbit.orbit.center_ne_m == pytest.approx(tuple(start[:2]))
+    assert ap.orbit.orbit.down_m == pytest.approx(start[2])
+    run_checked(ap, 20.0)
+    assert ap.orbit.circling and abs(ap.orbit.radius_error_m(ap.pos())) < 0.05
