@@ -211,3 +211,12 @@ def test_a_mission_upload_outside_the_fence_leaves_the_fence_alone() -> None:
     run_for(ap, 0.1)
     assert len(ap.fence.zones) == 1 and not ap.plan_fence_ok
     assert not [e for e in ap.events if e["event"] == "geofence_zone_dropped"]
+
+
+def test_a_reposition_the_fence_does_not_allow_is_denied() -> None:
+    ap, gcs = airborne(SC)
+    _upload(ap, gcs, [*_polygon(gcs, SQUARE_ENU), _item(gcs, 4, 5004, 6.0, 6.0, 1.0, FENCE)], FENCE)
+    alt = SC.home.alt_amsl_m + 3.0
+    for x, y, result in ((12.0, 4.0, 2), (6.0, 6.0, 2), (4.0, 6.0, 0)):  # outside, in the hole, allowed
+        lat, lon, _ = FRAMES.enu_to_geodetic((x, y, 0.0))
+        assert command_ack(ap, gcs, 192, -1, 0, 0, math.nan, lat, lon, alt) == result
