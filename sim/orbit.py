@@ -9,9 +9,10 @@ The command (MAVLink ``common.xml``; PX4 ``src/modules/flight_mode_manager/tasks
   2 uncontrolled, 3 front tangent to the circle, 4 RC controlled (no RC here: the heading holds, as 2); NaN:
   ``MC_ORBIT_YAW_MOD``.
 - param4 orbits: ignored (PX4 orbits until another mode is chosen).
-- param5/6 centre latitude/longitude; NaN (INT32_MAX in a COMMAND_INT): the current centre when orbiting, else
-  the vehicle's position. param7 centre altitude AMSL; NaN: the current altitude. Like PX4, param7 is AMSL whatever
-  the frame of a COMMAND_INT (MAVSDK sends it so, in frame 6).
+- param5/6 centre latitude/longitude; NaN (INT32_MAX, or any out-of-range value, in a COMMAND_INT): the current
+  centre when orbiting, else the vehicle's position. param7 centre altitude AMSL; NaN: the current altitude. Like
+  PX4, param7 is AMSL whatever the frame of a COMMAND_INT (measured: MAVSDK 4.1 sends it so, in frame 3, and a
+  NaN centre as INT32_MIN).
 
 Speed on the circle: a circle of radius ``r`` flown at ``v`` needs the course rate ``v / r`` and the centripetal
 acceleration ``v^2 / r``, so the speed is capped at ``min(0.9 max_yaw_rate r, sqrt(0.8 max_accel r),

@@ -68,8 +68,8 @@ def test_orbit_mode_is_px4s_posctl_orbit() -> None:
 
 def _orbit_command(ap: Autopilot, gcs: Gcs, radius: float, speed: float, yaw: float, alt_rel_m: float) -> Any:
     lat, lon, _ = ap.frames.enu_to_geodetic((*CENTER_ENU, 0.0))
-    alt = SC.home.alt_amsl_m + alt_rel_m  # AMSL, in MAVSDK's frame 6
-    msg = gcs.command_int(1, 1, 6, 34, 0, 0, radius, speed, yaw, math.nan, round(lat * 1e7), round(lon * 1e7), alt)
+    alt = SC.home.alt_amsl_m + alt_rel_m  # AMSL, in frame 3, as MAVSDK 4.1 sends it
+    msg = gcs.command_int(1, 1, 3, 34, 0, 0, radius, speed, yaw, math.nan, round(lat * 1e7), round(lon * 1e7), alt)
     return of_type(ap.on_message(msg, ap.t_s), "COMMAND_ACK")[0]
 
 
@@ -141,7 +141,7 @@ def test_unset_centre_orbits_about_the_current_position() -> None:
     ap.hold_target = np.asarray(ap.frames.enu_to_ned((*CENTER_ENU, 4.0)))  # as a reposition would
     run_checked(ap, 12.0)
     start = np.asarray(ap.state.pos_ned_m)
-    msg = gcs.command_int(1, 1, 6, 34, 0, 0, 2.0, 1.5, 0.0, math.nan, -(2**31), -(2**31), math.nan)
+    msg = gcs.command_int(1, 1, 3, 34, 0, 0, 2.0, 1.5, 0.0, math.nan, -(2**31), -(2**31), math.nan)
     assert of_type(ap.on_message(msg, ap.t_s), "COMMAND_ACK")[0].result == mavlink.MAV_RESULT_ACCEPTED
     assert ap.orbit is not None and ap.orbit.orbit.center_ne_m == pytest.approx(tuple(start[:2]))
     assert ap.orbit.orbit.down_m == pytest.approx(start[2])
