@@ -19,6 +19,7 @@ from sim.modes import LandedState, Mode
 __all__ = [
     "DEFAULT_RATES_HZ",
     "AdsbTrack",
+    "OrbitStatus",
     "Snapshot",
     "StreamScheduler",
     "autopilot_version",
@@ -34,9 +35,19 @@ _SENSORS = (
 )
 GEOFENCE_BIT = 1 << 20
 
-# MAV_PROTOCOL_CAPABILITY: MISSION_FLOAT, PARAM_FLOAT, MISSION_INT, COMMAND_INT, SET_POSITION_TARGET_LOCAL_NED,
-# PARAM_ENCODE_BYTEWISE, MAVLINK2. No fence/rally plans (so no MISSION_FENCE/MISSION_RALLY), no FTP.
-CAPABILITIES = 1 | 2 | 4 | 8 | 128 | 4096 | 8192
+# MAV_PROTOCOL_CAPABILITY: what this vehicle implements (no FTP, no terrain). Named from the dialect: the bits are
+# easy to get wrong (4096 is COMPASS_CALIBRATION, not PARAM_ENCODE_BYTEWISE, which is 16).
+CAPABILITIES = (
+    mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+)
 FLIGHT_SW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # "1.14.0 official", as PX4 encodes it
 
 DEFAULT_RATES_HZ: dict[str, float] = {
@@ -55,6 +66,7 @@ DEFAULT_RATES_HZ: dict[str, float] = {
     "MISSION_CURRENT": 1.0,
     "POSITION_TARGET_LOCAL_NED": 5.0,
     "ADSB_VEHICLE": 2.0,
+    "ORBIT_EXECUTION_STATUS": 2.0,  # while orbiting, as PX4
 }
 
 
@@ -71,6 +83,16 @@ class AdsbTrack:
     climb_mps: float  # positive up
     tslc_s: int = 0
     climb_valid: bool = True
+
+
+@dataclass(frozen=True, kw_only=True)
+class OrbitStatus:
+    """ORBIT_EXECUTION_STATUS: signed radius (> 0 clockwise), centre latitude/longitude, altitude AMSL."""
+
+    radius_m: float
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -102,6 +124,8 @@ class Snapshot:
     target: Any | None = None  # the last offboard setpoint message, echoed in offboard
     pitch_slope: float = math.inf  # tan(max_pitch): the level-flight cone of the velocity
     adsb: tuple[AdsbTrack, ...] = field(default=())
+    orbit: OrbitStatus | None = None  # set while orbiting
+    terminated: bool = False  # flight termination (MAV_STATE_FLIGHT_TERMINATION)
 
     @property
     def time_boot_ms(self) -> int:
@@ -118,7 +142,7 @@ def _voltage_mv(snap: Snapshot) -> int:
 
 
 def _heartbeat(snap: Snapshot) -> Any:
-    status = 4 if snap.armed else 3
+    status = mavlink.MAV_STATE_FLIGHT_TERMINATION if snap.terminated else 4 if snap.armed else 3
     return mavlink.MAVLink_heartbeat_message(2, 12, _base_mode(snap), snap.mode.custom_mode, status, 3)
 
 
@@ -275,6 +299,15 @@ def icao_address(callsign: str) -> int:
     return zlib.crc32(callsign.encode()) & 0xFFFFFF
 
 
+def _orbit_execution_status(snap: Snapshot) -> Any | None:
+    orbit = snap.orbit
+    if orbit is None:
+        return None
+    return mavlink.MAVLink_orbit_execution_status_message(
+        int(snap.t_s * 1e6), orbit.radius_m, 0, round(orbit.lat_deg * 1e7), round(orbit.lon_deg * 1e7), orbit.alt_amsl_m
+    )  # frame 0: MAV_FRAME_GLOBAL, altitude AMSL (as PX4)
+
+
 def adsb_messages(snap: Snapshot) -> list[Any]:
     """One ADSB_VEHICLE per report (emitter UAV, geometric altitude, callsign = id, ``tslc``, flag 128 when the
     vertical speed is valid)."""
@@ -319,6 +352,7 @@ _BUILDERS: dict[str, Callable[[Snapshot], Any]] = {
     "HOME_POSITION": _home_position,
     "MISSION_CURRENT": _mission_current,
     "POSITION_TARGET_LOCAL_NED": _position_target,
+    "ORBIT_EXECUTION_STATUS": _orbit_execution_status,
 }
 
 
