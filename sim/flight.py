@@ -11,7 +11,9 @@ Offboard (SET_POSITION_TARGET_LOCAL_NED, LOCAL_NED): a position setpoint is flow
 (through ``goto_velocity``, so a target straight above is reached by a helix within the pitch limit); a velocity
 setpoint is passed to the model, which clips it to the limits (a purely vertical velocity request therefore gives
 no vertical motion: climbing needs horizontal motion within ``max_pitch_deg``). Position targets are clamped into
-the bounds.
+the bounds. A position **and** a velocity (type mask 2496, MAVSDK ``set_position_velocity_ned``) are PX4's
+position control with feed-forward: ``v = v_ff + K (p_sp - p)`` with ``K = MPC_XY_P`` horizontally and
+``MPC_Z_P`` vertically, the horizontal part capped at ``MPC_XY_VEL_MAX``, then the model's limits.
 """
 
 from __future__ import annotations
@@ -25,7 +27,15 @@ import numpy.typing as npt
 from sim.guidance import goto_velocity
 from sim.vehicle import VehicleParams
 
-__all__ = ["Setpoint", "hold_velocity", "land_velocity", "offboard_velocity", "rtl_velocity", "takeoff_velocity"]
+__all__ = [
+    "Setpoint",
+    "hold_velocity",
+    "land_velocity",
+    "offboard_velocity",
+    "position_feedforward_velocity",
+    "rtl_velocity",
+    "takeoff_velocity",
+]
 
 FloatArray = npt.NDArray[np.float64]
 ARRIVED_M = 0.15
@@ -63,24 +73,58 @@ def hold_velocity(pos: FloatArray, target: FloatArray, speed_mps: float, params:
 
 
 def rtl_velocity(
-    pos: FloatArray, return_down_m: float, landing: bool, speeds_mps: tuple[float, float], params: VehicleParams
+    pos: FloatArray,
+    return_down_m: float,
+    landing: bool,
+    speeds_mps: tuple[float, float],
+    params: VehicleParams,
+    *,
+    home_ne_m: FloatArray | None = None,
 ) -> tuple[FloatArray, bool]:
-    """RTL: return above home (NED origin) at the return altitude, then land vertically.
+    """RTL: return above home (the NED origin, or ``home_ne_m``: a rally point) at the return altitude, then
+    land vertically.
 
     Returns the desired velocity and whether the vertical landing phase has begun (it begins once the vehicle is
     within ``ARRIVED_M`` of home horizontally and stays begun).
     """
     cruise_mps, land_mps = speeds_mps
-    if landing or math.hypot(pos[0], pos[1]) <= ARRIVED_M:
-        return land_velocity(pos, np.zeros(2), land_mps, params), True  # default dt: the 100 Hz tick
-    return goto_velocity(pos, np.array([0.0, 0.0, return_down_m]), cruise_mps, params), False
+    home = np.zeros(2) if home_ne_m is None else np.asarray(home_ne_m, dtype=np.float64)
+    if landing or math.hypot(pos[0] - home[0], pos[1] - home[1]) <= ARRIVED_M:
+        return land_velocity(pos, home, land_mps, params), True  # default dt: the 100 Hz tick
+    return goto_velocity(pos, np.array([home[0], home[1], return_down_m]), cruise_mps, params), False
+
+
+def position_feedforward_velocity(
+    pos: FloatArray,
+    target_ned_m: FloatArray,
+    feedforward_ned_mps: FloatArray,
+    speed_mps: float,
+    gains: tuple[float, float],
+) -> FloatArray:
+    """PX4's position controller with velocity feed-forward: ``v_ff + K (p_sp - p)``, horizontal part capped at
+    ``speed_mps`` (``MPC_XY_VEL_MAX``); ``gains`` = (``MPC_XY_P``, ``MPC_Z_P``) in 1/s."""
+    error = np.asarray(target_ned_m, dtype=np.float64) - pos
+    vel = np.asarray(feedforward_ned_mps, dtype=np.float64) + np.array([gains[0], gains[0], gains[1]]) * error
+    horizontal = math.hypot(vel[0], vel[1])
+    if horizontal > speed_mps:
+        vel[:2] *= speed_mps / horizontal
+    return vel
 
 
 def offboard_velocity(
-    pos: FloatArray, setpoint: Setpoint | None, speed_mps: float, params: VehicleParams
+    pos: FloatArray,
+    setpoint: Setpoint | None,
+    speed_mps: float,
+    params: VehicleParams,
+    gains: tuple[float, float] = (0.95, 1.0),
 ) -> FloatArray:
+    """Desired velocity in offboard: position (goto), velocity, or position with velocity feed-forward."""
     if setpoint is None:
         return np.zeros(3)
+    if setpoint.pos_ned_m is not None and setpoint.vel_ned_mps is not None:
+        return position_feedforward_velocity(
+            pos, np.asarray(setpoint.pos_ned_m), np.asarray(setpoint.vel_ned_mps), speed_mps, gains
+        )
     if setpoint.pos_ned_m is not None:
         return goto_velocity(pos, np.asarray(setpoint.pos_ned_m), speed_mps, params)
     if setpoint.vel_ned_mps is not None:

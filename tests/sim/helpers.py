@@ -1,7 +1,8 @@
-"""Test helpers: a scripted ground station that builds addressed MAVLink messages, and scenario fixtures."""
+"""Test helpers: a scripted ground station that builds addressed MAVLink messages, scenario fixtures, MAVSDK."""
 
 from __future__ import annotations
 
+import asyncio
 import socket
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,52 @@ def run_for(ap: Autopilot, seconds: float) -> list[Outgoing]:
     end = ap.t_s + seconds
     while ap.t_s < end - 1e-9:
         out.extend(ap.on_tick(ap.t_s + ap.dt_s))
+    return out
+
+
+def command_ack(ap: Autopilot, gcs: Gcs, command: int, *params: float) -> int:
+    """Send a COMMAND_LONG; check exactly one COMMAND_ACK comes back to the sender; return its result."""
+    acks = of_type(ap.on_message(gcs.command(command, *params), ap.t_s), "COMMAND_ACK")
+    assert len(acks) == 1 and acks[0].command == command
+    assert (acks[0].target_system, acks[0].target_component) == (245, 190)
+    return int(acks[0].result)
+
+
+def airborne(scenario_: SimScenario, altitude_m: float = 3.0) -> tuple[Autopilot, Gcs]:
+    """An autopilot armed, taken off to ``altitude_m`` and holding there, and its ground station."""
+    import math
+
+    from sim.modes import Mode
+
+    ap, gcs = Autopilot(scenario_), Gcs()
+    ap.params.set("MIS_TAKEOFF_ALT", altitude_m)
+    assert command_ack(ap, gcs, 400, 1) == 0
+    assert command_ack(ap, gcs, 22, *([math.nan] * 7)) == 0
+    run_checked(ap, 15.0, stop=lambda a: a.mode == Mode.HOLD)
+    assert ap.mode == Mode.HOLD and not ap.state.landed
+    return ap, gcs
+
+
+def send_setpoint(
+    ap: Autopilot,
+    gcs: Gcs,
+    mask: int,
+    *,
+    pos: tuple[float, float, float] = (0, 0, 0),
+    vel: tuple[float, float, float] = (0, 0, 0),
+) -> None:
+    """One SET_POSITION_TARGET_LOCAL_NED (LOCAL_NED) with ``mask``."""
+    ap.on_message(gcs.set_position_target_local_ned(0, 1, 1, 1, mask, *pos, *vel, 0, 0, 0, 0, 0), ap.t_s)
+
+
+def stream_setpoints(
+    ap: Autopilot, gcs: Gcs, seconds: float, mask: int, **kwargs: tuple[float, float, float]
+) -> list[Outgoing]:
+    """Setpoints at 20 Hz (simulation time) for ``seconds``, every step checked against the limits."""
+    out: list[Outgoing] = []
+    for _ in range(round(seconds / 0.05)):
+        send_setpoint(ap, gcs, mask, **kwargs)
+        out += run_checked(ap, 0.05)
     return out
 
 
@@ -142,3 +189,26 @@ def run_checked(ap: Autopilot, seconds: float, stop: Any = None) -> list[Outgoin
         if stop is not None and stop(ap):
             break
     return out
+
+
+async def connect_mavsdk(port: int) -> tuple[Any, Any]:
+    """A MAVSDK ground station on ``udpin`` at ``port`` and the autopilot it found (within 5 s)."""
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+
+    mv = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await mv.add_any_connection(f"udpin://127.0.0.1:{port}")
+    drone = await mv.first_autopilot(timeout_s=5.0)  # the acceptance bound, as MAVSDK's own timeout
+    assert drone is not None, "MAVSDK did not find the autopilot within 5 s"
+    return mv, drone
+
+
+async def wait_for(stream: Any, predicate: Any, timeout_s: float = 30.0) -> Any:
+    """The first value of an async stream that satisfies ``predicate`` (``TimeoutError`` after ``timeout_s``)."""
+
+    async def wait() -> Any:
+        async for value in stream:
+            if predicate(value):
+                return value
+        return None
+
+    return await asyncio.wait_for(wait(), timeout_s)
