@@ -119,12 +119,12 @@ def _free_udp_port() -> int:
     return free_udp_port()
 
 
-async def stored_mission(direct_port: int) -> list[MissionItem]:
-    """The simulator's mission, downloaded over its direct link (not through the gateway)."""
+async def stored_mission(direct_port: int, mission_type: int = 0) -> list[MissionItem]:
+    """The simulator's plan of ``mission_type``, downloaded over its direct link (not through the gateway)."""
     transport = MavutilTransport(f"udpout:127.0.0.1:{direct_port}", system_id=247, component_id=190)
     async with VehicleLink(transport, LinkConfig(system_id=247, component_id=190)) as link:
         await link.wait_vehicle(timeout_s=10)
-        return await link.download_mission()
+        return await link.download_mission(mission_type=mission_type)
 
 
 def clearance_report(items: list[MissionItem], scenario: Scenario) -> float:

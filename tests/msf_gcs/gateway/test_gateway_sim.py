@@ -52,6 +52,7 @@ def contains(stored: list[MissionItem], sparse: list[MissionItem]) -> bool:
 @pytest.mark.timeout(90)
 def test_a_qgc_client_through_tcpin_gets_its_mission_planned_clear_and_reads_back_what_it_sent(tmp_path: Path) -> None:
     sparse = sparse_mission(map4())
+    rally = [replace(waypoint(map4(), 0, (30.5, 30.5, 10.0)), command=5100, param2=0.0, mission_type=2)]
 
     async def main() -> None:
         async with running(tmp_path) as setup:
@@ -59,9 +60,13 @@ def test_a_qgc_client_through_tcpin_gets_its_mission_planned_clear_and_reads_bac
             try:
                 result = await asyncio.to_thread(client.upload, sparse)
                 back = await asyncio.to_thread(client.download)
+                rally_result = await asyncio.to_thread(client.upload, rally, 2)  # rally passes through
             finally:
                 client.close()
             stored = await stored_mission(setup.direct_port)
+            stored_rally = await stored_mission(setup.direct_port, mission_type=2)
+            assert rally_result.ack_type == 0 and rally_result.statustext == []  # the vehicle's own ACK
+            assert len(stored_rally) == 1 and stored_rally[0].same_content(rally[0])
             assert result.ack_type == 0, result
             assert result.statustext[0].startswith(f"msf: 7 wp -> {len(stored)} items, ")
             assert len(stored) > 3 * len(sparse) and contains(stored, sparse)
