@@ -16,6 +16,7 @@ wrong CRC, a payload longer than the message, unknown incompatibility flags or a
 
 from __future__ import annotations
 
+import hashlib
 import re
 import struct
 from dataclasses import dataclass
@@ -25,7 +26,19 @@ from pymavlink.generator.mavcrc import x25crc
 
 from vehicle_link.mavlink import dialect
 
-__all__ = ["Frame", "FrameSplitter", "MessageLayout", "layout", "parse_frame"]
+__all__ = [
+    "SIGNING_EPOCH_UNIX_S",
+    "Frame",
+    "FrameSplitter",
+    "MessageLayout",
+    "layout",
+    "parse_frame",
+    "sign_frame",
+    "signature_stamp",
+    "signature_valid",
+]
+
+SIGNING_EPOCH_UNIX_S = 1_420_070_400  # 2015-01-01 00:00 UTC: MAVLink 2 signing timestamps count 10 us from here
 
 MAGIC_V2 = 0xFD
 MAGIC_V1 = 0xFE
@@ -209,3 +222,34 @@ class FrameSplitter:
         self.bad_bytes += dropped
         self._buffer.clear()
         return dropped
+
+
+def _signature(key: bytes, signed_part: bytes) -> bytes:
+    return hashlib.sha256(key + signed_part).digest()[:6]
+
+
+def signature_valid(frame: Frame, key: bytes) -> bool:
+    """True when ``frame`` carries a MAVLink 2 signature made with ``key`` (https://mavlink.io/en/guide/
+    message_signing.html: the first 48 bits of SHA-256 over key, header, payload, CRC, link id and timestamp)."""
+    return frame.signed and _signature(key, frame.raw[:-6]) == frame.raw[-6:]
+
+
+def signature_stamp(frame: Frame) -> tuple[int, int]:
+    """(link id, timestamp in 10 us since 2015) of a signed frame."""
+    raw = frame.raw
+    return raw[-13], int.from_bytes(raw[-12:-6], "little")
+
+
+def sign_frame(frame: Frame, key: bytes, link_id: int, timestamp: int) -> bytes | None:
+    """The frame signed with ``key`` (an existing signature replaced); None for MAVLink 1 or an unknown message id,
+    whose CRC cannot be recomputed once the signed flag is set."""
+    info = _LAYOUTS.get(frame.msgid)
+    if frame.version != 2 or info is None:
+        return None
+    end = frame.header_length + frame.payload_length
+    body = bytearray(frame.raw[:end])
+    body[2] |= _SIGNED
+    crc = x25crc(bytes(body[1:]))
+    crc.accumulate(bytes((info.crc_extra,)))
+    packet = bytes(body) + struct.pack("<H", crc.crc) + bytes((link_id & 0xFF,)) + timestamp.to_bytes(6, "little")
+    return packet + _signature(key, packet)

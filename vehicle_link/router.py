@@ -23,7 +23,9 @@ Plus, for a ground service between vehicles and ground stations (channel :class:
 * routes expire after ``route_expiry_s`` without a frame from that address, and all routes of a system are
   forgotten when its ``SYSTEM_TIME.time_boot_ms`` goes backwards (a reboot);
 * :class:`Divert` rules send matching frames to one service channel instead of the channels of some roles (the
-  mission broker takes the mission protocol a GCS addresses to the autopilot).
+  mission broker takes the mission protocol a GCS addresses to the autopilot);
+* signing per channel (``ChannelOptions.key``): a keyed channel accepts only frames signed with its key and gets
+  every frame signed with it (the one exception to P4: a signature is per link, so it is made for that link).
 
 ``on_frame(channel, raw, now_s) -> [(channel, raw)]``: time is an argument, nothing here touches a socket.
 """
@@ -36,7 +38,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from vehicle_link.frames import Frame, FrameSplitter, parse_frame
+from vehicle_link.frames import Frame, FrameSplitter, parse_frame, sign_frame, signature_stamp, signature_valid
 
 __all__ = ["ChannelCounters", "ChannelOptions", "Divert", "Role", "Router", "RouterConfig", "RouterEvent"]
 
@@ -67,7 +69,11 @@ class ChannelOptions:
     ``learn``: record the addresses the channel sends from (False for a service that answers in another
     system's name, such as the mission broker speaking as the autopilot to GCSs).
     ``routed``: receive frames by the routing rules (False: only what a :class:`Divert` sends it).
-    ``block_in`` / ``block_out``: message ids dropped from / towards this channel (P8)."""
+    ``block_in`` / ``block_out``: message ids dropped from / towards this channel (P8).
+    ``key``: a 32-byte MAVLink 2 signing key: frames from this channel must carry a valid signature with a
+    timestamp newer than the last of their stream (else dropped, counted ``unsigned``); frames towards it are
+    signed with ``link_id`` (kept as they are when already signed with this key; MAVLink 1 frames and unknown
+    message ids cannot be signed and are dropped, counted ``filtered``)."""
 
     role: Role
     group: str | None = None
@@ -75,14 +81,25 @@ class ChannelOptions:
     routed: bool = True
     block_in: frozenset[int] = frozenset()
     block_out: frozenset[int] = frozenset()
+    key: bytes | None = None
+    link_id: int = 0
+
+    def __post_init__(self) -> None:
+        if self.key is not None and len(self.key) != 32:
+            raise ValueError(f"key must be 32 bytes, got {len(self.key)}")
+        if not 0 <= self.link_id <= 255:
+            raise ValueError(f"link_id must be in [0, 255], got {self.link_id}")
 
 
 @dataclass(frozen=True, kw_only=True)
 class RouterConfig:
     """``dedup_window_s`` 0 switches duplicate suppression off; ``conflict_hold_s``: an address moves to another
-    channel once its first channel has been silent from it this long (a GCS that restarted on a new port)."""
+    channel once its first channel has been silent from it this long (a GCS that restarted on a new port).
+    ``signing_offset_s``: seconds to add to ``now_s`` for the time since 2015-01-01 UTC (the signing clock); the
+    composition root sets it from the wall clock, the router never reads one."""
 
     dedup_window_s: float = 0.5
+    signing_offset_s: float = 0.0
     route_expiry_s: float = 30.0
     conflict_hold_s: float = 3.0
     report_interval_s: float = 10.0
@@ -112,6 +129,7 @@ class ChannelCounters:
     spoofed: int = 0
     conflicts: int = 0
     diverted: int = 0
+    unsigned: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -142,6 +160,8 @@ class _Channel:
     counters: ChannelCounters = field(default_factory=ChannelCounters)
     routes: dict[Address, float] = field(default_factory=dict)
     splitter: FrameSplitter = field(default_factory=FrameSplitter)
+    stamps: dict[tuple[int, int, int], int] = field(default_factory=dict)
+    last_signed: int = 0
 
     def has_system(self, system: int) -> bool:
         return any(address[0] == system for address in self.routes)
@@ -244,6 +264,9 @@ class Router:
         if frame.msgid in options.block_in:
             counters.filtered += 1
             return []
+        if options.key is not None and not self._signed_by(state, frame, options.key):
+            counters.unsigned += 1
+            return []
         address = (frame.src_system, frame.src_component)
         if options.role is Role.GCS and frame.src_system in self._vehicle_systems:
             counters.spoofed += 1
@@ -262,11 +285,35 @@ class Router:
             destinations.append(divert_to)
         out: list[Output] = []
         for target in destinations:
-            target_counters = self._channels[target].counters
-            target_counters.tx += 1
-            target_counters.tx_bytes += len(frame.raw)
-            out.append((target, frame.raw))
+            channel = self._channels[target]
+            raw = frame.raw if channel.options.key is None else self._signed_for(channel, frame, now_s)
+            if raw is None:
+                channel.counters.filtered += 1
+                continue
+            channel.counters.tx += 1
+            channel.counters.tx_bytes += len(raw)
+            out.append((target, raw))
         return out
+
+    def _signed_by(self, state: _Channel, frame: Frame, key: bytes) -> bool:
+        """A valid signature with a timestamp newer than the last of its stream (link id, system, component)."""
+        if not signature_valid(frame, key):
+            return False
+        link_id, stamp = signature_stamp(frame)
+        stream = (link_id, frame.src_system, frame.src_component)
+        if stamp <= state.stamps.get(stream, -1):
+            return False  # a replay
+        state.stamps[stream] = stamp
+        return True
+
+    def _signed_for(self, channel: _Channel, frame: Frame, now_s: float) -> bytes | None:
+        key = channel.options.key
+        assert key is not None
+        if signature_valid(frame, key):
+            return frame.raw
+        stamp = max(channel.last_signed + 1, int((now_s + self.config.signing_offset_s) * 1e5))
+        channel.last_signed = stamp
+        return sign_frame(frame, key, channel.options.link_id, stamp)
 
     def _learn(self, state: _Channel, frame: Frame, address: Address, now_s: float) -> bool:
         """Record the sender's route; False when the address belongs to another channel (P6)."""

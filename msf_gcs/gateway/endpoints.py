@@ -8,6 +8,8 @@ Each endpoint turns sockets into router channels (``../shared/design/service.md`
 * ``tcpin:HOST:PORT``: one channel per accepted connection (as SITL's 5760), gone when it closes;
 * ``tcp:HOST:PORT``: one client channel, reconnecting every second while the server is away.
 
+``?key=<64 hex digits>`` after any of them signs that endpoint's channels (``vehicle_link.ChannelOptions.key``).
+
 Port 0 lets the OS choose (read it back with :attr:`Endpoint.local_port`). Bytes go to the router as they come;
 the router cuts them into frames. A TCP client that stops reading loses frames beyond ``max_buffer`` bytes
 rather than growing memory without bound.
@@ -24,7 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from vehicle_link.transport import normalise_url
+from vehicle_link.transport import normalise_url, split_key
 
 __all__ = ["Endpoint", "EndpointUrl", "Hub", "open_endpoint", "parse_endpoint"]
 
@@ -46,16 +48,19 @@ class EndpointUrl:
     scheme: str
     host: str
     port: int
+    key: bytes | None = None
 
 
 def parse_endpoint(url: str) -> EndpointUrl:
-    """``udpin:H:P`` / ``udpout:H:P`` / ``tcpin:H:P`` / ``tcp:H:P`` (also ``udpin://H:P``); ValueError otherwise."""
-    device = normalise_url(url)
+    """``udpin:H:P`` / ``udpout:H:P`` / ``tcpin:H:P`` / ``tcp:H:P`` (also ``udpin://H:P``), optionally
+    ``?key=<64 hex digits>`` (MAVLink 2 signing on that endpoint's channels); ValueError otherwise."""
+    base, key = split_key(url)
+    device = normalise_url(base)
     scheme, _, address = device.partition(":")
     if scheme not in ("udpin", "udpout", "tcpin", "tcp"):
         raise ValueError(f"{url!r}: the gateway takes udpin:, udpout:, tcpin: or tcp: HOST:PORT")
     host, _, port = address.rpartition(":")
-    return EndpointUrl(scheme=scheme, host=host, port=int(port))
+    return EndpointUrl(scheme=scheme, host=host, port=int(port), key=key)
 
 
 class Endpoint:

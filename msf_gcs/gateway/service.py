@@ -22,7 +22,7 @@ import logging
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from msf_gcs.gateway.broker import BrokeredMission, BrokerOptions, MissionBroker
 from msf_gcs.gateway.endpoints import Endpoint, open_endpoint
@@ -39,6 +39,7 @@ from vehicle_link import (
     RouterEvent,
     VehicleLink,
 )
+from vehicle_link.frames import SIGNING_EPOCH_UNIX_S
 
 __all__ = ["Gateway", "GatewaySettings"]
 
@@ -94,16 +95,19 @@ class Gateway:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.settings = settings
-        self.router = Router(settings.router)
+        signing = time.time() - clock() - SIGNING_EPOCH_UNIX_S  # the router's signing clock, from the wall clock
+        self.router = Router(replace(settings.router, signing_offset_s=signing))
         self._executor = executor
         self._clock = clock
         self._endpoints: dict[str, Endpoint] = {}
         self._roles: dict[Endpoint, ChannelOptions] = {}
         self.vehicle_endpoint = open_endpoint(settings.vehicle_url, self, "vehicle")
         self.gcs_endpoints = [open_endpoint(url, self, f"gcs{i}") for i, url in enumerate(settings.gcs_urls)]
-        self._roles[self.vehicle_endpoint] = ChannelOptions(role=Role.VEHICLE)
-        for endpoint in self.gcs_endpoints:
-            self._roles[endpoint] = ChannelOptions(role=Role.GCS, block_in=frozenset({REQUEST_DATA_STREAM}))
+        self._roles[self.vehicle_endpoint] = ChannelOptions(role=Role.VEHICLE, key=self.vehicle_endpoint.url.key)
+        for link_id, endpoint in enumerate(self.gcs_endpoints, start=1):
+            self._roles[endpoint] = ChannelOptions(
+                role=Role.GCS, block_in=frozenset({REQUEST_DATA_STREAM}), key=endpoint.url.key, link_id=link_id
+            )
         self._on_mission = on_mission
         self._link: VehicleLink | None = None
         self._link_transport: MemoryTransport | None = None

@@ -276,3 +276,58 @@ def test_mavlink_router_ping_scenario_exact_counts() -> None:
     assert len(received["receiver101"]) == 10
     assert len(received["receiver100"]) == 19
     assert all(m.get_srcSystem() == 100 for m in received["sender100"])  # type: ignore[attr-defined]
+
+
+# -- signing per channel ---------------------------------------------------------------------------------------
+
+KEY = bytes(range(32))
+OFFSET_S = 3.5e8  # about 2026 on the signing clock
+
+
+def signed_router() -> Router:
+    return router(
+        ("gcs", ChannelOptions(role=Role.GCS, key=KEY, link_id=7)),
+        ("vehicle", VEHICLE),
+        config=RouterConfig(signing_offset_s=OFFSET_S),
+    )
+
+
+def signed_node(system: int, component: int) -> Node:
+    node = Node(system, component, key=KEY)
+    node.mav.signing.timestamp = int(OFFSET_S * 1e5)
+    return node
+
+
+def test_a_keyed_channel_drops_unsigned_wrongly_signed_and_replayed_frames() -> None:
+    r = signed_router()
+    assert r.on_frame("gcs", Node(255, 190).heartbeat(), 0.0) == []
+    stranger = Node(255, 190, key=bytes(32))
+    assert r.on_frame("gcs", stranger.heartbeat(), 0.1) == []
+    good = signed_node(255, 190).heartbeat()
+    assert [raw for _, raw in r.on_frame("gcs", good, 0.2)] == [good]  # forwarded as signed, byte for byte
+    assert r.on_frame("gcs", good, 2.0) == []  # the same signature again, after the dedup window: a replay
+    assert r.counters("gcs").unsigned == 3 and r.counters("gcs").rx == 4
+
+
+def test_frames_towards_a_keyed_channel_are_signed_for_it() -> None:
+    r = signed_router()
+    r.on_frame("gcs", signed_node(255, 190).heartbeat(), 0.0)
+    vehicle = Node(1, 1)
+    vehicle_heartbeat = vehicle.heartbeat(autopilot=True)
+    [(name, raw)] = r.on_frame("vehicle", vehicle_heartbeat, 1.0)
+    frame = parse_frame(raw)
+    assert name == "gcs" and frame is not None and frame.signed and raw[-13] == 7
+    receiver = Node(0, 0, key=KEY)
+    receiver.decoder.signing.secret_key = KEY
+    receiver.decoder.signing.timestamp = int(OFFSET_S * 1e5)
+    msg = receiver.decode(raw)  # pymavlink checks the signature (it raises on a bad one)
+    assert msg.get_type() == "HEARTBEAT" and raw[:2] == vehicle_heartbeat[:2] and raw[3:-15] == vehicle_heartbeat[3:-2]
+    [(_, second)] = r.on_frame("vehicle", vehicle.heartbeat(autopilot=True), 1.0)
+    assert int.from_bytes(second[-12:-6], "little") > int.from_bytes(raw[-12:-6], "little")  # timestamps rise
+
+
+def test_an_unknown_message_id_cannot_be_signed_and_does_not_reach_a_keyed_channel() -> None:
+    r = signed_router()
+    raw = bytes([0xFD, 4, 0, 0, 7, 42, 1, 0xDE, 0xBC, 0x0A, 1, 2, 3, 4, 0x12, 0x34])
+    assert r.on_frame("vehicle", raw, 0.0) == []
+    assert r.counters("gcs").filtered == 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import socket
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
@@ -83,5 +84,45 @@ def test_a_tcp_client_is_a_channel_until_it_disconnects() -> None:
                 await writer.wait_closed()
                 await asyncio.sleep(0.2)
                 assert not any(c.startswith("gcs0:") for c in gateway.router.channels)
+
+    asyncio.run(main())
+
+
+def test_a_keyed_gcs_endpoint_accepts_only_signed_frames_and_signs_what_it_sends() -> None:
+    key = bytes(range(32))
+
+    async def main() -> None:
+        with ThreadPoolExecutor(1) as executor:
+            gcs_url = f"udpin:127.0.0.1:0?key={key.hex()}"
+            async with Gateway(settings(gcs_urls=(gcs_url,), mission="pass"), executor) as gateway:
+                vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                vehicle.bind(("127.0.0.1", 0))
+                vehicle.settimeout(2.0)
+                vehicle_port = gateway.vehicle_endpoint.local_port
+                vehicle.sendto(Node(1, 1).heartbeat(autopilot=True), ("127.0.0.1", vehicle_port))
+                gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                gcs.settimeout(2.0)
+                gcs_port = gateway.gcs_endpoints[0].local_port
+                signer = Node(255, 190, key=key)
+                signer.mav.signing.timestamp = int((time.time() - 1_420_070_400) * 1e5)
+                gcs.sendto(Node(255, 190).ping(0, (1, 1)), ("127.0.0.1", gcs_port))  # unsigned: dropped
+                signed_ping = signer.ping(1, (1, 1))
+                gcs.sendto(signed_ping, ("127.0.0.1", gcs_port))
+                await asyncio.sleep(0.2)
+                arrived = [await asyncio.to_thread(vehicle.recv, 2048) for _ in range(2)]  # our heartbeat, the ping
+                assert signed_ping in arrived  # forwarded byte for byte, signature and all
+                [channel] = [c for c in gateway.router.channels if c.startswith("gcs0:")]
+                assert gateway.router.counters(channel).unsigned == 1
+                vehicle.sendto(Node(1, 1).frame("heartbeat", 2, 12, 0, 0, 4, 3), ("127.0.0.1", vehicle_port))
+                checker = Node(0, 0)
+                checker.decoder.signing.secret_key = key
+                checker.decoder.signing.timestamp = signer.mav.signing.timestamp
+                heard = []
+                for _ in range(4):
+                    data = await asyncio.to_thread(gcs.recv, 2048)
+                    heard += checker.decoder.parse_buffer(data) or []  # raises on an unsigned or forged frame
+                assert {m.get_srcSystem() for m in heard} >= {1} and all(m.get_signed() for m in heard)
+                vehicle.close()
+                gcs.close()
 
     asyncio.run(main())
