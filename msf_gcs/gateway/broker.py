@@ -61,6 +61,9 @@ MAV_AUTOPILOT_INVALID = 8
 UPLOAD_IDS = frozenset({44, 39, 73, 45})  # MISSION_COUNT, MISSION_ITEM, MISSION_ITEM_INT, MISSION_CLEAR_ALL
 DOWNLOAD_IDS = frozenset({43, 40, 51, 47})  # MISSION_REQUEST_LIST, MISSION_REQUEST, MISSION_REQUEST_INT, MISSION_ACK
 MISSION_SET_CURRENT = 41
+COMMAND_INT, COMMAND_LONG = 75, 76
+MAV_CMD_DO_SET_MISSION_CURRENT = 224
+_SET_CURRENT_IDS = frozenset({MISSION_SET_CURRENT, COMMAND_INT, COMMAND_LONG})
 MISSION_CURRENT = 42
 MISSION_ITEM_REACHED = 46
 
@@ -185,7 +188,9 @@ class MissionBroker:
         if role is not Role.GCS or not frame.known:
             return False
         msgid = frame.msgid
-        if msgid not in UPLOAD_IDS and msgid not in DOWNLOAD_IDS and msgid != MISSION_SET_CURRENT:
+        if msgid not in UPLOAD_IDS and msgid not in DOWNLOAD_IDS and msgid not in _SET_CURRENT_IDS:
+            return False
+        if msgid in (COMMAND_INT, COMMAND_LONG) and frame.field("command") != MAV_CMD_DO_SET_MISSION_CURRENT:
             return False
         system = self.vehicle_system
         target_system, target_component = frame.target
@@ -195,7 +200,7 @@ class MissionBroker:
             return False  # fence and rally pass through
         if msgid in UPLOAD_IDS:
             return True
-        if msgid == MISSION_SET_CURRENT:
+        if msgid in _SET_CURRENT_IDS:
             return self._active is not None
         return self._active is not None or (self.server.busy and msgid == 47)
 
@@ -221,7 +226,9 @@ class MissionBroker:
             elif kind == "MISSION_ITEM_REACHED":
                 self._translate_reached(msg)
             elif kind == "MISSION_SET_CURRENT":
-                self._set_current(msg)
+                self._set_current(int(msg.seq))
+            elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+                self._set_current_command(msg)
             else:
                 self._emit(self.server.on_message(msg, self._clock()))
                 self._serve_requests()
@@ -401,10 +408,22 @@ class MissionBroker:
         if sparse is not None:
             self._emit([dialect.MAVLink_mission_item_reached_message(sparse)])
 
-    def _set_current(self, msg: Any) -> None:
+    def _set_current(self, sparse_seq: int) -> bool:
+        """MISSION_SET_CURRENT to the vehicle at the first dense item of the leg to ``sparse_seq``."""
         active = self._active
         system = self.vehicle_system
-        if active is None or system is None or not 0 <= int(msg.seq) < active.sparse_count:
-            return
-        dense_seq = active.first_dense(int(msg.seq))
-        self._link.send(dialect.MAVLink_mission_set_current_message(system, 1, dense_seq))
+        if active is None or system is None or not 0 <= sparse_seq < active.sparse_count:
+            return False
+        self._link.send(dialect.MAVLink_mission_set_current_message(system, 1, active.first_dense(sparse_seq)))
+        return True
+
+    def _set_current_command(self, msg: Any) -> None:
+        """MAV_CMD_DO_SET_MISSION_CURRENT (param1 = sparse seq): sent on as MISSION_SET_CURRENT (PX4 treats both
+        alike); the GCS's COMMAND_ACK comes from us as the autopilot, since the vehicle answers the link."""
+        seq = msg.param1
+        valid = seq == seq and float(seq).is_integer() and self._set_current(int(seq))
+        result = 0 if valid else 2  # MAV_RESULT ACCEPTED / DENIED
+        ack = dialect.MAVLink_command_ack_message(
+            MAV_CMD_DO_SET_MISSION_CURRENT, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+        )
+        self._emit([ack])

@@ -244,6 +244,16 @@ def test_set_current_to_a_sparse_waypoint_starts_its_leg_on_the_vehicle() -> Non
         [sent] = link.sent
         assert sent.get_type() == "MISSION_SET_CURRENT" and sent.seq == active.first_dense(3)
         assert active.sparse_of_dense[sent.seq] == 3 and active.sparse_of_dense[sent.seq - 1] == 2
+        command = gcs.node.frame("command_long", 1, 1, 224, 0, 5, 0, 0, 0, 0, 0, 0)
+        assert broker.wants(parse_frame(command), "gcs0", Role.GCS)  # type: ignore[arg-type]
+        broker.on_frame(command)
+        broker.on_frame(gcs.node.frame("command_long", 1, 1, 224, 0, 99, 0, 0, 0, 0, 0, 0))
+        assert [m.seq for m in link.sent[1:]] == [active.first_dense(5)]
+        acks = gcs.of_type("COMMAND_ACK")
+        assert [(a.command, a.result, a.target_system, a.get_srcComponent()) for a in acks] == [
+            (224, 0, 255, 1),
+            (224, 2, 255, 1),
+        ]
 
     run(body)
 
