@@ -54,11 +54,11 @@ _SEVERITY_WARNING = 4
 
 @dataclass(frozen=True, kw_only=True)
 class GatewaySettings:
-    """``mission``: ``plan`` (the broker plans GCS uploads) or ``pass`` (a plain router)."""
+    """``mission``: ``plan`` (the broker plans GCS uploads on ``scenario``) or ``pass`` (a plain router)."""
 
     vehicle_url: str
     gcs_urls: tuple[str, ...]
-    scenario: Scenario
+    scenario: Scenario | None = None
     mission: str = "plan"
     broker: BrokerOptions = field(default_factory=BrokerOptions)
     router: RouterConfig = field(default_factory=RouterConfig)
@@ -71,6 +71,8 @@ class GatewaySettings:
             raise ValueError(f"mission must be 'plan' or 'pass', got {self.mission!r}")
         if not self.gcs_urls:
             raise ValueError("gcs_urls: at least one GCS endpoint")
+        if self.mission == "plan" and self.scenario is None:
+            raise ValueError("scenario: planning GCS missions needs a scenario (or mission='pass')")
 
 
 class _LinkPort:
@@ -134,7 +136,7 @@ class Gateway:
         self._link_transport.connect(_LinkPort(self))
         self.router.add_channel(LINK, ChannelOptions(role=Role.SERVICE))
         self._link = VehicleLink(self._link_transport, config, clock=self._clock)
-        if self.settings.mission == "plan":
+        if self.settings.scenario is not None and self.settings.mission == "plan":
             broker = MissionBroker(
                 scenario=self.settings.scenario,
                 executor=self._executor,
@@ -166,7 +168,7 @@ class Gateway:
         link.start()
         if self.broker is not None:
             self.broker.start()
-            if self.settings.warm_planner:
+            if self.settings.warm_planner and self.settings.scenario is not None:
                 asyncio.get_running_loop().run_in_executor(
                     self._executor, warm_up, self.settings.scenario, self.settings.broker.planner
                 )

@@ -45,6 +45,9 @@ def test_pass_mode_is_a_plain_router_and_bad_settings_are_refused() -> None:
         settings(mission="maybe")
     with pytest.raises(ValueError, match="gcs_urls"):
         settings(gcs_urls=())
+    with pytest.raises(ValueError, match="scenario"):
+        settings(scenario=None)
+    assert settings(scenario=None, mission="pass").scenario is None
     with pytest.raises(ValueError, match="udpin:, udpout:, tcpin: or tcp:"):
         parse_endpoint("/dev/ttyUSB0")
 
