@@ -225,9 +225,9 @@ class MissionServer:
                 return self._end(upload, ERROR, now_s) + self.statustext(
                     "msf: vehicle upload failed: timeout", SEVERITY_ERROR
                 )
-            if now_s - upload.last_request_s >= t.keepalive_s:
+            if upload.count > 0 and now_s - upload.last_request_s >= t.keepalive_s:
                 return [self._request(upload, upload.count - 1, now_s)]
-            return []
+            return []  # (an empty upload has no last item to ask for again)
         if now_s - upload.last_rx_s >= t.inactivity_timeout_s:
             _log.info("upload from %d/%d abandoned: silent for %.1f s", *upload.partner, t.inactivity_timeout_s)
             self._upload = None

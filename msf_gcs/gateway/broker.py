@@ -250,15 +250,20 @@ class MissionBroker:
     async def _tick_loop(self) -> None:
         while True:
             await asyncio.sleep(self.options.tick_s)
-            now = self._clock()
-            self._emit(self.server.on_tick(now))
-            self._serve_requests()
-            if now >= self._next_heartbeat_s and self.vehicle_system is not None:
-                self._next_heartbeat_s = now + 1.0
-                heartbeat = dialect.MAVLink_heartbeat_message(
-                    MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, 4, 3
-                )
-                self._emit([heartbeat])
+            try:
+                self._tick(self._clock())
+            except Exception:  # a bug must not stop the broker's clock: log it (tests count ERROR records)
+                _log.exception("broker tick failed")
+
+    def _tick(self, now: float) -> None:
+        self._emit(self.server.on_tick(now))
+        self._serve_requests()
+        if now >= self._next_heartbeat_s and self.vehicle_system is not None:
+            self._next_heartbeat_s = now + 1.0
+            heartbeat = dialect.MAVLink_heartbeat_message(
+                MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, 4, 3
+            )
+            self._emit([heartbeat])
 
     # -- requests from the mission server ----------------------------------------------------------------------
 
@@ -281,6 +286,15 @@ class MissionBroker:
                 self._finish_record(request.partner, "failed", ERROR, "ack hold expired")
 
     async def _run(self, request: UploadReceived | ClearRequested) -> None:
+        try:
+            await self._pipeline_of(request)
+        except asyncio.CancelledError:
+            raise
+        except Exception:  # a bug answers the GCS instead of leaving it waiting for the hold limit
+            _log.exception("mission pipeline failed")
+            self._emit(self.server.finish(request.partner, ERROR, self._clock(), "msf: internal error", SEVERITY_ERROR))
+
+    async def _pipeline_of(self, request: UploadReceived | ClearRequested) -> None:
         partner = request.partner
         if isinstance(request, ClearRequested) or not request.items:
             await self._clear(partner)

@@ -244,6 +244,7 @@ def test_a_count_of_zero_is_an_empty_upload_held_until_the_owner_answers() -> No
     s, gcs = server(), Node(*QGC)
     assert s.on_message(gcs.message("mission_count", 1, 1, 0, 0), 0.0) == []
     assert s.take_requests() == [UploadReceived(QGC, ())]
+    assert [m for t in range(1, 300) for m in s.on_tick(t * 0.01)] == []  # no "last item" to keep asking for
     assert s.finish(QGC, 0, 0.1)[0].type == 0
 
 

@@ -127,7 +127,7 @@ class Harness:
     gateway: Any = None
 
     async def __aenter__(self) -> Harness:
-        timings = ServerTimings(inactivity_timeout_s=0.5, request_retry_s=0.05, ack_hold_max_s=1.0, keepalive_s=0.2)
+        timings = ServerTimings(inactivity_timeout_s=0.3, request_retry_s=0.02, ack_hold_max_s=0.2, keepalive_s=0.03)
         settings = GatewaySettings(
             vehicle_url="udpin:127.0.0.1:0", gcs_urls=("udpin:127.0.0.1:0", "tcpin:127.0.0.1:0"),
             scenario=self.scenario, broker=BrokerOptions(timings=timings, tick_s=0.01), warm_planner=False,
@@ -168,7 +168,10 @@ class Harness:
 
     async def __aexit__(self, *exc: object) -> None:
         await asyncio.sleep(0.05)
-        await self.gateway.broker.stop()
+        try:
+            await self.gateway.broker.stop()  # re-raises what killed one of its tasks
+        except Exception as error:
+            self.crashes.append(f"broker task: {type(error).__name__}: {error}")
         await self.gateway.link.close()
         logging.getLogger().removeHandler(self._errors)
         self.crashes.extend(f"log: {r.getMessage()}" for r in self._errors.records)
