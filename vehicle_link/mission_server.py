@@ -69,11 +69,13 @@ Partner = tuple[int, int]
 
 @dataclass(frozen=True, kw_only=True)
 class ServerTimings:
-    """The server's timers, seconds (the spec's item timeout is 250 ms; QGC's ACK timeout 1.5 s)."""
+    """The server's timers, seconds (the spec's item timeout is 250 ms; QGC's ACK timeout 1.5 s, which it restarts on
+    every request: ``keepalive_s`` 0.5 leaves a second of margin for a loaded machine; at 1.0 s, 3 of 20 uploads
+    through 30 % loss lost QGC's patience on this 2-core machine under load)."""
 
     request_retry_s: float = 0.25
     inactivity_timeout_s: float = 5.0
-    keepalive_s: float = 1.0
+    keepalive_s: float = 0.5
     ack_hold_max_s: float = 30.0
     ack_repeat_window_s: float = 5.0
 

@@ -78,11 +78,11 @@ def test_a_silent_gcs_gets_the_missing_item_requested_again_after_250_ms() -> No
     assert again.get_type() == "MISSION_REQUEST_INT" and again.seq == 1
 
 
-def test_a_held_upload_keeps_the_gcs_waiting_with_the_last_request_every_second() -> None:
+def test_a_held_upload_keeps_the_gcs_waiting_with_the_last_request_every_half_second() -> None:
     s, gcs = server(), Node(*QGC)
     upload_all(s, gcs, [waypoint(0), waypoint(1), waypoint(2)], now_s=0.0)
     sent = [m for t in range(1, 451) for m in s.on_tick(t * 0.01)]  # 4.5 s of ticks
-    assert kinds(sent) == ["MISSION_REQUEST_INT"] * 4 and {m.seq for m in sent} == {2}
+    assert kinds(sent) == ["MISSION_REQUEST_INT"] * 9 and {m.seq for m in sent} == {2}
     assert s.on_message(item_message(gcs, waypoint(2)), 4.6) == []  # QGC answers with the item again: still held
 
 
