@@ -225,7 +225,7 @@ class MissionServer:
             if now_s - upload.held_since_s >= t.ack_hold_max_s:
                 self._requests.append(UploadEnded(upload.partner, "ack_hold"))
                 return self._end(upload, ERROR, now_s) + self.statustext(
-                    "msf: vehicle upload failed: timeout", SEVERITY_ERROR
+                    f"msf: no result within {t.ack_hold_max_s:g} s", SEVERITY_ERROR
                 )
             if upload.count > 0 and now_s - upload.last_request_s >= t.keepalive_s:
                 return [self._request(upload, upload.count - 1, now_s)]

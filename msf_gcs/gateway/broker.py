@@ -283,7 +283,11 @@ class MissionBroker:
             elif isinstance(request, UploadEnded) and request.reason == "ack_hold":
                 if self._pipeline is not None:
                     self._pipeline.cancel()  # cancels the dense upload (OPERATION_CANCELLED to the vehicle)
-                self._finish_record(request.partner, "failed", ERROR, "ack hold expired")
+                record = self._open_record(request.partner)
+                stage = record.state if record is not None else "planning"
+                text = "msf: planning took too long" if stage == "planning" else "msf: vehicle upload failed: timeout"
+                self.statustext(text, SEVERITY_CRITICAL)
+                self._finish_record(request.partner, "failed", ERROR, text)
 
     async def _run(self, request: UploadReceived | ClearRequested) -> None:
         try:
@@ -389,12 +393,17 @@ class MissionBroker:
         record.state, record.result, record.text, record.finished_s = state, result, text, self._clock()
         self._notify(record)
 
-    def _finish_record(self, partner: tuple[int, int], state: str, result: int, text: str) -> None:
+    def _open_record(self, partner: tuple[int, int]) -> BrokeredMission | None:
         for record in reversed(self.missions):
             if record.source == f"gcs:{partner[0]}/{partner[1]}" and record.finished_s is None:
-                record.state, record.result, record.text, record.finished_s = state, result, text, self._clock()
-                self._notify(record)
-                return
+                return record
+        return None
+
+    def _finish_record(self, partner: tuple[int, int], state: str, result: int, text: str) -> None:
+        record = self._open_record(partner)
+        if record is not None:
+            record.state, record.result, record.text, record.finished_s = state, result, text, self._clock()
+            self._notify(record)
 
     def _notify(self, record: BrokeredMission) -> None:
         if self._on_mission is not None:

@@ -92,7 +92,7 @@ def test_a_held_upload_gets_error_after_the_hold_limit_and_the_owner_hears_of_it
     s.take_requests()
     out = [m for t in range(1, 400) for m in s.on_tick(t * 0.01)]
     assert kinds(out)[-2:] == ["MISSION_ACK", "STATUSTEXT"] and out[-2].type == 1
-    assert out[-1].text == "msf: vehicle upload failed: timeout"
+    assert out[-1].text == "msf: no result within 3 s"
     assert s.take_requests() == [UploadEnded(QGC, "ack_hold")]
     assert s.finish(QGC, 0, 5.0) == []  # the vehicle's late answer goes nowhere
 
