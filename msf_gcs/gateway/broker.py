@@ -136,9 +136,13 @@ class MissionBroker:
         self._send = send
         self._on_mission = on_mission
         self._clock = clock
-        self.checks = ItemChecks(scenario)
+        self._checks: ItemChecks | None = None
+        self._preparing: asyncio.Task[None] | None = None
         self.server = MissionServer(
-            check_item=self.checks, admit=self._admit, max_items=self.options.max_items, timings=self.options.timings
+            check_item=self._check_item,
+            admit=self._admit,
+            max_items=self.options.max_items,
+            timings=self.options.timings,
         )
         self._decoder = dialect.MAVLink(None)
         self._as_autopilot = dialect.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -153,16 +157,36 @@ class MissionBroker:
     # -- lifecycle ---------------------------------------------------------------------------------------------
 
     def start(self) -> None:
+        """Start the ticker and build the scenario's world off the event loop (see :meth:`ready`)."""
         if self._ticker is None:
             self._ticker = asyncio.create_task(self._tick_loop())
+            self._preparing = asyncio.create_task(self._prepare())
+
+    async def _prepare(self) -> None:
+        self._checks = await asyncio.to_thread(ItemChecks, self.scenario)
+
+    async def ready(self) -> None:
+        """Wait until the item checks exist (building the world can compile numba kernels on a fresh install: the
+        loop keeps routing meanwhile; uploads are refused with "msf: planner starting")."""
+        if self._preparing is not None:
+            await self._preparing
+
+    @property
+    def checks(self) -> ItemChecks:
+        if self._checks is None:
+            raise RuntimeError("the broker is not ready: await ready() after start()")
+        return self._checks
+
+    def _check_item(self, item: MissionItem, count: int) -> Rejection | None:
+        return self.checks(item, count)
 
     async def stop(self) -> None:
-        for task in (self._ticker, self._pipeline):
+        for task in (self._ticker, self._pipeline, self._preparing):
             if task is not None:
                 task.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
                     await task
-        self._ticker = self._pipeline = None
+        self._ticker = self._pipeline = self._preparing = None
 
     @property
     def vehicle_system(self) -> int | None:
@@ -268,6 +292,8 @@ class MissionBroker:
     # -- requests from the mission server ----------------------------------------------------------------------
 
     def _admit(self, partner: tuple[int, int], _count: int) -> Rejection | None:
+        if self._checks is None:
+            return Rejection(ERROR, "msf: planner starting")
         if not self._link.connected:
             return Rejection(ERROR, "msf: no vehicle link")
         if self._pipeline is not None and not self._pipeline.done():

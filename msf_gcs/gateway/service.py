@@ -168,6 +168,7 @@ class Gateway:
         link.start()
         if self.broker is not None:
             self.broker.start()
+            await self.broker.ready()
             if self.settings.warm_planner and self.settings.scenario is not None:
                 asyncio.get_running_loop().run_in_executor(
                     self._executor, warm_up, self.settings.scenario, self.settings.broker.planner

@@ -142,6 +142,7 @@ class Harness:
         gateway.link_factory(settings.vehicle_url, settings.link).start()
         assert gateway.broker is not None
         gateway.broker.start()
+        await gateway.broker.ready()
         gateway.open_channel("vehicle", gateway.vehicle_endpoint)
         for name in CHANNELS:
             gateway.open_channel(name, gateway.gcs_endpoints[0 if name.startswith("gcs0") else 1])

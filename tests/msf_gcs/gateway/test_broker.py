@@ -45,6 +45,7 @@ def run(
             options=options or BrokerOptions(tick_s=0.01), on_mission=missions.append,
         )  # fmt: skip
         broker.start()
+        await broker.ready()
         try:
             await body(broker, fake, gcs)
         finally:
@@ -268,3 +269,16 @@ def test_clear_all_clears_the_vehicle_and_forgets_the_brokered_mission() -> None
         assert ack.type == 0 and link.cleared == 1 and broker.active is None
 
     run(body)
+
+
+def test_an_upload_before_the_world_is_built_is_refused_as_starting() -> None:
+    async def main() -> None:
+        gcs, link = GcsSide(), FakeLink()
+        broker = MissionBroker(scenario=map4(), executor=EXECUTOR, link=link, send=gcs.sink())  # type: ignore[arg-type]
+        broker.start()
+        broker.on_frame(gcs.node.frame("mission_count", 1, 1, 3, 0))  # before the first await: the world is not there
+        await broker.ready()
+        assert [a.type for a in gcs.of_type("MISSION_ACK")] == [1] and gcs.texts() == ["msf: planner starting"]
+        await broker.stop()
+
+    asyncio.run(main())
