@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-8)
 OUT ?= out
 
-.PHONY: demo test lint typecheck pytest bench clean venv
+.PHONY: demo serve test lint typecheck pytest bench clean venv sysdeps
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,8 +19,24 @@ $(STAMP): $(BIN)/python pyproject.toml
 
 venv: $(STAMP)
 
+# System packages the tests use: PostgreSQL (a throwaway server per test run) and Chromium (the browser view test).
+# Installs only what is missing, and only as root; otherwise those tests skip and say why.
+sysdeps:
+	@missing=""; \
+	ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || missing="$$missing postgresql"; \
+	command -v chromium >/dev/null 2>&1 || missing="$$missing chromium"; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing$$missing"; apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q $$missing; \
+	  else echo "not root: cannot install$$missing; the tests that need them will skip"; fi; \
+	fi
+
 demo: $(STAMP)
 	$(BIN)/msf-gcs demo --out $(OUT)
+
+serve: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/msf-gcs serve --sim scenarios/paper-map4.json --db sqlite:///$(OUT)/msf-gcs.db
 
 lint: $(STAMP)
 	$(BIN)/ruff check planners msf_gcs vehicle_link sim tests benchmarks examples
@@ -29,7 +45,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
-pytest: $(STAMP)
+pytest: $(STAMP) sysdeps
 	$(BIN)/python -m pytest -q
 
 test: lint typecheck pytest

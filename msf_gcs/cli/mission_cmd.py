@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from msf_gcs.cli.common import fail
+from msf_gcs.mission_json import mission_document
 from vehicle_link import (
     LinkConfig,
     LinkError,
@@ -178,30 +179,11 @@ def run_upload(args: argparse.Namespace) -> int:
     return _with_link(args, job)
 
 
-def _item_json(item: MissionItem) -> dict[str, Any]:
-    fields = {
-        "seq": item.seq,
-        "frame": item.frame,
-        "command": item.command,
-        "current": item.current,
-        "autocontinue": item.autocontinue,
-        "param1": item.param1,
-        "param2": item.param2,
-        "param3": item.param3,
-        "param4": item.param4,
-        "x_dege7": item.x_dege7,
-        "y_dege7": item.y_dege7,
-        "z_m": item.z_m,
-        "mission_type": item.mission_type,
-    }
-    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in fields.items()}
-
-
 def run_download(args: argparse.Namespace) -> int:
     async def job(link: VehicleLink) -> int:
         items = await link.download_mission(progress=_progress("download"))
         if args.out:
-            document = {"format": "msf-mission/1", "items": [_item_json(item) for item in items]}
+            document = mission_document(items)
             try:
                 Path(args.out).write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
             except OSError as error:

@@ -1,0 +1,3 @@
+"""One router per resource (FastAPI "bigger applications")."""
+
+__all__: list[str] = []

@@ -1,0 +1,192 @@
+"""``/v1/plans``: synchronous planning (201 + Location; a failed attempt is stored too and answered 422 with the
+``PlanStatus`` as problem type), reading plans back byte for byte, and their missions in three formats."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import hashlib
+import json
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Query, Request, Response
+
+from msf_gcs.api.body import field_pointer, json_body, model_from, openapi_body
+from msf_gcs.api.deps import Plan, Read, ServicesDep
+from msf_gcs.api.problems import ApiProblem, problem_responses
+from msf_gcs.api.schemas.plan import PlanList, PlanRequestDoc, PlanRequestIn, PlanSummary
+from msf_gcs.api.services import Services
+from msf_gcs.api.validation import check_scenario
+from msf_gcs.compute import PlanJob, PoolBusy, PoolTimeout
+from msf_gcs.mission_json import mission_document
+from msf_gcs.store import canonical_json, sha256_text
+from msf_gcs.store.ids import new_id, utc_now
+from planners import PLANNERS
+from vehicle_link import MissionOptions, PlanFileError, plan_from_dict, plan_to_mission, to_qgc_plan_text, to_wpl_text
+
+__all__ = ["router"]
+
+router = APIRouter(prefix="/v1/plans", tags=["plans"])
+
+_PLAN = {"content": {"application/json": {"schema": {"$ref": "#/components/schemas/PlanDoc"}}}}
+MissionFormat = Literal["items", "qgc-plan", "wpl"]
+
+
+def problem_slug(status: str) -> str:
+    return status.replace("_", "-")
+
+
+async def _scenario_row(services: Services, request: PlanRequestIn) -> dict[str, Any]:
+    if request.scenario_id is not None:
+        found = await asyncio.to_thread(services.store.get_scenario, request.scenario_id)
+        if found is None:
+            detail = f"no scenario {request.scenario_id!r}"
+            raise ApiProblem(
+                422,
+                "unknown-scenario",
+                f"/scenario_id: {detail}",
+                errors=[{"pointer": "/scenario_id", "detail": detail}],
+            )
+        return found
+    _scenario, document = check_scenario(request.scenario, ("scenario",))
+    row, created = await asyncio.to_thread(services.store.put_scenario, document)
+    if created:
+        await services.events.publish("scenario.stored", {"scenario_id": row["id"], "name": row["name"]})
+    return row
+
+
+def _overrides(request: PlanRequestIn) -> dict[str, Any]:
+    overrides = request.params.overrides()
+    try:
+        dataclasses.replace(PLANNERS[request.planner], **overrides)
+    except ValueError as error:
+        field, _, detail = str(error).partition(": ")
+        where = field_pointer(field, ("params",))
+        raise ApiProblem(
+            422, "invalid-params", f"{where}: {detail}", errors=[{"pointer": where, "detail": detail}]
+        ) from None
+    return overrides
+
+
+async def _plan(services: Services, row: dict[str, Any], planner: str, overrides: dict[str, Any]) -> Any:
+    job = PlanJob(scenario_sha256=row["sha256"], scenario_json=row["body"], planner=planner, params=overrides)
+    try:
+        return await services.pool.plan(job)
+    except PoolBusy as busy:
+        retry = str(busy.retry_after_s)
+        raise ApiProblem(
+            503,
+            "planning-queue-full",
+            f"{busy.in_flight} plans in flight; retry",
+            headers={"Retry-After": retry},
+            retry_after_s=busy.retry_after_s,
+        ) from None
+    except PoolTimeout as late:
+        raise ApiProblem(503, "planning-timeout", str(late), headers={"Retry-After": "1"}, retry_after_s=1) from None
+
+
+@router.post(
+    "",
+    status_code=201,
+    operation_id="createPlan",
+    openapi_extra=openapi_body(PlanRequestDoc),
+    responses={201: {**_PLAN, "description": "an exact plan"}, **problem_responses(422, 503)},
+)
+async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Response:
+    plan_request = model_from(PlanRequestIn, json_body(request))
+    overrides = _overrides(plan_request)
+    row = await _scenario_row(services, plan_request)
+    outcome = await _plan(services, row, plan_request.planner, overrides)
+    plan_id = new_id()
+    document = {"id": plan_id, "scenario_id": row["id"], "created_at": utc_now(), **outcome.document}
+    text = json.dumps(document, separators=(",", ":"), allow_nan=False)
+    metrics = outcome.document["metrics"]
+    await asyncio.to_thread(
+        services.store.put_plan,
+        {
+            "id": plan_id,
+            "scenario_id": row["id"],
+            "planner": plan_request.planner,
+            "params": canonical_json(overrides),
+            "status": outcome.status,
+            "body": text,
+            "length_m": metrics.get("length_m"),
+            "total_ms": float(outcome.document["timing_ms"].get("total", 0.0)),
+            "created_at": document["created_at"],
+        },
+    )
+    await services.events.publish(
+        "plan.stored", {"plan_id": plan_id, "scenario_id": row["id"], "status": outcome.status}
+    )
+    location = f"/v1/plans/{plan_id}"
+    if outcome.status != "exact":
+        raise ApiProblem(
+            422,
+            problem_slug(outcome.status),
+            f"planning ended with status {outcome.status!r}",
+            title="No flyable plan",
+            plan_id=plan_id,
+            plan_status=outcome.status,
+            plan_href=location,
+            violations=outcome.document.get("violations", []),
+        )
+    etag = hashlib.sha256(text.encode()).hexdigest()
+    return Response(
+        text, status_code=201, media_type="application/json", headers={"Location": location, "ETag": f'"{etag}"'}
+    )
+
+
+@router.get("", response_model=PlanList, operation_id="listPlans")
+async def list_plans(
+    services: ServicesDep,
+    _: Read,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    cursor: Annotated[str | None, Query(max_length=64)] = None,
+    scenario_id: Annotated[str | None, Query(max_length=64)] = None,
+) -> PlanList:
+    rows = await asyncio.to_thread(services.store.list_plans, limit=limit, after=cursor, scenario_id=scenario_id)
+    items = [PlanSummary(**r) for r in rows]
+    return PlanList(items=items, next_cursor=items[-1].id if len(items) == limit else None)
+
+
+async def stored_plan(services: Services, plan_id: str) -> dict[str, Any]:
+    row = await asyncio.to_thread(services.store.get_plan, plan_id)
+    if row is None:
+        raise ApiProblem(404, "not-found", f"no plan {plan_id!r}")
+    return row
+
+
+@router.get("/{plan_id}", operation_id="getPlan", responses={200: _PLAN, **problem_responses(404)})
+async def get_plan(plan_id: str, services: ServicesDep, _: Read) -> Response:
+    row = await stored_plan(services, plan_id)
+    etag = sha256_text(row["body"])
+    return Response(row["body"], media_type="application/json", headers={"ETag": f'"{etag}"'})
+
+
+_MISSION_RESPONSES: dict[int | str, dict[str, Any]] = {
+    200: {
+        "description": "the plan's mission (items: msf-mission/1 JSON; qgc-plan: QGroundControl .plan; wpl: text)",
+        "content": {"application/json": {"schema": {"type": "object"}}, "text/plain": {"schema": {"type": "string"}}},
+    },
+    **problem_responses(404, 409),
+}
+
+
+@router.get("/{plan_id}/mission", operation_id="getPlanMission", responses=_MISSION_RESPONSES)
+async def get_plan_mission(
+    plan_id: str, services: ServicesDep, _: Read, format: Annotated[MissionFormat, Query()] = "items"
+) -> Response:
+    row = await stored_plan(services, plan_id)
+    try:
+        plan = plan_from_dict(json.loads(row["body"]))
+    except PlanFileError as error:
+        raise ApiProblem(409, "plan-not-flyable", str(error)) from None
+    reason = plan.unflyable_reason()
+    if reason is not None:
+        raise ApiProblem(409, "plan-not-flyable", reason)
+    items = plan_to_mission(plan, MissionOptions())
+    if format == "wpl":
+        return Response(to_wpl_text(items), media_type="text/plain")
+    if format == "qgc-plan":
+        return Response(to_qgc_plan_text(plan, items), media_type="application/json")
+    return Response(json.dumps(mission_document(items), allow_nan=False), media_type="application/json")

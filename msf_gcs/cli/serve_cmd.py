@@ -1,0 +1,126 @@
+"""``msf-gcs serve [--http HOST:PORT] [--db URL] [--vehicle URL]... [--scenario FILE] [--workers N] [--sim FILE]``.
+
+Runs the REST service (uvicorn, one process) until SIGINT/SIGTERM. Settings also come from ``MSF_GCS_*`` environment
+variables; options win. ``--sim FILE`` embeds the simulator on that scenario as a vehicle (and stores the scenario).
+Refuses a non-loopback ``--http`` while the database has no API key (``msf-gcs keys create``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from pydantic import ValidationError
+
+from msf_gcs.cli.common import fail
+
+__all__ = ["build_settings", "register"]
+
+
+def register(sub: Any) -> None:
+    parser = sub.add_parser("serve", help="run the REST service (plans, missions, flights, browser view)")
+    parser.add_argument("--http", help="HOST:PORT to listen on (default 127.0.0.1:8000)")
+    parser.add_argument("--db", help="database URL (default sqlite:///msf-gcs.db; postgresql://... works too)")
+    parser.add_argument("--vehicle", action="append", default=None, metavar="URL", help="vehicle link, repeatable")
+    parser.add_argument("--scenario", help="scenario file stored at start")
+    parser.add_argument("--workers", type=int, help="planning worker processes (default 2)")
+    parser.add_argument("--queue-bound", type=int, help="plans waiting beyond the workers before 503 (default 8)")
+    parser.add_argument("--sim", metavar="SCENARIO", help="embed the simulator on this scenario as a vehicle")
+    parser.add_argument("--speedup", type=float, default=1.0, help="embedded simulator speedup (default 1)")
+    parser.set_defaults(handler=run)
+
+
+def build_settings(args: argparse.Namespace, extra_vehicles: tuple[str, ...] = ()) -> Any:
+    """Settings from the environment, overridden by the options given; raises ``ValueError`` naming the option."""
+    from msf_gcs.settings import Settings
+
+    given: dict[str, Any] = {}
+    for option, name in (
+        ("http", "http"),
+        ("db", "db_url"),
+        ("scenario", "scenario"),
+        ("workers", "workers"),
+        ("queue_bound", "queue_bound"),
+    ):
+        value = getattr(args, option)
+        if value is not None:
+            given[name] = value
+    vehicles = tuple(args.vehicle or ()) + extra_vehicles
+    if vehicles:
+        given["vehicles"] = vehicles
+    if extra_vehicles:
+        given["link_time_scale"] = min(1.0, 1.0 / args.speedup)
+    try:
+        return Settings(**given)
+    except ValidationError as error:
+        first = error.errors()[0]
+        name = str(first["loc"][0]) if first["loc"] else "settings"
+        option = {"db_url": "db", "queue_bound": "queue-bound"}.get(name, name)
+        raise ValueError(f"--{option}: {first['msg']}") from None
+
+
+def _keys_configured(db_url: str) -> int:
+    from msf_gcs.store import Store, migrate, open_engine
+
+    engine = open_engine(db_url)
+    try:
+        migrate(engine)
+        return Store(engine).active_key_count()
+    finally:
+        engine.dispose()
+
+
+def run(args: argparse.Namespace) -> int:
+    import contextlib
+
+    import uvicorn
+
+    from msf_gcs.api import create_app
+    from msf_gcs.embedded_sim import EmbeddedSim
+    from msf_gcs.settings import is_loopback
+
+    if not 0.01 <= args.speedup <= 100:
+        fail(f"--speedup: must be in [0.01, 100], got {args.speedup:g}")
+        return 2
+    with contextlib.ExitStack() as stack:
+        extra: tuple[str, ...] = ()
+        try:
+            if args.sim:
+                sim = stack.enter_context(EmbeddedSim(args.sim, speedup=args.speedup))
+                extra = (sim.vehicle_url,)
+                if args.scenario is None:
+                    args.scenario = args.sim
+            settings = build_settings(args, extra)
+            keys = _keys_configured(settings.db_url)
+        except (ValueError, OSError) as error:
+            fail(str(error))
+            return 2
+        except Exception as error:  # the database refused (SQLAlchemy's OperationalError and friends)
+            fail(
+                f"--db: cannot open {settings.db_url if 'settings' in locals() else args.db!r}: {error}".splitlines()[0]
+            )
+            return 2
+        if keys == 0 and not is_loopback(settings.http_host):
+            fail(
+                f"--http {settings.http}: not a loopback address and no API key exists; run 'msf-gcs keys create' first"
+            )
+            return 2
+        app = create_app(settings)
+        base = settings.public_url or f"http://{settings.http}"
+        print(
+            f"msf-gcs serve: http://{settings.http} (docs {base}/docs), database {settings.db_url}, "
+            f"{len(settings.vehicles)} vehicle link(s), API keys {'required' if keys else 'off (loopback only)'}",
+            flush=True,
+        )
+        config = uvicorn.Config(
+            app,
+            host=settings.http_host,
+            port=settings.http_port,
+            log_level="warning",
+            timeout_keep_alive=5,
+            limit_concurrency=200,
+            lifespan="on",
+        )
+        uvicorn.Server(config).run()
+    print("msf-gcs serve: stopped", flush=True)
+    return 0

@@ -1,0 +1,48 @@
+// msf-gcs browser view: draws /view/<kind>/<id>/figure.json with plotly.js; a flight's track grows live from
+// the WebSocket /v1/flights/<id>/track/ws. The API key, if any, comes from ?api_key= in the page's URL.
+"use strict";
+
+(function () {
+  const root = document.getElementById("view");
+  const status = document.getElementById("status");
+  const key = new URLSearchParams(window.location.search).get("api_key");
+  const headers = key ? { "X-API-Key": key } : {};
+  window.msfView = { ready: false, traces: [], live: 0, error: null };
+
+  function show(text) { status.textContent = text; }
+
+  function followTrack(flightId, trackIndex) {
+    const scheme = window.location.protocol === "https:" ? "wss:" : "ws:";
+    const query = "rate_hz=10" + (key ? "&api_key=" + encodeURIComponent(key) : "");
+    const socket = new WebSocket(scheme + "//" + window.location.host + "/v1/flights/" + flightId + "/track/ws?" + query);
+    socket.onmessage = function (event) {
+      const point = JSON.parse(event.data);
+      if (point.done) { show("flight " + point.state); return; }
+      Plotly.extendTraces(root, { x: [[point.x_m]], y: [[point.y_m]], z: [[point.z_m]] }, [trackIndex]);
+      window.msfView.live += 1;
+      show(point.state + ": " + point.x_m.toFixed(1) + ", " + point.y_m.toFixed(1) + ", " + point.z_m.toFixed(1) + " m");
+    };
+  }
+
+  async function main() {
+    const kind = root.dataset.kind;
+    const id = root.dataset.id;
+    const response = await fetch("/view/" + kind + "/" + id + "/figure.json", { headers: headers });
+    if (!response.ok) {
+      const problem = await response.json();
+      show(problem.detail || problem.title);
+      window.msfView.error = problem.title;
+      return;
+    }
+    const figure = await response.json();
+    await Plotly.newPlot(root, figure.data, figure.layout, { responsive: true, displaylogo: false });
+    window.msfView.traces = figure.data.map(function (t) { return t.name; });
+    window.msfView.ready = true;
+    show(figure.caption || "");
+    if (kind === "flights" && figure.live) {
+      followTrack(id, figure.data.length - 1);
+    }
+  }
+
+  main().catch(function (error) { window.msfView.error = String(error); show(String(error)); });
+})();
