@@ -234,6 +234,7 @@ class FlightManager:
         flight.state = state
         update: dict[str, Any] = {"state": state, **values}
         if state in ENDED:
+            flight.vehicle.busy_with = None
             update["ended_at"] = utc_now()
             update["summary"] = json.dumps(flight.summary, allow_nan=False)
         await asyncio.to_thread(self._services.store.update_flight, flight.id, **update)
@@ -258,8 +259,6 @@ class FlightManager:
             recorder.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await recorder
-            if flight.state in ENDED:
-                flight.vehicle.busy_with = None
 
     async def _fly(self, flight: LiveFlight) -> None:
         link = flight.vehicle.link
@@ -273,17 +272,18 @@ class FlightManager:
         await link.arm()
         await link.set_px4_mode("MISSION")
         await self._state(flight, "airborne")
-        armed_seen = False
+        armed_seen = mission_seen = False  # the telemetry may still show the state before our commands
         while True:
             snap = link.telemetry
             armed_seen = armed_seen or snap.armed
-            if flight.state == "airborne" and (snap.mission_seq == last or snap.mode == "LAND"):
+            mission_seen = mission_seen or snap.mode == "MISSION"
+            if flight.state == "airborne" and (snap.mission_seq == last or snap.last_reached_seq >= last):
                 await self._state(flight, "landing")
             if armed_seen and not snap.armed and snap.last_reached_seq >= last:
                 self._summarise(flight, "mission complete")
                 await self._state(flight, "landed")
                 return
-            if armed_seen and snap.armed and snap.mode not in _MISSION_MODES:
+            if mission_seen and snap.armed and snap.mode not in _MISSION_MODES and snap.last_reached_seq < last:
                 self._summarise(flight, f"mode changed to {snap.mode}")
                 await self._state(flight, "preempted")
                 return
@@ -345,7 +345,6 @@ class FlightManager:
             flight.summary["abort"] = f"failed: {error}"
         self._summarise(flight, "aborted")
         await self._state(flight, "aborted")
-        flight.vehicle.busy_with = None
 
     async def close(self) -> None:
         for task in list(self._tasks):

@@ -160,3 +160,30 @@ class VehicleManager:
                 with contextlib.suppress(asyncio.CancelledError):
                     await vehicle.waiter
             await vehicle.link.close()
+
+
+def new_texts(before: tuple[str, ...], after: tuple[str, ...]) -> tuple[str, ...]:
+    """The STATUSTEXT lines in ``after`` (a sliding window of the latest) that ``before`` did not have yet."""
+    if after == before:
+        return ()
+    for shift in range(len(before) + 1):
+        kept = before[shift:]
+        if after[: len(kept)] == kept:
+            return after[len(kept) :]
+    return after
+
+
+async def watch_statustext(
+    manager: VehicleManager, publish: Callable[[Vehicle, str], None], period_s: float = 0.2
+) -> None:
+    """Report every new STATUSTEXT of every vehicle through ``publish`` (runs until cancelled)."""
+    seen: dict[int, tuple[str, ...]] = {}
+    while True:
+        for vehicle in manager.vehicles:
+            if vehicle.sysid is None:
+                continue
+            texts = vehicle.link.telemetry.statustext
+            for text in new_texts(seen.get(id(vehicle), ()), texts):
+                publish(vehicle, text)
+            seen[id(vehicle)] = texts
+        await asyncio.sleep(period_s)

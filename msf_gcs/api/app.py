@@ -36,7 +36,7 @@ from msf_gcs.events import EventHub
 from msf_gcs.flights import FlightManager
 from msf_gcs.settings import Settings
 from msf_gcs.store import Store, migrate, open_engine
-from msf_gcs.vehicles import LinkFactory, VehicleManager, link_config, open_vehicle_link
+from msf_gcs.vehicles import LinkFactory, VehicleManager, link_config, open_vehicle_link, watch_statustext
 
 __all__ = ["create_app"]
 
@@ -121,11 +121,22 @@ def _lifespan(
             "vehicle.connected", {"sysid": v.sysid, "url": v.url}, vehicle_sysid=v.sysid
         )
         app.state.services = services
+        texts = asyncio.create_task(
+            watch_statustext(
+                manager,
+                lambda v, text: hub.publish_soon(
+                    "vehicle.statustext", {"sysid": v.sysid, "text": text}, vehicle_sysid=v.sysid
+                ),
+            )
+        )
         try:
             await _startup(services)
             await hub.publish("service.started", {"version": __version__})
             yield
         finally:
+            texts.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await texts
             await services.flights.close()
             await manager.close()
             await asyncio.to_thread(pool.shutdown)
