@@ -1,4 +1,6 @@
-"""``msf-gcs demo``: the main job; plans the paper's maps, writes plots, plan files and a summary table."""
+"""``msf-gcs demo``: the main job. By default the service end to end (simulator + service in this process, plan
+``paper-dynamic`` through the REST API, fly it in mission mode, results in ``--out``); ``--maps`` plans the paper's
+six maps with every planner instead (plots, plan files and a summary table)."""
 
 from __future__ import annotations
 
@@ -14,13 +16,18 @@ REPO_SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def register(sub: Any) -> None:
-    parser = sub.add_parser("demo", help="plan the paper's maps with every planner; plots and a summary table")
+    parser = sub.add_parser("demo", help="plan and fly paper-dynamic through the service (--maps: the 6-map table)")
     parser.add_argument("--scenarios", default=str(REPO_SCENARIOS), help="folder with paper-map1..6.json")
+    parser.add_argument("--maps", action="store_true", help="plan the paper's six maps with every planner instead")
+    parser.add_argument("--scenario", default=None, help="scenario to fly (default: paper-dynamic in --scenarios)")
+    parser.add_argument("--speedup", type=float, default=5.0, help="simulator speedup for the flight (default 5)")
     parser.add_argument("--out", default="out", help="output folder (default: out)")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if not args.maps:
+        return _run_service(args)
     from msf_gcs.demo import MAPS, run_demo
 
     folder = Path(args.scenarios)
@@ -37,3 +44,27 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {len(rows)} plans, their plots and {out / 'summary.md'}")
     print((out / "summary.md").read_text(encoding="utf-8"))
     return 0
+
+
+def _run_service(args: argparse.Namespace) -> int:
+    from msf_gcs.service_demo import run_service_demo
+
+    scenario = Path(args.scenario) if args.scenario else Path(args.scenarios) / "paper-dynamic.json"
+    if not scenario.is_file():
+        fail(f"--scenario: no file {str(scenario)!r}")
+        return 2
+    if not 0.1 <= args.speedup <= 50:
+        fail(f"--speedup: must be in [0.1, 50], got {args.speedup:g}")
+        return 2
+    out = Path(args.out)
+    try:
+        summary = run_service_demo(scenario, out, speedup=args.speedup, progress=lambda line: print(line, flush=True))
+    except OSError as error:
+        fail(f"--out: cannot write into {str(out)!r}: {error.strerror or error}")
+        return 2
+    except RuntimeError as error:
+        fail(str(error))
+        return 1
+    print((out / "summary.md").read_text(encoding="utf-8"))
+    print(f"wrote {out}/plan.json, plan.png, flight.jsonl, track.json, flight.png, summary.md")
+    return 0 if summary["flight_state"] == "landed" else 1
