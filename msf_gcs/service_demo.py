@@ -8,7 +8,6 @@ Writes ``plan.json`` (the API's answer), ``plan.png`` (the three stages), ``flig
 from __future__ import annotations
 
 import json
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -16,38 +15,15 @@ from typing import Any
 
 import httpx
 import numpy as np
-import uvicorn
 
 from msf_gcs.api import create_app
+from msf_gcs.api.server import ServiceThread
 from msf_gcs.embedded_sim import EmbeddedSim
 from msf_gcs.plotting import plot_plan
 from msf_gcs.settings import Settings
 from planners import load_scenario
 
 __all__ = ["run_service_demo"]
-
-
-class _Server:
-    """uvicorn in a thread on 127.0.0.1 and a port the OS picks."""
-
-    def __init__(self, settings: Settings) -> None:
-        config = uvicorn.Config(create_app(settings), host="127.0.0.1", port=0, log_level="warning", lifespan="on")
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(target=self.server.run, name="service", daemon=True)
-
-    def __enter__(self) -> str:
-        self.thread.start()
-        deadline = time.monotonic() + 120
-        while not self.server.started:
-            if not self.thread.is_alive() or time.monotonic() > deadline:
-                raise RuntimeError("the service did not start")
-            time.sleep(0.05)
-        port = self.server.servers[0].sockets[0].getsockname()[1]
-        return f"http://127.0.0.1:{port}"
-
-    def __exit__(self, *exc: object) -> None:
-        self.server.should_exit = True
-        self.thread.join(timeout=60)
 
 
 def _check(response: httpx.Response, expected: int) -> dict[str, Any]:
@@ -86,7 +62,7 @@ def run_service_demo(
     progress(f"[1/4] simulator on {scenario.name} ({speedup:g}x real time) and the service ...")
     with EmbeddedSim(scenario_path, speedup=speedup, log_path=out_dir / "flight.jsonl") as sim:
         settings = Settings(db_url=f"sqlite:///{database}", vehicles=(sim.vehicle_url,), link_time_scale=1 / speedup)
-        with _Server(settings) as base, httpx.Client(base_url=base, timeout=30) as api:
+        with ServiceThread(create_app(settings)) as base, httpx.Client(base_url=base, timeout=30) as api:
             progress(f"      service at {base} (API docs {base}/docs)")
             deadline = time.monotonic() + 30
             while not api.get("/v1/vehicles").json()["items"]:

@@ -15,12 +15,30 @@
     const scheme = window.location.protocol === "https:" ? "wss:" : "ws:";
     const query = "rate_hz=10" + (key ? "&api_key=" + encodeURIComponent(key) : "");
     const socket = new WebSocket(scheme + "//" + window.location.host + "/v1/flights/" + flightId + "/track/ws?" + query);
+    const pending = { x: [], y: [], z: [] };
+    let drawing = false;
+
+    // A redraw of a 3-D scene can take longer than the 10 Hz stream (software WebGL): points that arrive
+    // meanwhile are drawn together by the next extendTraces, so the page never falls behind.
+    function draw() {
+      if (drawing || pending.x.length === 0) { return; }
+      drawing = true;
+      const batch = { x: [pending.x.splice(0)], y: [pending.y.splice(0)], z: [pending.z.splice(0)] };
+      Plotly.extendTraces(root, batch, [trackIndex]).then(function () {
+        window.msfView.live += batch.x[0].length;
+        drawing = false;
+        draw();
+      });
+    }
+
     socket.onmessage = function (event) {
       const point = JSON.parse(event.data);
       if (point.done) { show("flight " + point.state); return; }
-      Plotly.extendTraces(root, { x: [[point.x_m]], y: [[point.y_m]], z: [[point.z_m]] }, [trackIndex]);
-      window.msfView.live += 1;
+      pending.x.push(point.x_m);
+      pending.y.push(point.y_m);
+      pending.z.push(point.z_m);
       show(point.state + ": " + point.x_m.toFixed(1) + ", " + point.y_m.toFixed(1) + ", " + point.z_m.toFixed(1) + " m");
+      draw();
     };
   }
 
