@@ -25,7 +25,7 @@ from pydantic import BaseModel
 
 from msf_gcs import __version__
 from msf_gcs.api.edge import JsonEdge
-from msf_gcs.api.problems import install_problem_handlers, problem_responses
+from msf_gcs.api.problems import PROBLEM_TYPE, Problem, install_problem_handlers, problem_responses
 from msf_gcs.api.routers import events, flights, health, missions, plans, scenarios, vehicles, views
 from msf_gcs.api.schemas.plan import PlanDoc, PlanRequestDoc
 from msf_gcs.api.schemas.scenario import ScenarioDoc
@@ -61,14 +61,27 @@ def _openapi(app: FastAPI) -> Callable[[], dict[str, Any]]:
         if app.openapi_schema is None:
             schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
             components = schema.setdefault("components", {}).setdefault("schemas", {})
-            for model in _DOCUMENTED_BODIES:
+            for model in (*_DOCUMENTED_BODIES, Problem):
                 body = model.model_json_schema(ref_template="#/components/schemas/{model}")
                 components.update(body.pop("$defs", {}))
                 components[model.__name__] = body
+            _problems_everywhere(schema)
             app.openapi_schema = schema
         return app.openapi_schema
 
     return build
+
+
+def _problems_everywhere(schema: dict[str, Any]) -> None:
+    """Every error answer is ``application/problem+json`` (FastAPI documents its 422 as plain JSON)."""
+    problem = {PROBLEM_TYPE: {"schema": {"$ref": "#/components/schemas/Problem"}}}
+    for operations in schema.get("paths", {}).values():
+        for operation in operations.values():
+            for status, response in operation.get("responses", {}).items():
+                if str(status)[0] in "45":
+                    response["content"] = problem
+    for unused in ("HTTPValidationError", "ValidationError"):
+        schema["components"]["schemas"].pop(unused, None)
 
 
 async def _startup(services: Services) -> None:

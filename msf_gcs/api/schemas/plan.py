@@ -46,9 +46,11 @@ class PlanRequestIn(BaseModel):
 
 
 class PlanRequestDoc(BaseModel):
-    """``POST /v1/plans``: a stored scenario by id, or a scenario inline (stored too)."""
+    """``POST /v1/plans``: a stored scenario by id, or a scenario inline (stored too); exactly one of them."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"oneOf": [{"required": ["scenario_id"]}, {"required": ["scenario"]}]}
+    )
 
     scenario_id: str | None = Field(default=None, min_length=1, max_length=64)
     scenario: ScenarioDoc | None = None
