@@ -46,6 +46,11 @@ class EventHub:
         self._pending.add(task)
         task.add_done_callback(self._pending.discard)
 
+    async def drain(self) -> None:
+        """Wait for the fire-and-forget publishes still running (at shutdown)."""
+        while self._pending:
+            await asyncio.gather(*list(self._pending), return_exceptions=True)
+
     async def wait(self, timeout_s: float) -> None:
         """Return after the next publish or after ``timeout_s``."""
         changed = self._changed

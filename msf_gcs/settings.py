@@ -31,7 +31,7 @@ class Settings(BaseSettings):
     vehicles: tuple[str, ...] = Field(default=(), description="vehicle connection strings (udpin:HOST:PORT, ...)")
     scenario: str | None = Field(default=None, description="scenario file stored at start (the embedded map)")
     workers: int = Field(default=2, ge=1, le=64, description="planning worker processes")
-    queue_bound: int = Field(default=8, ge=0, le=10_000, description="plans waiting beyond the busy workers")
+    queue_bound: int = Field(default=32, ge=0, le=10_000, description="plans waiting beyond the busy workers")
     plan_timeout_s: float = Field(default=10.0, gt=0.0, le=300.0, description="wall deadline of one plan")
     max_body_bytes: int = Field(default=1_048_576, ge=1024, le=64 * 1_048_576, description="request body limit")
     rate_per_s: float = Field(default=50.0, gt=0.0, description="per-key request rate (token bucket refill)")

@@ -152,6 +152,7 @@ def _lifespan(
             with contextlib.suppress(asyncio.CancelledError):
                 await texts
             await services.flights.close()
+            await hub.drain()
             await manager.close()
             await asyncio.to_thread(pool.shutdown)
             engine.dispose()

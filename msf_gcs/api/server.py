@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import Any
 
 import uvicorn
-from fastapi import FastAPI
 
 __all__ = ["ServiceThread"]
 
 
 class ServiceThread:
-    """``with ServiceThread(app) as base_url: ...``; the lifespan runs in the thread's event loop."""
+    """``with ServiceThread(app) as base_url: ...`` for any ASGI app; its lifespan runs in the thread's loop."""
 
-    def __init__(self, app: FastAPI, *, host: str = "127.0.0.1", start_timeout_s: float = 120.0) -> None:
+    def __init__(self, app: Any, *, host: str = "127.0.0.1", start_timeout_s: float = 120.0) -> None:
         config = uvicorn.Config(app, host=host, port=0, log_level="warning", lifespan="on", timeout_keep_alive=5)
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(target=self.server.run, name="msf-gcs-service", daemon=True)

@@ -24,7 +24,7 @@ def register(sub: Any) -> None:
     parser.add_argument("--vehicle", action="append", default=None, metavar="URL", help="vehicle link, repeatable")
     parser.add_argument("--scenario", help="scenario file stored at start")
     parser.add_argument("--workers", type=int, help="planning worker processes (default 2)")
-    parser.add_argument("--queue-bound", type=int, help="plans waiting beyond the workers before 503 (default 8)")
+    parser.add_argument("--queue-bound", type=int, help="plans waiting beyond the workers before 503 (default 32)")
     parser.add_argument("--sim", metavar="SCENARIO", help="embed the simulator on this scenario as a vehicle")
     parser.add_argument("--speedup", type=float, default=1.0, help="embedded simulator speedup (default 1)")
     parser.set_defaults(handler=run)

@@ -38,7 +38,11 @@ def problem_slug(status: str) -> str:
 
 async def _scenario_row(services: Services, request: PlanRequestIn) -> dict[str, Any]:
     if request.scenario_id is not None:
-        found = await asyncio.to_thread(services.store.get_scenario, request.scenario_id)
+        found = services.scenario_cache.get(request.scenario_id)
+        if found is None:
+            found = await asyncio.to_thread(services.store.get_scenario, request.scenario_id)
+            if found is not None:
+                services.scenario_cache.put(request.scenario_id, found)
         if found is None:
             detail = f"no scenario {request.scenario_id!r}"
             raise ApiProblem(

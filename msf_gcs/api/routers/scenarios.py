@@ -70,4 +70,5 @@ async def delete_scenario(scenario_id: str, services: ServicesDep, _: Plan) -> R
     if await asyncio.to_thread(store.scenario_in_use, scenario_id):
         raise ApiProblem(409, "scenario-in-use", f"plans refer to scenario {scenario_id!r}")
     await asyncio.to_thread(store.delete_scenario, scenario_id)
+    services.scenario_cache.drop(scenario_id)
     return Response(status_code=204)

@@ -1,0 +1,115 @@
+"""``POST /v1/plans`` latency per paper map (run manually, under ``nice``).
+
+    nice -n 10 .venv/bin/python -m benchmarks.serve_latency              # 200 sequential requests per map
+    nice -n 10 .venv/bin/python -m benchmarks.serve_latency --requests 50 --out out/bench
+
+uvicorn on 127.0.0.1 (a thread of this process), the planning pool of 2 warm worker processes, one httpx client;
+requests by ``scenario_id``. Side by side, the planner's own warm median in this process (``plan()`` directly).
+Writes ``serve_latency.json`` and ``serve_latency.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+
+from msf_gcs.api import create_app
+from msf_gcs.api.server import ServiceThread
+from msf_gcs.settings import Settings
+from planners import load_scenario, plan
+
+REPO = Path(__file__).resolve().parents[1]
+MAPS = [f"paper-map{i}" for i in range(1, 7)]
+
+
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(values), q))
+
+
+def _planner_median_ms(name: str, runs: int) -> float:
+    scenario = load_scenario(REPO / "scenarios" / f"{name}.json")
+    plan(scenario)
+    return statistics.median(plan(scenario).timing_ms["total"] for _ in range(runs))
+
+
+def run(requests: int, planner_runs: int, out: Path) -> dict[str, Any]:
+    rows = []
+    with tempfile.TemporaryDirectory() as folder:
+        settings = Settings(db_url=f"sqlite:///{folder}/bench.db", workers=2, rate_per_s=1e6, rate_burst=10**6)
+        with ServiceThread(create_app(settings)) as base, httpx.Client(base_url=base, timeout=60) as api:
+            for name in MAPS:
+                doc = json.loads((REPO / "scenarios" / f"{name}.json").read_text())
+                scenario_id = api.post("/v1/scenarios", json=doc).json()["id"]
+                for _ in range(5):
+                    api.post("/v1/plans", json={"scenario_id": scenario_id})  # both workers parse and cache it
+                latencies, errors = [], 0
+                for _ in range(requests):
+                    started = time.perf_counter()
+                    response = api.post("/v1/plans", json={"scenario_id": scenario_id})
+                    latencies.append((time.perf_counter() - started) * 1e3)
+                    errors += response.status_code != 201
+                planner = _planner_median_ms(name, planner_runs)
+                row = {
+                    "map": name,
+                    "requests": requests,
+                    "errors": errors,
+                    "p50_ms": round(_percentile(latencies, 50), 2),
+                    "p99_ms": round(_percentile(latencies, 99), 2),
+                    "max_ms": round(max(latencies), 2),
+                    "planner_median_ms": round(planner, 2),
+                    "overhead_p50_ms": round(_percentile(latencies, 50) - planner, 2),
+                }
+                rows.append(row)
+                print(
+                    f"{name}: p50 {row['p50_ms']} ms, p99 {row['p99_ms']} ms, "
+                    f"planner median {row['planner_median_ms']} ms (p50 - planner {row['overhead_p50_ms']} ms), "
+                    f"errors {errors}",
+                    flush=True,
+                )
+    report = {"rows": rows, "workers": 2}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "serve_latency.json").write_text(json.dumps(report, indent=1) + "\n")
+    _figure(rows, out / "serve_latency.png")
+    return report
+
+
+def _figure(rows: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = np.arange(len(rows))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.bar(x - 0.27, [r["planner_median_ms"] for r in rows], 0.27, label="planner median (in process)")
+    ax.bar(x, [r["p50_ms"] for r in rows], 0.27, label="POST /v1/plans p50")
+    ax.bar(x + 0.27, [r["p99_ms"] for r in rows], 0.27, label="POST /v1/plans p99")
+    ax.axhline(60, color="tab:red", linestyle="--", linewidth=1, label="p99 target 60 ms")
+    ax.set_xticks(x, [r["map"] for r in rows])
+    ax.set_ylabel("ms")
+    ax.set_title(f"POST /v1/plans, {rows[0]['requests']} sequential requests per map, 2 worker processes")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--requests", type=int, default=200)
+    parser.add_argument("--planner-runs", type=int, default=30)
+    parser.add_argument("--out", type=Path, default=Path("out/bench"))
+    args = parser.parse_args()
+    run(args.requests, args.planner_runs, args.out)
+
+
+if __name__ == "__main__":
+    main()
