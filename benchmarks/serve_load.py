@@ -5,7 +5,8 @@
 A: 16 concurrent clients x 50 ``POST /v1/plans`` (paper-map4, by id; default queue bound) while a 10 ms ticker runs
 on the service's event loop and a client reads the vehicle telemetry WebSocket at 20 Hz (embedded simulator).
 B: 64 concurrent clients x 10 plans with a queue bound of 4: overload must be 503 + Retry-After, never a timeout or a
-500. The clients run in this process too (same 2 cores). Writes ``serve_load.json`` and ``serve_load.png``.
+500. The service (with its ticker and the simulator) runs in a process of its own, the clients in this one; both
+share the machine's 2 cores with the 2 planning workers. Writes ``serve_load.json`` and ``serve_load.png``.
 """
 
 from __future__ import annotations
@@ -68,6 +69,9 @@ async def _clients(base: str, scenario_id: str, clients: int, per_client: int) -
             except httpx.TimeoutException:
                 statuses["timeout"] += 1
                 continue
+            except httpx.TransportError as error:
+                statuses[f"transport:{type(error).__name__}"] += 1
+                continue
             latencies.append((time.perf_counter() - started) * 1e3)
             statuses[str(response.status_code)] += 1
             if response.status_code == 503 and not response.headers.get("retry-after"):
@@ -100,19 +104,73 @@ async def _stream(base: str, sysid: int, stop: asyncio.Event) -> list[float]:
     return arrivals
 
 
-def _server(folder: str, queue_bound: int, vehicle: str | None) -> tuple[Settings, LoopProbe]:
-    settings = Settings(
-        db_url=f"sqlite:///{folder}/load-{queue_bound}.db",
-        workers=2,
-        queue_bound=queue_bound,
-        vehicles=(vehicle,) if vehicle else (),
-        rate_per_s=1e6,
-        rate_burst=10**6,
-    )
-    return settings, LoopProbe(create_app(settings))
+def _serve(folder: str, queue_bound: int, with_sim: bool, ready: Any, stop: Any, results: Any) -> None:
+    """The service process: simulator (optional) and the service with the loop probe; reports its URL, records
+    tick lags while the file ``record`` exists in ``folder``, and sends them back when told to stop."""
+    import contextlib
+
+    with contextlib.ExitStack() as stack:
+        vehicles: tuple[str, ...] = ()
+        if with_sim:
+            vehicles = (stack.enter_context(EmbeddedSim(REPO / "scenarios" / "paper-map4.json")).vehicle_url,)
+        settings = Settings(
+            db_url=f"sqlite:///{folder}/load-{queue_bound}.db",
+            workers=2,
+            queue_bound=queue_bound,
+            vehicles=vehicles,
+            rate_per_s=1e6,
+            rate_burst=10**6,
+        )
+        probe = LoopProbe(create_app(settings))
+        with ServiceThread(probe) as base:
+            ready.put(base)
+            flag = Path(folder) / "record"
+            while not stop.wait(0.05):
+                if flag.exists():
+                    probe.recording.set()
+                else:
+                    probe.recording.clear()
+            results.put(probe.lags_ms)
 
 
-async def _phase_a(base: str, probe: LoopProbe, clients: int, per_client: int) -> dict[str, Any]:
+class _Service:
+    """``with _Service(folder, queue_bound, with_sim) as base``: the service in a spawned process."""
+
+    def __init__(self, folder: str, queue_bound: int, with_sim: bool) -> None:
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")
+        self.folder = folder
+        self.ready, self.results, self.stop = context.Queue(), context.Queue(), context.Event()
+        self.process = context.Process(
+            target=_serve, args=(folder, queue_bound, with_sim, self.ready, self.stop, self.results), daemon=True
+        )
+
+    def __enter__(self) -> str:
+        self.process.start()
+        base: str = self.ready.get(timeout=300)
+        return base
+
+    def record(self, on: bool) -> None:
+        flag = Path(self.folder) / "record"
+        if on:
+            flag.touch()
+        else:
+            flag.unlink(missing_ok=True)
+
+    def lags(self) -> list[float]:
+        self.stop.set()
+        lags: list[float] = self.results.get(timeout=120)
+        return lags
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop.set()
+        self.process.join(timeout=120)
+        if self.process.is_alive():
+            self.process.terminate()
+
+
+async def _phase_a(base: str, service: _Service, clients: int, per_client: int) -> dict[str, Any]:
     async with httpx.AsyncClient(base_url=base, timeout=30) as api:
         doc = json.loads((REPO / "scenarios" / "paper-map4.json").read_text())
         scenario_id = (await api.post("/v1/scenarios", json=doc)).json()["id"]
@@ -124,18 +182,20 @@ async def _phase_a(base: str, probe: LoopProbe, clients: int, per_client: int) -
     stop = asyncio.Event()
     stream = asyncio.create_task(_stream(base, sysid, stop))
     await asyncio.sleep(1.0)
-    probe.recording.set()
+    service.record(True)
+    await asyncio.sleep(0.2)
     result = await _clients(base, scenario_id, clients, per_client)
-    probe.recording.clear()
+    service.record(False)
     stop.set()
     arrivals = await stream
     during = [t for t in arrivals if t >= arrivals[0] + 1.0]
     gaps_ms = np.diff(during) * 1e3
+    lags = service.lags()
     result["loop_lag_ms"] = {
-        "p50": round(float(np.percentile(probe.lags_ms, 50)), 2),
-        "p99": round(float(np.percentile(probe.lags_ms, 99)), 2),
-        "max": round(max(probe.lags_ms), 2),
-        "ticks": len(probe.lags_ms),
+        "p50": round(float(np.percentile(lags, 50)), 2),
+        "p99": round(float(np.percentile(lags, 99)), 2),
+        "max": round(max(lags), 2),
+        "ticks": len(lags),
     }
     result["stream_20hz"] = {
         "frames": len(during),
@@ -160,14 +220,12 @@ def main() -> None:
     args = parser.parse_args()
     report: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as folder:
-        with EmbeddedSim(REPO / "scenarios" / "paper-map4.json") as sim:
-            _, probe = _server(folder, 32, sim.vehicle_url)
-            with ServiceThread(probe) as base:
-                report["a"] = asyncio.run(_phase_a(base, probe, 16, 50))
+        service = _Service(folder, 32, True)
+        with service as base:
+            report["a"] = asyncio.run(_phase_a(base, service, 16, 50))
         print("A", json.dumps(report["a"]), flush=True)
-        _, probe = _server(folder, 4, None)
-        with ServiceThread(probe) as base:
-            report["b"] = asyncio.run(_phase_b(base, 64, 10))
+    with tempfile.TemporaryDirectory() as folder, _Service(folder, 4, False) as base:
+        report["b"] = asyncio.run(_phase_b(base, 64, 10))
         print("B", json.dumps(report["b"]), flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "serve_load.json").write_text(json.dumps(report, indent=1) + "\n")

@@ -71,7 +71,9 @@ def _keys_configured(db_url: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    import asyncio
     import contextlib
+    import signal
 
     import uvicorn
 
@@ -106,9 +108,8 @@ def run(args: argparse.Namespace) -> int:
             )
             return 2
         app = create_app(settings)
-        base = settings.public_url or f"http://{settings.http}"
         print(
-            f"msf-gcs serve: http://{settings.http} (docs {base}/docs), database {settings.db_url}, "
+            f"msf-gcs serve: starting on {settings.http}, database {settings.db_url}, "
             f"{len(settings.vehicles)} vehicle link(s), API keys {'required' if keys else 'off (loopback only)'}",
             flush=True,
         )
@@ -121,6 +122,27 @@ def run(args: argparse.Namespace) -> int:
             limit_concurrency=200,
             lifespan="on",
         )
-        uvicorn.Server(config).run()
+        # uvicorn handles SIGINT/SIGTERM while it serves (graceful shutdown: the lifespan stops everything in
+        # reverse), then re-raises the signal into the handlers it found: ours only note it, so the exit is clean.
+        previous = {sig: signal.signal(sig, lambda *_: None) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            asyncio.run(_serve(uvicorn.Server(config), settings.public_url))
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     print("msf-gcs serve: stopped", flush=True)
     return 0
+
+
+async def _serve(server: Any, public_url: str | None) -> None:
+    """Run uvicorn (it turns SIGINT/SIGTERM into the lifespan's shutdown) and say where it listens once ready."""
+    import asyncio
+
+    task = asyncio.create_task(server.serve())
+    while not server.started and not task.done():
+        await asyncio.sleep(0.05)
+    if server.started:
+        host, port = server.servers[0].sockets[0].getsockname()[:2]
+        base = public_url or f"http://{host}:{port}"
+        print(f"msf-gcs serve: ready at {base} (docs {base}/docs, views {base}/view/plans/ID)", flush=True)
+    await task

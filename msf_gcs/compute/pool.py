@@ -10,6 +10,8 @@ deadline. Workers keep parsed scenarios by content hash and are warmed at start 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
+import json
 import multiprocessing
 from collections import OrderedDict
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -20,6 +22,7 @@ from msf_gcs.plan_file import plan_to_dict
 from planners import Scenario, load_scenario, plan
 
 __all__ = [
+    "NeedScenario",
     "PlanJob",
     "PlanOutcome",
     "PlanningPool",
@@ -45,20 +48,29 @@ _scenarios: OrderedDict[str, Scenario] = OrderedDict()  # per worker process: pa
 
 @dataclass(frozen=True, kw_only=True)
 class PlanJob:
-    """One plan request as the worker sees it: the scenario's canonical JSON text and its hash."""
+    """One plan request as the worker sees it: the scenario's hash, and its canonical JSON text unless the pool
+    expects the worker to hold it already (``None``: the worker answers :class:`NeedScenario` if it does not)."""
 
     scenario_sha256: str
-    scenario_json: str
+    scenario_json: str | None
     planner: str
     params: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, kw_only=True)
 class PlanOutcome:
-    """The ``msf-plan/1`` document (without ``id``) and the status value."""
+    """The ``msf-plan/1`` document (without ``id``) as compact JSON text, serialised in the worker so that the
+    service's event loop never encodes it, and the fields the service needs from it."""
 
-    document: dict[str, Any]
+    document_json: str
     status: str
+    length_m: float | None
+    total_ms: float
+    violations: tuple[str, ...]
+
+
+class NeedScenario(Exception):  # noqa: N818 - a request for the scenario text, not a failure
+    """The worker has no scenario with this hash cached: the pool sends the job again with the text."""
 
 
 class PoolBusy(Exception):  # noqa: N818 - a state, answered 503
@@ -74,11 +86,11 @@ class PoolTimeout(Exception):  # noqa: N818 - a state, answered 503
     """A plan missed its wall deadline (the worker finishes it in the background)."""
 
 
-def _scenario(sha256: str, text: str) -> Scenario:
-    import json
-
+def _scenario(sha256: str, text: str | None) -> Scenario:
     found = _scenarios.get(sha256)
     if found is None:
+        if text is None:
+            raise NeedScenario(sha256)
         found = load_scenario(json.loads(text))
         _scenarios[sha256] = found
         while len(_scenarios) > _CACHE_SIZE:
@@ -92,7 +104,14 @@ def run_plan_job(job: PlanJob) -> PlanOutcome:
     """Plan in the worker (pure apart from the worker's scenario cache)."""
     scenario = _scenario(job.scenario_sha256, job.scenario_json)
     result = plan(scenario, job.planner, **job.params)
-    return PlanOutcome(document=plan_to_dict(result, scenario, job.params), status=result.status.value)
+    document = plan_to_dict(result, scenario, job.params)
+    return PlanOutcome(
+        document_json=json.dumps(document, separators=(",", ":"), allow_nan=False),
+        status=result.status.value,
+        length_m=document["metrics"]["length_m"],
+        total_ms=float(document["timing_ms"].get("total", 0.0)),
+        violations=tuple(result.violations),
+    )
 
 
 def warm_worker() -> None:
@@ -125,6 +144,7 @@ class PlanningPool:
         self.ready = False
         self.completed = 0
         self.rejected = 0
+        self._sent: dict[str, int] = {}  # scenario hash -> jobs sent with its text
 
     @property
     def capacity(self) -> int:
@@ -143,15 +163,29 @@ class PlanningPool:
             raise PoolBusy(self.in_flight)
         self.in_flight += 1
         try:
-            future = asyncio.wrap_future(self._executor.submit(run_plan_job, job))
-            try:
-                outcome = await asyncio.wait_for(future, self.timeout_s)
-            except TimeoutError:
-                raise PoolTimeout(f"no plan within {self.timeout_s:g} s") from None
-            self.completed += 1
-            return outcome
+            outcome = await asyncio.wait_for(self._run(job), self.timeout_s)
+        except TimeoutError:
+            raise PoolTimeout(f"no plan within {self.timeout_s:g} s") from None
         finally:
             self.in_flight -= 1
+        self.completed += 1
+        return outcome
+
+    async def _run(self, job: PlanJob) -> PlanOutcome:
+        """Send the scenario text with the first jobs of a hash (each worker caches it), then the hash alone; a
+        worker without it asks (:class:`NeedScenario`) and gets the job again with the text."""
+        text = job.scenario_json
+        sent = self._sent.get(job.scenario_sha256, 0)
+        lean = dataclasses.replace(job, scenario_json=None) if sent >= 2 * self.workers else job
+        self._sent[job.scenario_sha256] = sent + 1
+        if len(self._sent) > 4096:
+            self._sent.clear()
+        try:
+            return await asyncio.wrap_future(self._executor.submit(run_plan_job, lean))
+        except NeedScenario:
+            return await asyncio.wrap_future(
+                self._executor.submit(run_plan_job, dataclasses.replace(job, scenario_json=text))
+            )
 
     def shutdown(self) -> None:
         self.ready = False

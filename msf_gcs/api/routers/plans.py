@@ -102,9 +102,9 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
     row = await _scenario_row(services, plan_request)
     outcome = await _plan(services, row, plan_request.planner, overrides)
     plan_id = new_id()
-    document = {"id": plan_id, "scenario_id": row["id"], "created_at": utc_now(), **outcome.document}
-    text = json.dumps(document, separators=(",", ":"), allow_nan=False)
-    metrics = outcome.document["metrics"]
+    created_at = utc_now()
+    head = json.dumps({"id": plan_id, "scenario_id": row["id"], "created_at": created_at}, separators=(",", ":"))
+    text = head[:-1] + "," + outcome.document_json[1:]  # the worker encoded the plan; prepend our three keys
     await asyncio.to_thread(
         services.store.put_plan,
         {
@@ -114,9 +114,9 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
             "params": canonical_json(overrides),
             "status": outcome.status,
             "body": text,
-            "length_m": metrics.get("length_m"),
-            "total_ms": float(outcome.document["timing_ms"].get("total", 0.0)),
-            "created_at": document["created_at"],
+            "length_m": outcome.length_m,
+            "total_ms": outcome.total_ms,
+            "created_at": created_at,
         },
     )
     await services.events.publish(
@@ -132,7 +132,7 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
             plan_id=plan_id,
             plan_status=outcome.status,
             plan_href=location,
-            violations=outcome.document.get("violations", []),
+            violations=list(outcome.violations),
         )
     etag = hashlib.sha256(text.encode()).hexdigest()
     return Response(

@@ -139,3 +139,25 @@ def test_queue_full_is_503_with_retry_after(tmp_path) -> None:  # type: ignore[n
         assert (late.status_code, late.json()["type"]) == (503, "/problems/planning-timeout")
         assert late.headers["retry-after"] == "1"
     assert json.loads(late.text)["retry_after_s"] == 1
+
+
+def test_workers_that_lost_a_scenario_ask_for_its_text() -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from msf_gcs.compute import pool as pool_module
+    from msf_gcs.store import canonical_json, sha256_text
+
+    text = canonical_json(scenario_doc("paper-map1"))
+    job = PlanJob(scenario_sha256=sha256_text(text), scenario_json=text, planner="astar")
+
+    async def scenario() -> list[str]:
+        pool = PlanningPool(ThreadPoolExecutor(1), workers=1, queue_bound=4)
+        statuses = [(await pool.plan(job)).status for _ in range(3)]  # from the 3rd on the text is left out
+        pool_module._scenarios.clear()  # as a recycled worker would be
+        statuses.append((await pool.plan(job)).status)
+        pool.shutdown()
+        return statuses
+
+    assert asyncio.run(scenario()) == ["exact"] * 4
+    with pytest.raises(pool_module.NeedScenario):
+        run_plan_job(PlanJob(scenario_sha256="unknown", scenario_json=None, planner="astar"))
