@@ -143,7 +143,7 @@ class _Service:
         self.folder = folder
         self.ready, self.results, self.stop = context.Queue(), context.Queue(), context.Event()
         self.process = context.Process(
-            target=_serve, args=(folder, queue_bound, with_sim, self.ready, self.stop, self.results), daemon=True
+            target=_serve, args=(folder, queue_bound, with_sim, self.ready, self.stop, self.results)
         )
 
     def __enter__(self) -> str:

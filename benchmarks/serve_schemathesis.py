@@ -3,7 +3,7 @@
     nice -n 10 .venv/bin/python -m benchmarks.serve_schemathesis              # -n 200 per operation and phase
     nice -n 10 .venv/bin/python -m benchmarks.serve_schemathesis --max-examples 50
 
-The checks and the exclusions (and why) are in ``msf_gcs.fuzz``; the server-error check is
+The checks and the exclusions (and why) are in ``tests/msf_gcs/api/fuzz.py``; the server-error check is
 ``tests/msf_gcs/api/st_hooks.py``. Prints the request count and the failures; exit 1 on any failure.
 """
 
@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from msf_gcs.fuzz import run_schemathesis
+from tests.msf_gcs.api.fuzz import run_schemathesis
 
 
 def main() -> int:

@@ -17,7 +17,7 @@ ALLOWED = {
     "sim": {"pymavlink", "numpy", "pymap3d"},
     "msf_gcs": {"planners", "vehicle_link", "sim", "numpy", "matplotlib", "mpl_toolkits", "fastapi", "uvicorn",
                 "pydantic", "pydantic_settings", "pymap3d", "starlette", "python_motion_planning", "sqlalchemy",
-                "alembic"},
+                "alembic", "httpx"},
 }  # fmt: skip
 
 STDLIB = set(__import__("sys").stdlib_module_names)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from msf_gcs.fuzz import run_schemathesis
+from tests.msf_gcs.api.fuzz import run_schemathesis
 
 
 def test_the_whole_api_keeps_its_contract(tmp_path: Path) -> None:
