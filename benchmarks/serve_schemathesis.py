@@ -1,6 +1,6 @@
 """schemathesis over the whole OpenAPI of the service, >= 5000 requests (run manually, under ``nice``).
 
-    nice -n 10 .venv/bin/python -m benchmarks.serve_schemathesis              # -n 200 per operation and phase
+    nice -n 10 .venv/bin/python -m benchmarks.serve_schemathesis              # -n 260 per operation and phase
     nice -n 10 .venv/bin/python -m benchmarks.serve_schemathesis --max-examples 50
 
 The checks and the exclusions (and why) are in ``tests/msf_gcs/api/fuzz.py``; the server-error check is
@@ -20,7 +20,7 @@ from tests.msf_gcs.api.fuzz import run_schemathesis
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
-    parser.add_argument("--max-examples", type=int, default=200)
+    parser.add_argument("--max-examples", type=int, default=260)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--log", type=Path, default=None, help="write schemathesis's whole output here")
     args = parser.parse_args()

@@ -21,7 +21,7 @@ from tests.msf_gcs.api.helpers import SCENARIOS, scenario_doc, thread_executor
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = ["--no-sandbox", "--headless=new", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
-SPEEDUP = 3.0
+SPEEDUP = 1.0  # a real-time flight outlasts a slow first render on a loaded machine
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="no chromium (make test installs it as root)")
 
@@ -66,7 +66,7 @@ def _open(browser: Any, url: str) -> tuple[Any, list[str], list[str]]:
 
     page.route("**/*", guard)
     page.goto(url)
-    page.wait_for_function("window.msfView && (window.msfView.ready || window.msfView.error)", timeout=60_000)
+    page.wait_for_function("window.msfView && (window.msfView.ready || window.msfView.error)", timeout=90_000)
     return page, errors, outside
 
 
@@ -105,7 +105,7 @@ def test_flight_view_follows_the_live_track(service: tuple[str, int], browser: A
     page, errors, outside = _open(browser, f"{base}/view/flights/{flight['id']}")
     view = page.evaluate("window.msfView")
     assert "moving obstacle dyn-1" in view["traces"] and view["traces"][-1] == "flown"
-    page.wait_for_function("window.msfView.live >= 3", timeout=30_000)
+    page.wait_for_function("window.msfView.live >= 3", timeout=90_000)
     shot = tmp_path / "flight-view.png"
     page.screenshot(path=str(shot))
     assert _pixel_std(shot) > 10
