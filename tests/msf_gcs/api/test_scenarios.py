@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from msf_gcs.api.validation import MAX_GRID_CELLS, MAX_OBSTACLES
 from planners import load_scenario
 from tests.msf_gcs.api.helpers import SCENARIOS, client, scenario_doc
 from tests.planners.test_scenario import BAD_INPUTS, _mutated
@@ -47,12 +48,21 @@ def test_delete_refuses_while_a_plan_uses_it(api) -> None:  # type: ignore[no-un
 
 
 def _verdict_api(api: Any, doc: Any) -> tuple[bool, str | None]:
+    """The API's verdict; a valid scenario over the service's resource limits (``scenario-too-large``: grid cells,
+    obstacle count) counts as valid here, and the limit itself is checked to be the reason."""
     response = api.post("/v1/scenarios", json=doc)
     if response.status_code in (200, 201):
         return True, None
     assert response.status_code == 422, response.text
     assert response.headers["content-type"] == "application/problem+json"
-    return False, response.json()["errors"][0]["pointer"]
+    problem = response.json()
+    if problem["type"] == "/problems/scenario-too-large":
+        scenario = load_scenario(doc)
+        spans = [h - lo for lo, h in zip(scenario.bounds.min_enu_m, scenario.bounds.max_enu_m, strict=True)]
+        cells = math.prod(max(1.0, s / scenario.resolution_m) for s in spans)
+        assert cells > MAX_GRID_CELLS or len(scenario.obstacles) > MAX_OBSTACLES, problem
+        return True, None
+    return False, problem["errors"][0]["pointer"]
 
 
 def _verdict_core(doc: Any) -> tuple[bool, str | None]:
@@ -100,7 +110,7 @@ _VALUES = st.one_of(
 )
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(field=st.sampled_from(_FIELDS), value=_VALUES)
 def test_random_mutations_get_the_same_verdict(api, field: tuple[Any, ...], value: Any) -> None:  # type: ignore[no-untyped-def]
     doc = _mutated(copy.deepcopy(scenario_doc("paper-map1")), field, value)

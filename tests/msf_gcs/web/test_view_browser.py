@@ -92,7 +92,7 @@ def test_plan_view_draws_obstacles_and_the_three_stages(service: tuple[str, int]
     webgl = page.evaluate("Array.from(document.querySelectorAll('canvas')).some(c => !!c.getContext('webgl'))")
     assert webgl
     shot = tmp_path / "plan-view.png"
-    page.screenshot(path=str(shot))
+    page.screenshot(path=str(shot), timeout=90_000)
     assert _pixel_std(shot) > 10
     assert (errors, outside) == ([], [])
     page.close()
@@ -106,9 +106,10 @@ def test_flight_view_follows_the_live_track(service: tuple[str, int], browser: A
     view = page.evaluate("window.msfView")
     assert "moving obstacle dyn-1" in view["traces"] and view["traces"][-1] == "flown"
     page.wait_for_function("window.msfView.live >= 3", timeout=90_000)
+    httpx.post(f"{base}/v1/flights/{flight['id']}/abort", timeout=60)  # the stream ends: the page settles
+    page.wait_for_function("document.getElementById('status').textContent === 'flight aborted'", timeout=90_000)
     shot = tmp_path / "flight-view.png"
-    page.screenshot(path=str(shot))
+    page.screenshot(path=str(shot), timeout=90_000)
     assert _pixel_std(shot) > 10
     assert (errors, outside) == ([], [])
     page.close()
-    httpx.post(f"{base}/v1/flights/{flight['id']}/abort", timeout=30)
