@@ -18,6 +18,7 @@ from msf_gcs.cli import (
     mission_cmd,
     plan_cmd,
     plot_cmd,
+    scenarios_cmd,
     serve_cmd,
     sim_cmd,
     validate_cmd,
@@ -41,6 +42,7 @@ _COMMANDS = (
     bench_cmd,
     serve_cmd,
     keys_cmd,
+    scenarios_cmd,
 )
 
 
