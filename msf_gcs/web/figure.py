@@ -7,6 +7,8 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from planners import Box, Cylinder, Scenario, Sphere
 
 __all__ = ["STAGE_TRACES", "plan_figure"]
@@ -149,17 +151,9 @@ def plan_figure(
         else:
             _sphere(meshes["sphere"], o)
     data = [mesh.trace(f"obstacles: {kind}", "#8c8c8c") for kind, mesh in meshes.items() if mesh.x]
-    for d in scenario.dynamic_obstacles:
-        cx, cy, cz = d.center_enu_m
-        circle = [
-            (
-                cx + d.circle_radius_m * math.cos(a / 36 * 2 * math.pi),
-                cy + d.circle_radius_m * math.sin(a / 36 * 2 * math.pi),
-                cz,
-            )
-            for a in range(37)
-        ]
-        data.append(_line(f"moving obstacle {d.id}", circle, "#9467bd", "dot", 3))
+    for d in scenario.dynamic_obstacles:  # where each mover goes in its first minute (any motion type)
+        positions, _ = d.states(np.linspace(0.0, 60.0, 241))
+        data.append(_line(f"moving obstacle {d.id}", positions.tolist(), "#9467bd", "dot", 3))
     stages = plan_doc.get("stages", {})
     for key, name, color, dash, width in STAGE_TRACES:
         data.append(_line(name, stages.get(key, []), color, dash, width))

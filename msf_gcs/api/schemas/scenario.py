@@ -63,18 +63,31 @@ class SphereDoc(_Strict):
     radius: float = Field(ge=0)
 
 
-class MotionDoc(_Strict):
-    type: Literal["circle"]
-    radius_m: float = Field(ge=0)
-    speed_mps: Annotated[list[float], Field(min_length=2, max_length=2)]
-    seed: int = Field(default=0, ge=0)
+class MotionDoc(BaseModel):
+    """``circle`` (needs the obstacle's ``center``), ``line``, ``waypoints`` or ``erratic``; the other fields per
+    type are in ``scenarios/README.md`` (and checked by ``load_scenario``)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    type: Literal["circle", "line", "waypoints", "erratic"]
 
 
 class DynamicObstacleDoc(_Strict):
-    id: str
+    id: str = Field(max_length=8)
     radius_m: float = Field(gt=0)
-    center: Vec3
+    center: Vec3 | None = None
     motion: MotionDoc
+
+
+class TrafficDoc(_Strict):
+    """How moving obstacles are reported as ADS-B traffic by the simulator."""
+
+    rate_hz: float = Field(default=2.0, gt=0)
+    latency_s: float = Field(default=0.0, ge=0)
+    pos_sigma_m: float = Field(default=0.0, ge=0)
+    vel_sigma_mps: float = Field(default=0.0, ge=0)
+    dropout: float = Field(default=0.0, ge=0)
+    seed: int = Field(default=0, ge=0)
 
 
 class ScenarioDoc(_Strict):
@@ -92,6 +105,7 @@ class ScenarioDoc(_Strict):
     vehicle: VehicleDoc | None = None
     obstacles: list[Annotated[BoxDoc | CylinderDoc | SphereDoc, Field(discriminator="type")]] = []
     dynamic_obstacles: list[DynamicObstacleDoc] = []
+    traffic: TrafficDoc | None = None
 
 
 class ScenarioSummary(BaseModel):
