@@ -14,10 +14,12 @@ from msf_gcs.cli import (
     bench_cmd,
     demo_cmd,
     export_cmd,
+    keys_cmd,
     mission_cmd,
     plan_cmd,
     plot_cmd,
     scenarios_cmd,
+    serve_cmd,
     sim_cmd,
     validate_cmd,
 )
@@ -29,7 +31,19 @@ EXIT_FAILURE = 1
 EXIT_INVALID = 2
 EXIT_NO_PATH = 3
 
-_COMMANDS = (plan_cmd, validate_cmd, plot_cmd, sim_cmd, mission_cmd, export_cmd, demo_cmd, bench_cmd, scenarios_cmd)
+_COMMANDS = (
+    plan_cmd,
+    validate_cmd,
+    plot_cmd,
+    sim_cmd,
+    mission_cmd,
+    export_cmd,
+    demo_cmd,
+    bench_cmd,
+    serve_cmd,
+    keys_cmd,
+    scenarios_cmd,
+)
 
 
 class _Parser(argparse.ArgumentParser):
