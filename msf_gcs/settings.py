@@ -4,6 +4,7 @@ command line. Built by the caller and passed to ``create_app``: there is no modu
 from __future__ import annotations
 
 import ipaddress
+from typing import Literal
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -40,6 +41,10 @@ class Settings(BaseSettings):
     link_time_scale: float = Field(default=1.0, gt=0.0, le=1.0, description="MAVLink timer scale (sim speedup^-1)")
     telemetry_hz: float = Field(default=5.0, gt=0.0, le=50.0, description="stored flight telemetry rate")
     public_url: str | None = Field(default=None, description="base URL printed for the browser view")
+    gcs: tuple[str, ...] = Field(default=(), description="MAVLink gateway endpoints for GCSs (udpin:/udpout:/tcpin:)")
+    gcs_mission: Literal["plan", "pass"] = Field(default="plan", description="plan GCS uploads, or route only")
+    gcs_ack: Literal["vehicle", "planned"] = Field(default="vehicle", description="GCS final ACK: vehicle's or planned")
+    gcs_readback: Literal["sparse", "dense"] = Field(default="sparse", description="what a GCS download returns")
 
     @field_validator("http")
     @classmethod

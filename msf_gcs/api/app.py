@@ -25,6 +25,7 @@ from pydantic import BaseModel
 
 from msf_gcs import __version__
 from msf_gcs.api.edge import JsonEdge
+from msf_gcs.api.gateway_hooks import BrokeredMissions, build_gateway
 from msf_gcs.api.problems import PROBLEM_TYPE, Problem, install_problem_handlers, problem_responses
 from msf_gcs.api.routers import events, flights, health, missions, plans, scenarios, vehicles, views
 from msf_gcs.api.schemas.plan import PlanDoc, PlanRequestDoc
@@ -108,15 +109,18 @@ def _lifespan(
         engine = open_engine(settings.db_url)
         await asyncio.to_thread(migrate, engine)
         store = Store(engine)
+        executor = executor_factory(settings.workers)
         pool = PlanningPool(
-            executor_factory(settings.workers),
+            executor,
             workers=settings.workers,
             queue_bound=settings.queue_bound,
             timeout_s=settings.plan_timeout_s,
         )
+        brokered = BrokeredMissions()
+        gateway = build_gateway(settings, executor, brokered) if settings.gcs else None
         manager = VehicleManager(
             settings.vehicles,
-            factory=link_factory,
+            factory=link_factory if gateway is None else gateway.link_factory,
             config=link_config(settings.link_time_scale),
             wait_s=settings.vehicle_timeout_s,
         )
@@ -131,6 +135,8 @@ def _lifespan(
             limiter=RateLimiter(rate_per_s=settings.rate_per_s, burst=settings.rate_burst),
         )
         services.flights = FlightManager(services)
+        services.extras["gateway"] = gateway
+        brokered.services = services
         manager.on_found = lambda v: hub.publish_soon(
             "vehicle.connected", {"sysid": v.sysid, "url": v.url}, vehicle_sysid=v.sysid
         )
@@ -145,9 +151,14 @@ def _lifespan(
         )
         try:
             await _startup(services)
+            if gateway is not None:
+                await gateway.start()  # after the vehicle manager made the link through gateway.link_factory
             await hub.publish("service.started", {"version": __version__})
             yield
         finally:
+            if gateway is not None:
+                await gateway.stop()
+                await brokered.drain()
             texts.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await texts

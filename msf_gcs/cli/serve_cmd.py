@@ -1,4 +1,7 @@
-"""``msf-gcs serve [--http HOST:PORT] [--db URL] [--vehicle URL]... [--scenario FILE] [--workers N] [--sim FILE]``.
+"""``msf-gcs serve [--http HOST:PORT] [--db URL] [--vehicle URL]... [--scenario FILE] [--workers N] [--sim FILE]
+[--gcs URL]... [--gcs-mission plan|pass] [--gcs-ack vehicle|planned] [--gcs-readback sparse|dense]``.
+
+``--gcs`` puts the MAVLink gateway (``msf_gcs.gateway``) between ground stations and the one vehicle.
 
 Runs the REST service (uvicorn, one process) until SIGINT/SIGTERM. Settings also come from ``MSF_GCS_*`` environment
 variables; options win. ``--sim FILE`` embeds the simulator on that scenario as a vehicle (and stores the scenario).
@@ -27,6 +30,13 @@ def register(sub: Any) -> None:
     parser.add_argument("--queue-bound", type=int, help="plans waiting beyond the workers before 503 (default 32)")
     parser.add_argument("--sim", metavar="SCENARIO", help="embed the simulator on this scenario as a vehicle")
     parser.add_argument("--speedup", type=float, default=1.0, help="embedded simulator speedup (default 1)")
+    parser.add_argument(
+        "--gcs", action="append", default=None, metavar="URL",
+        help="MAVLink gateway endpoint for ground stations (udpin:/udpout:/tcpin:HOST:PORT[?key=HEX64]), repeatable",
+    )  # fmt: skip
+    parser.add_argument("--gcs-mission", choices=("plan", "pass"), help="plan GCS mission uploads (default) or route")
+    parser.add_argument("--gcs-ack", choices=("vehicle", "planned"), help="GCS final ACK: the vehicle's (default)")
+    parser.add_argument("--gcs-readback", choices=("sparse", "dense"), help="GCS download: what it uploaded (default)")
     parser.set_defaults(handler=run)
 
 
@@ -41,6 +51,9 @@ def build_settings(args: argparse.Namespace, extra_vehicles: tuple[str, ...] = (
         ("scenario", "scenario"),
         ("workers", "workers"),
         ("queue_bound", "queue_bound"),
+        ("gcs_mission", "gcs_mission"),
+        ("gcs_ack", "gcs_ack"),
+        ("gcs_readback", "gcs_readback"),
     ):
         value = getattr(args, option)
         if value is not None:
@@ -48,15 +61,37 @@ def build_settings(args: argparse.Namespace, extra_vehicles: tuple[str, ...] = (
     vehicles = tuple(args.vehicle or ()) + extra_vehicles
     if vehicles:
         given["vehicles"] = vehicles
+    if args.gcs:
+        given["gcs"] = tuple(args.gcs)
     if extra_vehicles:
         given["link_time_scale"] = min(1.0, 1.0 / args.speedup)
     try:
-        return Settings(**given)
+        settings = Settings(**given)
     except ValidationError as error:
         first = error.errors()[0]
         name = str(first["loc"][0]) if first["loc"] else "settings"
-        option = {"db_url": "db", "queue_bound": "queue-bound"}.get(name, name)
+        option = {"db_url": "db", "queue_bound": "queue-bound"}.get(name, name).replace("_", "-")
         raise ValueError(f"--{option}: {first['msg']}") from None
+    check_gateway(settings)
+    return settings
+
+
+def check_gateway(settings: Any) -> None:
+    """``--gcs`` needs one vehicle (the gateway routes to it) and, to plan, a scenario; ValueError naming the option."""
+    from msf_gcs.gateway import parse_endpoint
+
+    if not settings.gcs:
+        return
+    for option, urls in (("--gcs", settings.gcs), ("--vehicle", settings.vehicles)):
+        for url in urls:
+            try:
+                parse_endpoint(url)
+            except ValueError as error:
+                raise ValueError(f"{option}: {error}") from None
+    if len(settings.vehicles) != 1:
+        raise ValueError(f"--gcs: the gateway serves exactly one --vehicle, got {len(settings.vehicles)}")
+    if settings.gcs_mission == "plan" and not settings.scenario:
+        raise ValueError("--gcs: planning GCS missions needs --scenario (or --gcs-mission pass)")
 
 
 def _keys_configured(db_url: str) -> int:
