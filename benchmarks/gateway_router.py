@@ -23,6 +23,7 @@ import json
 import multiprocessing
 import socket
 import statistics
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
@@ -100,10 +101,19 @@ def _receiver(port_queue: Any, result_queue: Any, count: int, announce: bool) ->
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
     sock.bind(("127.0.0.1", 0))
     port_queue.put(sock.getsockname()[1])
-    if announce:
+    if announce:  # a vehicle that keeps speaking (1 Hz heartbeats), so the gateway keeps its udpin peer
         gateway_port = port_queue_get(port_queue)
-        sock.sendto(Node(1, 1).heartbeat(autopilot=True), ("127.0.0.1", gateway_port))
+        vehicle, stop = Node(1, 1), threading.Event()
+
+        def beat() -> None:
+            while not stop.is_set():
+                sock.sendto(vehicle.heartbeat(autopilot=True), ("127.0.0.1", gateway_port))
+                stop.wait(1.0)
+
+        threading.Thread(target=beat, daemon=True).start()
     result_queue.put(_receive(sock, count, idle_s=3.0))
+    if announce:
+        stop.set()
     sock.close()
 
 

@@ -287,8 +287,10 @@ class TcpClient(Endpoint):
             self.hub.close_channel(self.prefix)
 
 
-def open_endpoint(url: str, hub: Hub, prefix: str) -> Endpoint:
-    """The endpoint for ``url`` (not started)."""
+def open_endpoint(url: str, hub: Hub, prefix: str, *, idle_s: float = 10.0) -> Endpoint:
+    """The endpoint for ``url`` (not started); ``idle_s``: when a ``udpin`` peer is forgotten."""
     parsed = parse_endpoint(url)
-    kinds: dict[str, type[Endpoint]] = {"udpin": UdpServer, "udpout": UdpClient, "tcpin": TcpServer, "tcp": TcpClient}
+    if parsed.scheme == "udpin":
+        return UdpServer(parsed, hub, prefix, idle_s=idle_s)
+    kinds: dict[str, type[Endpoint]] = {"udpout": UdpClient, "tcpin": TcpServer, "tcp": TcpClient}
     return kinds[parsed.scheme](parsed, hub, prefix)

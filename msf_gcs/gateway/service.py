@@ -71,6 +71,8 @@ class GatewaySettings:
             raise ValueError(f"mission must be 'plan' or 'pass', got {self.mission!r}")
         if not self.gcs_urls:
             raise ValueError("gcs_urls: at least one GCS endpoint")
+        if not self.udp_idle_s > 0:
+            raise ValueError(f"udp_idle_s must be > 0 s, got {self.udp_idle_s}")
         if self.mission == "plan" and self.scenario is None:
             raise ValueError("scenario: planning GCS missions needs a scenario (or mission='pass')")
 
@@ -103,8 +105,10 @@ class Gateway:
         self._clock = clock
         self._endpoints: dict[str, Endpoint] = {}
         self._roles: dict[Endpoint, ChannelOptions] = {}
-        self.vehicle_endpoint = open_endpoint(settings.vehicle_url, self, "vehicle")
-        self.gcs_endpoints = [open_endpoint(url, self, f"gcs{i}") for i, url in enumerate(settings.gcs_urls)]
+        self.vehicle_endpoint = open_endpoint(settings.vehicle_url, self, "vehicle", idle_s=settings.udp_idle_s)
+        self.gcs_endpoints = [
+            open_endpoint(url, self, f"gcs{i}", idle_s=settings.udp_idle_s) for i, url in enumerate(settings.gcs_urls)
+        ]
         self._roles[self.vehicle_endpoint] = ChannelOptions(role=Role.VEHICLE, key=self.vehicle_endpoint.url.key)
         for link_id, endpoint in enumerate(self.gcs_endpoints, start=1):
             self._roles[endpoint] = ChannelOptions(

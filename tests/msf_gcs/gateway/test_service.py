@@ -55,9 +55,8 @@ def test_pass_mode_is_a_plain_router_and_bad_settings_are_refused() -> None:
 def test_a_udp_peer_gets_its_own_channel_which_expires_when_silent() -> None:
     async def main() -> None:
         with ThreadPoolExecutor(1) as executor:
-            gateway = Gateway(settings(udp_idle_s=10.0), executor)
+            gateway = Gateway(settings(udp_idle_s=0.3), executor)
             async with gateway:
-                gateway.gcs_endpoints[0].idle_s = 0.3  # type: ignore[attr-defined]
                 port = gateway.gcs_endpoints[0].local_port
                 peers = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2)]
                 for peer, node in zip(peers, (Node(255, 190), Node(245, 190)), strict=True):
