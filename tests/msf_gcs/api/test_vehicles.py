@@ -27,7 +27,11 @@ def flying(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, int]
             time.sleep(0.1)
         vehicles = api.get("/v1/vehicles").json()["items"]
         assert vehicles, "the simulator's vehicle never showed up"
-        yield api, vehicles[0]["sysid"]
+        sysid = vehicles[0]["sysid"]
+        # HOME_POSITION streams at 0.5 Hz: under load the vehicle can be listed before its first one arrived
+        while api.get(f"/v1/vehicles/{sysid}").json()["home"] is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        yield api, sysid
 
 
 def _plan(api: Any) -> str:
