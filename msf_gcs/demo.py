@@ -1,5 +1,5 @@
-"""The main job (``make demo``): plan the paper's maps with every registered planner, draw each plan, and
-write a summary table with the paper's metrics and normalised cost (eqs. 38-43)."""
+"""The main job (``make demo``): plan the paper's maps with every pipeline planner, draw each plan, and write a
+summary table with the paper's metrics and normalised cost (eqs. 38-43). The baselines are ``msf-gcs compare``'s."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Any
 
 from msf_gcs.plan_file import plan_to_dict, write_plan
 from msf_gcs.plotting import plot_plan
-from planners import PLANNERS, load_scenario, normalised_costs, plan
+from planners import PIPELINES, load_scenario, normalised_costs, plan
 
 __all__ = ["run_demo"]
 
@@ -53,8 +53,8 @@ def run_demo(
     rows: list[dict[str, Any]] = []
     for index, name in enumerate(maps, start=1):
         scenario = load_scenario(scenario_dir / f"{name}.json")
-        results = {p: plan(scenario, p) for p in PLANNERS}
-        results = {p: plan(scenario, p) for p in PLANNERS}  # the second run is warm: its timing is reported
+        results = {p: plan(scenario, p) for p in PIPELINES}
+        results = {p: plan(scenario, p) for p in PIPELINES}  # the second run is warm: its timing is reported
         metrics = [r.metrics for r in results.values() if r.metrics is not None]
         costs = normalised_costs(metrics) if len(metrics) == len(results) else [float("nan")] * len(results)
         by_cost = dict(zip(results, (float(c) for c in costs), strict=True))

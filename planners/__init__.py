@@ -4,7 +4,7 @@ numpy, scipy and numba only: no I/O beyond reading a scenario file, no printing,
 """
 
 from planners.metrics import PathMetrics, normalised_costs
-from planners.pipeline import PLANNERS, PipelineParams, PlanResult, PlanStatus, plan
+from planners.pipeline import PIPELINES, PLANNERS, PipelineParams, PlanResult, PlanStatus, plan
 from planners.scenario import (
     Bounds,
     Box,
@@ -20,6 +20,7 @@ from planners.scenario import (
 )
 
 __all__ = [
+    "PIPELINES",
     "PLANNERS",
     "Bounds",
     "Box",

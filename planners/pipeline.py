@@ -12,6 +12,9 @@ Registered planners (one pipeline, different stages on; see ``PLANNERS``):
 - ``astar``: plain A* (26 moves), the raw grid path;
 - ``bidir-astar``: bidirectional A*, the raw grid path;
 - ``astar-greedy``: plain A* followed by the paper's greedy pruning (the baseline of the acceptance check).
+
+``PIPELINES`` holds these; ``PLANNERS`` adds the planners outside the pipeline (``planners.baselines``: the
+paper's baselines and pure peers), which ``plan`` runs on the same collision checker and end check.
 """
 
 from __future__ import annotations
@@ -23,7 +26,9 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from planners.baselines import BASELINES, Baseline
 from planners.inflection import PruneParams, prune_path, slide_vertices
 from planners.metrics import PathMetrics, measure_path
 from planners.scenario import Scenario
@@ -31,7 +36,7 @@ from planners.search import SearchOutcome, SearchParams, grid_search
 from planners.tangent_smoothing import SmoothParams, smooth_path
 from planners.world import CollisionChecker, Points3, build_world
 
-__all__ = ["PLANNERS", "PipelineParams", "PlanResult", "PlanStatus", "plan"]
+__all__ = ["PIPELINES", "PLANNERS", "PipelineParams", "PlanResult", "PlanStatus", "plan"]
 
 
 class PlanStatus(Enum):
@@ -116,12 +121,14 @@ class PipelineParams:
         )
 
 
-PLANNERS: dict[str, PipelineParams] = {
+PIPELINES: dict[str, PipelineParams] = {
     "msf-mtpo": PipelineParams(),
     "astar": PipelineParams(bidirectional=False, prune="none", smooth=False),
     "bidir-astar": PipelineParams(bidirectional=True, prune="none", smooth=False),
     "astar-greedy": PipelineParams(bidirectional=False, prune="greedy", smooth=False),
 }
+
+PLANNERS: dict[str, PipelineParams | Baseline] = {**PIPELINES, **BASELINES}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -138,6 +145,9 @@ class PlanResult:
     expansions: int
     violations: tuple[str, ...] = field(default=())
     grid: dict[str, float] = field(default_factory=dict)
+    convergence: npt.NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 2)))
+    """``(n, 2)`` evaluations and best objective so far, for the optimiser baselines (whose ``expansions`` count
+    objective evaluations; a sampling planner's count its samples)."""
 
     @property
     def ok(self) -> bool:
@@ -145,13 +155,13 @@ class PlanResult:
 
 
 def _params_for(planner: str, overrides: dict[str, Any]) -> PipelineParams:
-    if planner not in PLANNERS:
+    if planner not in PIPELINES:
         raise ValueError(f"planner: unknown planner {planner!r} (known: {', '.join(sorted(PLANNERS))})")
     known = {f.name for f in fields(PipelineParams)}
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ValueError(f"{unknown[0]}: unknown parameter (known: {', '.join(sorted(known))})")
-    return replace(PLANNERS[planner], **overrides)
+    return replace(PIPELINES[planner], **overrides)
 
 
 def _violations(path: Points3, checker: CollisionChecker, scenario: Scenario, metrics: PathMetrics) -> list[str]:
@@ -207,6 +217,8 @@ def _lattices(scenario: Scenario, refine: bool) -> list[tuple[float, float]]:
 
 def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanResult:
     """Plan a flyable path for the scenario with a registered planner; ``params`` override its defaults."""
+    if planner in BASELINES:
+        return _plan_baseline(scenario, planner, params)
     settings = _params_for(planner, params)
     clock = _Clock()
     longest = math.sqrt(3.0) if settings.neighbourhood == 26 else math.sqrt(12.0)
@@ -258,4 +270,43 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
         expansions=expansions,
         violations=tuple(violations),
         grid=grid,
+    )
+
+
+def _plan_baseline(scenario: Scenario, planner: str, params: dict[str, Any]) -> PlanResult:
+    """Run a planner of ``BASELINES`` on the first lattice's checker, then measure and end-check its path."""
+    BASELINES[planner].validate(params)
+    clock = _Clock()
+    checker = CollisionChecker(build_world(scenario))
+    clock.lap("world")
+    ends = ((scenario.start_enu_m, PlanStatus.INVALID_START), (scenario.goal_enu_m, PlanStatus.INVALID_GOAL))
+    for point, status in ends:
+        if not checker.is_valid(np.asarray(point, dtype=np.float64)):
+            return _failed(planner, status, clock.total(), 0)
+    found = BASELINES[planner].run(scenario, checker, params)
+    clock.lap("search")
+    clock.timing["setup"] = found.setup_ms
+    if found.outcome is not SearchOutcome.FOUND:
+        status = PlanStatus.NO_PATH if found.outcome is SearchOutcome.NO_PATH else PlanStatus.BUDGET_EXHAUSTED
+        return _failed(planner, status, clock.total(), found.work)
+    path = found.path_enu_m
+    metrics = measure_path(path, found.waypoints_enu_m, checker, expansions=found.work)
+    violations = _violations(path, checker, scenario, metrics)
+    clock.lap("verify")
+    empty = np.empty((0, 3))
+    return PlanResult(
+        planner=planner,
+        status=PlanStatus.INFEASIBLE if violations else PlanStatus.EXACT,
+        path_enu_m=path,
+        waypoints_enu_m=found.waypoints_enu_m,
+        stages={
+            "search": found.stages.get("search", path),
+            "pruned": found.stages.get("pruned", empty),
+            "smoothed": path,
+        },
+        metrics=metrics,
+        timing_ms=clock.total(),
+        expansions=found.work,
+        violations=tuple(violations),
+        convergence=found.convergence,
     )

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from msf_gcs.bench import run_planning_bench
 from msf_gcs.demo import run_demo
-from planners import PLANNERS
+from planners import PIPELINES
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -15,7 +15,7 @@ REPO = Path(__file__).resolve().parents[2]
 def test_demo_writes_plans_plots_and_summary(tmp_path: Path) -> None:
     lines: list[str] = []
     rows = run_demo(REPO / "scenarios", tmp_path, progress=lines.append, maps=("paper-map1", "paper-map2"))
-    assert len(rows) == 2 * len(PLANNERS)
+    assert len(rows) == 2 * len(PIPELINES)
     assert lines[0].startswith("[1/2] paper-map1: msf-mtpo")
     for row in rows:
         stem = tmp_path / f"{row['map']}-{row['planner']}"

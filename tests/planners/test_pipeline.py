@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from msf_gcs import worlds
-from planners import PLANNERS, Scenario, load_scenario, normalised_costs, plan
-from planners.pipeline import PlanStatus
+from planners import Scenario, load_scenario, normalised_costs, plan
+from planners.pipeline import PIPELINES, PlanStatus
 from tests.planners.fcl_oracle import ObstacleField
 
 REPO = Path(__file__).resolve().parents[2]
@@ -55,7 +55,7 @@ def _check_path(name: str, scenario: Scenario, path: np.ndarray) -> None:
     assert _field(name, scenario).polyline_clearance(path) >= scenario.vehicle.r_safe_m - 1e-4
 
 
-@pytest.mark.parametrize("planner", sorted(PLANNERS))
+@pytest.mark.parametrize("planner", sorted(PIPELINES))
 @pytest.mark.parametrize("name", sorted(BATTERY))
 def test_every_planner_finds_a_safe_exact_path(name: str, planner: str) -> None:
     scenario = load_scenario(BATTERY[name])
@@ -88,7 +88,7 @@ def test_msf_mtpo_respects_limits_and_is_short(name: str, neighbourhood: int) ->
     assert ours.metrics.turning_points <= baseline.metrics.turning_points + 1
 
 
-@pytest.mark.parametrize("planner", sorted(PLANNERS))
+@pytest.mark.parametrize("planner", sorted(PIPELINES))
 def test_enclosed_goal_is_no_path(planner: str) -> None:
     result = plan(load_scenario(worlds.enclosed_goal()), planner)
     assert result.status is PlanStatus.NO_PATH
