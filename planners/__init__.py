@@ -4,7 +4,7 @@ numpy, scipy and numba only: no I/O beyond reading a scenario file, no printing,
 """
 
 from planners.metrics import PathMetrics, normalised_costs
-from planners.pipeline import PIPELINES, PLANNERS, PipelineParams, PlanResult, PlanStatus, plan
+from planners.pipeline import PIPELINES, PLANNERS, PipelineParams, PlanResult, PlanStatus, plan, plan_baseline
 from planners.scenario import (
     Bounds,
     Box,
@@ -38,5 +38,6 @@ __all__ = [
     "load_scenario",
     "normalised_costs",
     "plan",
+    "plan_baseline",
     "scenario_to_dict",
 ]

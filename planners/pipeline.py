@@ -36,7 +36,7 @@ from planners.search import SearchOutcome, SearchParams, grid_search
 from planners.tangent_smoothing import SmoothParams, smooth_path
 from planners.world import CollisionChecker, Points3, build_world
 
-__all__ = ["PIPELINES", "PLANNERS", "PipelineParams", "PlanResult", "PlanStatus", "plan"]
+__all__ = ["PIPELINES", "PLANNERS", "PipelineParams", "PlanResult", "PlanStatus", "plan", "plan_baseline"]
 
 
 class PlanStatus(Enum):
@@ -218,7 +218,7 @@ def _lattices(scenario: Scenario, refine: bool) -> list[tuple[float, float]]:
 def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanResult:
     """Plan a flyable path for the scenario with a registered planner; ``params`` override its defaults."""
     if planner in BASELINES:
-        return _plan_baseline(scenario, planner, params)
+        return plan_baseline(scenario, planner, BASELINES[planner], **params)
     settings = _params_for(planner, params)
     clock = _Clock()
     longest = math.sqrt(3.0) if settings.neighbourhood == 26 else math.sqrt(12.0)
@@ -273,9 +273,10 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
     )
 
 
-def _plan_baseline(scenario: Scenario, planner: str, params: dict[str, Any]) -> PlanResult:
-    """Run a planner of ``BASELINES`` on the first lattice's checker, then measure and end-check its path."""
-    BASELINES[planner].validate(params)
+def plan_baseline(scenario: Scenario, planner: str, baseline: Baseline, **params: Any) -> PlanResult:
+    """Run a planner outside the pipeline (``BASELINES``, or a peer that wraps another library) on the first
+    lattice's collision checker, then measure its path and apply the pipeline's end check to it."""
+    baseline.validate(params)
     clock = _Clock()
     checker = CollisionChecker(build_world(scenario))
     clock.lap("world")
@@ -283,7 +284,7 @@ def _plan_baseline(scenario: Scenario, planner: str, params: dict[str, Any]) -> 
     for point, status in ends:
         if not checker.is_valid(np.asarray(point, dtype=np.float64)):
             return _failed(planner, status, clock.total(), 0)
-    found = BASELINES[planner].run(scenario, checker, params)
+    found = baseline.run(scenario, checker, params)
     clock.lap("search")
     clock.timing["setup"] = found.setup_ms
     if found.outcome is not SearchOutcome.FOUND:
