@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-8)
 OUT ?= out
 
-.PHONY: demo test lint typecheck pytest bench clean venv
+.PHONY: demo test lint typecheck pytest bench compare-smoke clean venv
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -35,8 +35,15 @@ pytest: $(STAMP)
 test: lint typecheck pytest
 
 bench: $(STAMP)
-	$(BIN)/python -m pip install -q -e '.[test,bench]'
+	$(BIN)/python -m pip install -q -e '.[test,bench,compare]'
 	$(BIN)/msf-gcs bench
+	nice -n 10 $(BIN)/msf-gcs compare --maps scenarios/paper-map[1-6].json --methods all --seeds 30 --nfe 20000 \
+		--workers 2 --out $(OUT)/compare
+
+# the comparison's CI-sized run: 2 maps, 3 seeds, a small budget, every method but the 10 s planners
+compare-smoke: $(STAMP)
+	$(BIN)/msf-gcs compare --maps scenarios/paper-map1.json scenarios/paper-map4.json --methods fast --seeds 3 \
+		--nfe 2000 --workers 2 --out $(OUT)/compare-smoke
 
 clean:
 	rm -rf $(VENV) $(OUT) .mypy_cache .ruff_cache .pytest_cache

@@ -18,6 +18,7 @@ from msf_gcs.cli import (
     mission_cmd,
     plan_cmd,
     plot_cmd,
+    scenarios_cmd,
     sim_cmd,
     validate_cmd,
 )
@@ -29,7 +30,18 @@ EXIT_FAILURE = 1
 EXIT_INVALID = 2
 EXIT_NO_PATH = 3
 
-_COMMANDS = (plan_cmd, validate_cmd, plot_cmd, sim_cmd, mission_cmd, export_cmd, demo_cmd, bench_cmd, compare_cmd)
+_COMMANDS = (
+    plan_cmd,
+    validate_cmd,
+    plot_cmd,
+    sim_cmd,
+    mission_cmd,
+    export_cmd,
+    demo_cmd,
+    bench_cmd,
+    compare_cmd,
+    scenarios_cmd,
+)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -19,9 +19,11 @@ __all__ = ["register"]
 def register(sub: Any) -> None:
     parser = sub.add_parser("compare", help="compare MSF-MTPO with the paper's baselines and peers (tables, figures)")
     parser.add_argument("--maps", nargs="+", required=True, metavar="FILE", help="msf-scenario/1 files")
-    parser.add_argument("--methods", default="all", help="'all', 'paper', or a comma-separated list of methods")
+    parser.add_argument(
+        "--methods", default="all", help="'all', 'paper', 'fast' (all but the 10 s planners) or a comma-separated list"
+    )
     parser.add_argument("--seeds", type=int, default=30, help="seeds per stochastic method (default 30)")
-    parser.add_argument("--nfe", type=int, default=20_000, help="objective evaluations per optimiser run")
+    parser.add_argument("--nfe", type=int, default=20_000, help="evaluations per optimiser run, samples per RRT run")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: the CPU count)")
     where.add_argument("--scheduler", metavar="ADDR", help="run on this Dask scheduler (tcp://host:port)")
@@ -38,6 +40,8 @@ def _methods(text: str) -> list[str] | None:
         return list(available)
     if text == "paper":
         return [m for m in available if METHODS[m].group == "paper"]
+    if text == "fast":
+        return [m for m in available if not m.endswith("-10s")]
     names = [n.strip() for n in text.split(",") if n.strip()]
     for n in names:
         if n not in METHODS:

@@ -41,6 +41,9 @@ class Method:
         The name in tables and figures.
     uses_nfe
         An optimiser: ``--nfe`` sets its evaluation budget.
+    samples_from_nfe
+        A sampling planner whose sample budget ``--nfe`` sets (the note's budgets are the same number,
+        2e4 evaluations or 2e4 samples).
     max_seeds
         Run at most this many seeds (the 10 s OMPL rows, to keep a full run within the hour); ``None``: all.
     """
@@ -50,6 +53,7 @@ class Method:
     group: str = "paper"
     label: str = ""
     uses_nfe: bool = False
+    samples_from_nfe: bool = False
     max_seeds: int | None = None
 
     @property
@@ -72,13 +76,15 @@ METHODS: dict[str, Method] = {
     "msf-mtpo": Method(planner="msf-mtpo", label="MSF-MTPO"),
     "astar": Method(planner="astar", label="A*"),
     "astar-improved": Method(planner="astar-improved", label="improved A*"),
-    "rrt-improved": Method(planner="rrt-improved", label="improved RRT"),
+    "rrt-improved": Method(planner="rrt-improved", label="improved RRT", samples_from_nfe=True),
     "pso-improved": _mh("pso-improved", "improved PSO (SPSO)"),
     "icssa": _mh("icssa", "ICSSA"),
     "ba": _mh("ba", "BA"),
     "iwoa": _mh("iwoa", "IWOA"),
     "misao": _mh("misao", "MISAO"),
-    "rrt-improved-los": Method(planner="rrt-improved-los", group="variant", label="improved RRT + shortcut"),
+    "rrt-improved-los": Method(
+        planner="rrt-improved-los", group="variant", label="improved RRT + shortcut", samples_from_nfe=True
+    ),
     "pso": _mh("pso", "PSO", group="variant"),
     "theta-star": Method(planner="theta-star", group="peer", label="Theta*"),
     "lazy-theta-star": Method(planner="lazy-theta-star", group="peer", label="Lazy Theta*"),
@@ -117,6 +123,8 @@ def run_method(scenario: Scenario, method: Method, seed: int, nfe: int) -> PlanR
         params["seed"] = seed
     if method.uses_nfe:
         params["nfe"] = nfe
+    if method.samples_from_nfe:
+        params["samples"] = nfe
     if method.planner in PLANNERS:
         return plan(scenario, method.planner, **params)
     peer: Baseline = available_peers()[method.planner]
