@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
@@ -85,6 +86,9 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         fail(str(error))
         return 2
+    except BrokenProcessPool:
+        fail(f"a worker process died; the finished runs are in {args.out}: run the same command to resume")
+        return 1
     finally:
         executor.shutdown(wait=True, cancel_futures=True)
     return 0

@@ -69,6 +69,7 @@ def run_comparison(
         "seeds": seeds,
         "nfe": nfe,
         "wall_s": wall_s,
+        "cpu_s": sum(float(r.get("cpu_ms") or 0.0) for r in rows) / 1e3,
         "machine": f"Python {platform.python_version()}, {os.cpu_count()} CPUs",
     }
     (out_dir / "summary.md").write_text(summary_markdown(a, header), encoding="utf-8")

@@ -18,7 +18,7 @@ from msf_gcs.compare.stats import (
     wilcoxon_vs,
 )
 
-__all__ = ["PAPER_REDUCTIONS", "analyse", "summary_markdown"]
+__all__ = ["PAPER_REDUCTIONS", "analyse", "glance_table", "summary_markdown"]
 
 PAPER_REDUCTIONS = {
     "astar": (92.53, 10.72),
@@ -260,6 +260,27 @@ def _ranks(a: Mapping[str, Any]) -> list[str]:
     return lines
 
 
+def glance_table(a: Mapping[str, Any]) -> list[str]:
+    """One row per method: successes over all maps, then per map the median length (m) / turning points of the
+    successful runs (— where none succeeded), and the median time over all maps' runs."""
+    maps = a["maps"]
+    lines = ["| method | success | " + " | ".join(maps) + " | median time ms |", "|" + "---|" * (len(maps) + 3)]
+    for m in a["methods"]:
+        runs = [r for k in maps for r in a["by"][k, m]]
+        if not runs:
+            continue
+        ok = sum(1 for r in runs if r["success"])
+        cells = []
+        for k in maps:
+            length, tp = _median(a["summary"], k, m, "length_m"), _median(a["summary"], k, m, "turning_points")
+            cells.append("—" if length is None or tp is None else f"{length:.1f} / {tp:g}")
+        times = sorted(r["time_ms"] for r in runs)
+        lines.append(
+            f"| {METHODS[m].label} | {ok}/{len(runs)} | " + " | ".join(cells) + f" | {times[len(times) // 2]:.0f} |"
+        )
+    return lines
+
+
 def summary_markdown(a: Mapping[str, Any], header: Mapping[str, Any]) -> str:
     """The whole ``summary.md``."""
     red_lines, red = _reduction_rows(a)
@@ -271,7 +292,7 @@ def summary_markdown(a: Mapping[str, Any], header: Mapping[str, Any]) -> str:
         "",
         f"{header['runs']} runs on {len(a['maps'])} maps, {len(a['methods'])} methods, {header['seeds']} seeds "
         f"per stochastic method, {header['nfe']} evaluations per optimiser run; {header['machine']}; "
-        f"wall time {header['wall_s']:.0f} s.",
+        f"wall time {header['wall_s']:.0f} s (this invocation); the runs' CPU time sums to {header['cpu_s']:.0f} s.",
         "",
         "How to read: *success* is exact feasibility (the pipeline's end check: bounds, clearance against the true "
         "shapes, pitch, turn limit), with its Wilson 95 % interval; quality columns are medians [IQR] over the "
@@ -284,6 +305,8 @@ def summary_markdown(a: Mapping[str, Any], header: Mapping[str, Any]) -> str:
         "OMPL's time-bounded planners are not reproducible from a seed.",
         "",
     ]
+    lines += ["## At a glance", "", "Median length (m) / turning points of the successful runs per map.", "",
+              *glance_table(a), ""]  # fmt: skip
     for k in a["maps"]:
         lines += [f"## {k}", "", *_map_table(a, k), ""]
     lines += ["## The paper's reduction sentence, from our numbers", "",

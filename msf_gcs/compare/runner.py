@@ -2,14 +2,16 @@
 result appended to ``runs.jsonl`` as it arrives, so that a half-finished directory resumes where it stopped.
 
 A deterministic method runs once per map (``seed`` 0) and its time is the median of three runs; a stochastic one
-runs once per seed. Each job is a plain dict and each row a JSON-ready dict, so jobs run the same in a local
-process pool and on a Dask cluster: only the timings depend on where they ran.
+runs once per seed. ``time_ms`` is wall time (inflated on a loaded machine); ``cpu_ms`` is the worker's CPU time for
+the whole job, which sums to what the run would take on idle cores. Each job is a plain dict and each row a
+JSON-ready dict, so jobs run the same in a local process pool and on a Dask cluster: only the timings differ.
 """
 
 from __future__ import annotations
 
 import json
 import statistics
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, as_completed
 from pathlib import Path
@@ -56,6 +58,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
 
     scenario = _scenario(job["file"])
     method = METHODS[job["method"]]
+    cpu = time.process_time()
     result = run_method(scenario, method, job["seed"], job["nfe"])
     time_ms = None
     if not method.stochastic:
@@ -65,6 +68,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     row = {k: job[k] for k in ("map", "method", "seed", "nfe")}
     row.update({"group": method.group, "stochastic": method.stochastic, "reproducible": method.reproducible})
     row.update(run_row(result, time_ms=time_ms))
+    row["cpu_ms"] = round((time.process_time() - cpu) * 1e3, 1)  # the job's CPU time, repeats included
     return row
 
 

@@ -74,7 +74,7 @@ class _Serial(Executor):
 
 
 def _comparable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return sorted(({k: v for k, v in r.items() if k != "time_ms"} for r in rows), key=lambda r: json.dumps(r))
+    return sorted(({k: v for k, v in r.items() if k not in ("time_ms", "cpu_ms")} for r in rows), key=json.dumps)
 
 
 def test_resume_runs_only_what_is_missing(tmp_path: Path) -> None:
