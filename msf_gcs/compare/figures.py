@@ -26,7 +26,8 @@ _BOX_METRICS = (("length_m", "length (m)"), ("turning_points", "turning points")
 
 def _colours(methods: Sequence[str]) -> dict[str, Any]:
     cmap = plt.get_cmap("tab20")
-    return {m: cmap(i % 20) for i, m in enumerate(methods)}
+    order = [*range(0, 20, 2), *range(1, 20, 2)]  # the ten strong colours first, then their light partners
+    return {m: cmap(order[i % 20]) for i, m in enumerate(methods)}
 
 
 def _path_of(a: Mapping[str, Any], k: str, m: str) -> tuple[np.ndarray | None, bool]:
