@@ -15,10 +15,12 @@ from msf_gcs.cli import (
     compare_cmd,
     demo_cmd,
     export_cmd,
+    keys_cmd,
     mission_cmd,
     plan_cmd,
     plot_cmd,
     scenarios_cmd,
+    serve_cmd,
     sim_cmd,
     validate_cmd,
 )
@@ -39,6 +41,8 @@ _COMMANDS = (
     export_cmd,
     demo_cmd,
     bench_cmd,
+    serve_cmd,
+    keys_cmd,
     compare_cmd,
     scenarios_cmd,
 )

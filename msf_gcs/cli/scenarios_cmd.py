@@ -1,19 +1,18 @@
-"""``msf-gcs scenarios``: make scenario files. Each sub-command lives in its own module with
-``register(subparsers)``; this module is only the group and the list of those modules."""
+"""``msf-gcs scenarios``: benchmark scenario suites. Each sub-command is its own module with ``register(sub)``."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from msf_gcs.cli import scenarios_random
+from msf_gcs.cli import scenarios_generate, scenarios_plot, scenarios_random
 
 __all__ = ["register"]
 
-SUBCOMMANDS = (scenarios_random,)
+_SUBCOMMANDS = (scenarios_generate, scenarios_plot, scenarios_random)
 
 
 def register(sub: Any) -> None:
-    parser = sub.add_parser("scenarios", help="make scenario files (msf-scenario/1)")
-    inner = parser.add_subparsers(dest="scenarios_command", required=True, parser_class=type(parser))
-    for module in SUBCOMMANDS:
-        module.register(inner)
+    parser = sub.add_parser("scenarios", help="benchmark scenario suites: generate, plot, random")
+    group = parser.add_subparsers(dest="scenarios_command", required=True, parser_class=type(parser))
+    for module in _SUBCOMMANDS:
+        module.register(group)
