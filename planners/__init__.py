@@ -4,7 +4,7 @@ numpy, scipy and numba only: no I/O beyond reading a scenario file, no printing,
 """
 
 from planners.metrics import PathMetrics, normalised_costs
-from planners.pipeline import PLANNERS, PipelineParams, PlanResult, PlanStatus, plan
+from planners.pipeline import PIPELINES, PLANNERS, PipelineParams, PlanResult, PlanStatus, plan, plan_baseline
 from planners.scenario import (
     Bounds,
     Box,
@@ -21,6 +21,7 @@ from planners.scenario import (
 )
 
 __all__ = [
+    "PIPELINES",
     "PLANNERS",
     "Bounds",
     "Box",
@@ -39,5 +40,6 @@ __all__ = [
     "load_scenario",
     "normalised_costs",
     "plan",
+    "plan_baseline",
     "scenario_to_dict",
 ]

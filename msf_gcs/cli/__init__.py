@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 from msf_gcs.cli import (
     bench_cmd,
+    compare_cmd,
     demo_cmd,
     export_cmd,
     keys_cmd,
@@ -42,6 +43,7 @@ _COMMANDS = (
     bench_cmd,
     serve_cmd,
     keys_cmd,
+    compare_cmd,
     scenarios_cmd,
 )
 

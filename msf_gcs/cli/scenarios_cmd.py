@@ -4,15 +4,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from msf_gcs.cli import scenarios_generate, scenarios_plot
+from msf_gcs.cli import scenarios_generate, scenarios_plot, scenarios_random
 
 __all__ = ["register"]
 
-_SUBCOMMANDS = (scenarios_generate, scenarios_plot)
+_SUBCOMMANDS = (scenarios_generate, scenarios_plot, scenarios_random)
 
 
 def register(sub: Any) -> None:
-    parser = sub.add_parser("scenarios", help="benchmark scenario suites: generate, plot")
+    parser = sub.add_parser("scenarios", help="benchmark scenario suites: generate, plot, random")
     group = parser.add_subparsers(dest="scenarios_command", required=True, parser_class=type(parser))
     for module in _SUBCOMMANDS:
         module.register(group)

@@ -21,7 +21,7 @@ from msf_gcs.compute import PlanJob, PoolBusy, PoolTimeout
 from msf_gcs.mission_json import mission_document
 from msf_gcs.store import canonical_json, sha256_text
 from msf_gcs.store.ids import new_id, utc_now
-from planners import PLANNERS
+from planners import PIPELINES
 from vehicle_link import MissionOptions, PlanFileError, plan_from_dict, plan_to_mission, to_qgc_plan_text, to_wpl_text
 
 __all__ = ["router"]
@@ -62,7 +62,7 @@ async def _scenario_row(services: Services, request: PlanRequestIn) -> dict[str,
 def _overrides(request: PlanRequestIn) -> dict[str, Any]:
     overrides = request.params.overrides()
     try:
-        dataclasses.replace(PLANNERS[request.planner], **overrides)
+        dataclasses.replace(PIPELINES[request.planner], **overrides)
     except ValueError as error:
         field, _, detail = str(error).partition(": ")
         where = field_pointer(field, ("params",))
