@@ -12,12 +12,12 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import json
-import multiprocessing
 from collections import OrderedDict
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Any
 
+from msf_gcs.compute.executors import make_executor
 from msf_gcs.plan_file import plan_to_dict
 from planners import Scenario, load_scenario, plan
 
@@ -123,11 +123,9 @@ def _ping() -> bool:
     return True
 
 
-def process_executor(workers: int) -> ProcessPoolExecutor:
-    """The local pool: ``workers`` spawned processes, each warmed by :func:`warm_worker`."""
-    return ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=warm_worker
-    )
+def process_executor(workers: int) -> Executor:
+    """The local pool: ``workers`` spawned processes, each warmed by :func:`warm_worker` (``make_executor``)."""
+    return make_executor(workers=workers, initializer=warm_worker)
 
 
 class PlanningPool:
