@@ -3,6 +3,8 @@
 numpy, scipy and numba only: no I/O beyond reading a scenario file, no printing, no plotting.
 """
 
+from planners.apf import ApfCommand, ApfEvent, ApfMode, ApfParams, ApfState, ApfWorld, OwnState, ReplanRequest, Tracks
+from planners.apf_replan import replan
 from planners.metrics import PathMetrics, normalised_costs
 from planners.pipeline import PLANNERS, PipelineParams, PlanResult, PlanStatus, plan
 from planners.scenario import (
@@ -21,21 +23,31 @@ from planners.scenario import (
 
 __all__ = [
     "PLANNERS",
+    "ApfCommand",
+    "ApfEvent",
+    "ApfMode",
+    "ApfParams",
+    "ApfState",
+    "ApfWorld",
     "Bounds",
     "Box",
     "Cylinder",
     "DynamicObstacle",
     "Home",
     "Obstacle",
+    "OwnState",
     "PathMetrics",
     "PipelineParams",
     "PlanResult",
     "PlanStatus",
+    "ReplanRequest",
     "Scenario",
     "Sphere",
+    "Tracks",
     "VehicleLimits",
     "load_scenario",
     "normalised_costs",
     "plan",
+    "replan",
     "scenario_to_dict",
 ]

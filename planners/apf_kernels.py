@@ -1,0 +1,239 @@
+"""numba kernels of the APF avoider: limit shaping of a velocity command, nearest static surface, safety rollouts.
+
+Frames and units: local ENU metres and m/s, times in seconds. Obstacles come packed as in ``planners.geometry``
+(``kinds``, ``params``); moving tracks as ``(N, 3)`` positions and velocities at the query time and ``(N,)`` radii
+and uncertainty radii.
+
+``shape_velocity`` turns a wanted velocity into one the vehicle model of ``sim/vehicle.py`` can fly from the
+previous command without clipping: within the pitch cone ``|v_z| <= slope * |v_h|``, the speed limit, a course
+change of at most ``turn_rad`` and a velocity change of at most ``dv_mps``. The course limit is applied before the
+acceleration limit so that the result lies on the segment between the previous command and a vector of the same
+course family: every limit holds at once (the pitch cone is not convex, but within a few degrees of course change
+the segment stays in it to second order, which the margins in the limits absorb). When the wanted velocity points
+backwards it is nearer to brake along the current course than to turn at the course-rate limit; the kernel takes
+whichever ends nearer to the wanted velocity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from planners.geometry import BOX, CYLINDER
+
+__all__ = ["nearest_static", "rollout_margins", "shape", "shape_velocity"]
+
+_MIN_COURSE_SPEED = 1e-3  # the simulator's threshold below which a horizontal course is undefined
+
+
+@njit(cache=True, inline="always")
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True, inline="always")
+def _clip_pitch(vx: float, vy: float, vz: float, slope: float) -> float:
+    bound = slope * math.hypot(vx, vy)
+    return min(max(vz, -bound), bound)
+
+
+@njit(cache=True)
+def shape_velocity(
+    wx: float,
+    wy: float,
+    wz: float,
+    px: float,
+    py: float,
+    pz: float,
+    max_speed: float,
+    dv_mps: float,
+    turn_rad: float,
+    slope: float,
+) -> tuple[float, float, float]:
+    """The velocity nearest the wanted ``w`` reachable from the previous command ``p`` within every limit."""
+    wz = _clip_pitch(wx, wy, wz, slope)
+    norm = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if norm > max_speed:
+        scale = max_speed / norm
+        wx, wy, wz = wx * scale, wy * scale, wz * scale
+    wanted_x, wanted_y, wanted_z = wx, wy, wz
+    hp, hw = math.hypot(px, py), math.hypot(wx, wy)
+    if hp >= _MIN_COURSE_SPEED and hw >= _MIN_COURSE_SPEED:
+        course_p = math.atan2(py, px)
+        turn = _wrap(math.atan2(wy, wx) - course_p)
+        if abs(turn) > turn_rad:
+            course = course_p + math.copysign(turn_rad, turn)
+            wx, wy = hw * math.cos(course), hw * math.sin(course)
+    # candidate 1: towards the (course-limited) wanted velocity
+    dx, dy, dz = wx - px, wy - py, wz - pz
+    step = math.sqrt(dx * dx + dy * dy + dz * dz)
+    f = 1.0 if step <= dv_mps else dv_mps / step
+    ax, ay, az = px + dx * f, py + dy * f, pz + dz * f
+    # candidate 2: brake along the current velocity (keeps course and climb angle)
+    speed = math.sqrt(px * px + py * py + pz * pz)
+    g = max(0.0, 1.0 - dv_mps / speed) if speed > 0.0 else 0.0
+    bx, by, bz = px * g, py * g, pz * g
+    da = (ax - wanted_x) ** 2 + (ay - wanted_y) ** 2 + (az - wanted_z) ** 2
+    db = (bx - wanted_x) ** 2 + (by - wanted_y) ** 2 + (bz - wanted_z) ** 2
+    if db < da:
+        ax, ay, az = bx, by, bz
+    # The pitch cone is not convex: re-impose it, then the acceleration limit, a few times (the excess shrinks
+    # quadratically with the course change, which is small).
+    for _ in range(4):
+        az = _clip_pitch(ax, ay, az, slope)
+        dx, dy, dz = ax - px, ay - py, az - pz
+        step = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if step <= dv_mps:
+            break
+        f = dv_mps / step
+        ax, ay, az = px + dx * f, py + dy * f, pz + dz * f
+    return ax, ay, _clip_pitch(ax, ay, az, slope)
+
+
+@njit(cache=True, inline="always")
+def _nearest_one(
+    px: float, py: float, pz: float, kind: int, P: npt.NDArray[np.float64], o: int
+) -> tuple[float, float, float, float]:
+    """Distance to one solid and its nearest point."""
+    if kind == BOX:
+        qx = min(max(px, P[o, 0]), P[o, 3])
+        qy = min(max(py, P[o, 1]), P[o, 4])
+        qz = min(max(pz, P[o, 2]), P[o, 5])
+    elif kind == CYLINDER:
+        rx, ry = px - P[o, 0], py - P[o, 1]
+        radial = math.hypot(rx, ry)
+        if radial > P[o, 2]:
+            qx, qy = P[o, 0] + rx * P[o, 2] / radial, P[o, 1] + ry * P[o, 2] / radial
+        else:
+            qx, qy = px, py
+        qz = min(max(pz, P[o, 3]), P[o, 4])
+    else:
+        rx, ry, rz = px - P[o, 0], py - P[o, 1], pz - P[o, 2]
+        dist = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if dist > P[o, 3]:
+            s = P[o, 3] / dist
+            qx, qy, qz = P[o, 0] + rx * s, P[o, 1] + ry * s, P[o, 2] + rz * s
+        else:
+            qx, qy, qz = px, py, pz
+    ex, ey, ez = px - qx, py - qy, pz - qz
+    return math.sqrt(ex * ex + ey * ey + ez * ez), qx, qy, qz
+
+
+@njit(cache=True)
+def nearest_static(
+    px: float, py: float, pz: float, kinds: npt.NDArray[np.int64], params: npt.NDArray[np.float64]
+) -> tuple[float, float, float, float]:
+    """Distance (m) from the point to the nearest static solid and that solid's nearest point (``inf`` if none)."""
+    best, bx, by, bz = math.inf, px, py, pz
+    for o in range(kinds.shape[0]):
+        d, qx, qy, qz = _nearest_one(px, py, pz, kinds[o], params, o)
+        if d < best:
+            best, bx, by, bz = d, qx, qy, qz
+    return best, bx, by, bz
+
+
+@njit(cache=True, inline="always")
+def _static_margin(
+    x: float,
+    y: float,
+    z: float,
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    lower: npt.NDArray[np.float64],
+    upper: npt.NDArray[np.float64],
+    need_m: float,
+    fence: npt.NDArray[np.float64],
+) -> float:
+    d, _, _, _ = nearest_static(x, y, z, kinds, params)
+    margin = min(d - need_m, x - lower[0] - fence[0], upper[0] - fence[0] - x)
+    margin = min(margin, y - lower[1] - fence[0], upper[1] - fence[0] - y)
+    return min(margin, upper[2] - fence[1] - z, z - lower[2] - fence[2])  # type: ignore[no-any-return]
+
+
+@njit(cache=True)
+def rollout_margins(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    candidates: npt.NDArray[np.float64],
+    limits: npt.NDArray[np.float64],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    lower: npt.NDArray[np.float64],
+    upper: npt.NDArray[np.float64],
+    track_pos: npt.NDArray[np.float64],
+    track_vel: npt.NDArray[np.float64],
+    track_need: npt.NDArray[np.float64],
+    track_grow: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]:
+    """Worst static and dynamic margins of each candidate velocity over a short look-ahead.
+
+    ``limits`` = (max_speed, max_accel, max_yaw_rate, pitch_slope, static_need_m, fence_side_m, fence_top_m,
+    fence_floor_m); ``timing`` = (dt_s, hold_static_s, horizon_s). Static: the vehicle flies the candidate for
+    ``hold_static_s`` then brakes to a stop (both with the limits applied step by step); its distance to every
+    solid must stay >= ``static_need_m``, and it must stay the fence margins inside the bounds' sides, ceiling and
+    floor. Dynamic: it flies the candidate for ``horizon_s``; each track moves at constant
+    velocity and must keep a centre distance >= ``track_need + track_grow * t``. Returns ``(K, 2)``: the smallest
+    static and dynamic margins (m; negative = violated).
+    """
+    max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
+    need_m, fence = limits[4], limits[5:8]
+    dt, hold_s, horizon_s = timing[0], timing[1], timing[2]
+    dv, turn = max_accel * dt, yaw_rate * dt
+    steps = math.ceil(horizon_s / dt - 1e-9)
+    out = np.empty((candidates.shape[0], 2))
+    n_tracks = track_pos.shape[0]
+    for k in range(candidates.shape[0]):
+        cx, cy, cz = candidates[k, 0], candidates[k, 1], candidates[k, 2]
+        # dynamic rollout: hold the candidate
+        x, y, z = p0[0], p0[1], p0[2]
+        vx, vy, vz = v0[0], v0[1], v0[2]
+        dyn = math.inf
+        for j in range(1, steps + 1):
+            vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
+            x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
+            t = j * dt
+            for i in range(n_tracks):
+                ox = track_pos[i, 0] + track_vel[i, 0] * t - x
+                oy = track_pos[i, 1] + track_vel[i, 1] * t - y
+                oz = track_pos[i, 2] + track_vel[i, 2] * t - z
+                m = math.sqrt(ox * ox + oy * oy + oz * oz) - track_need[i] - track_grow[i] * t
+                dyn = min(dyn, m)
+        # static rollout: hold the candidate, then brake to rest
+        x, y, z = p0[0], p0[1], p0[2]
+        vx, vy, vz = v0[0], v0[1], v0[2]
+        stat = math.inf  # the future only: a vehicle already too near must still be able to pick the way out
+        j = 0
+        while True:
+            j += 1
+            t = j * dt
+            if t <= hold_s + 1e-9:
+                vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
+            else:
+                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if speed <= 1e-9 or j > 10_000:
+                    break
+                g = max(0.0, 1.0 - dv / speed)
+                vx, vy, vz = vx * g, vy * g, vz * g
+            x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
+            stat = min(stat, _static_margin(x, y, z, kinds, params, lower, upper, need_m, fence))
+        out[k, 0] = stat
+        out[k, 1] = dyn
+    return out
+
+
+def shape(
+    want: npt.NDArray[np.float64],
+    previous: npt.NDArray[np.float64],
+    max_speed: float,
+    dv_mps: float,
+    turn_rad: float,
+    slope: float,
+) -> npt.NDArray[np.float64]:
+    """``shape_velocity`` on 3-vectors."""
+    w, v = [float(x) for x in want], [float(x) for x in previous]
+    out = shape_velocity(w[0], w[1], w[2], v[0], v[1], v[2], max_speed, dv_mps, turn_rad, slope)
+    return np.array(out, dtype=np.float64)

@@ -1,0 +1,162 @@
+"""The safety shield of the APF avoider: a short look-ahead check of the wanted velocity and a fan of
+alternatives (PX4 Collision Prevention's guidance angle and ArduPilot BendyRuler's alternating probe, with its
+keep-the-side hysteresis), see ``../shared/design/apf.md``.
+
+Each candidate velocity is rolled out with the vehicle's limits (``apf_kernels.rollout_margins``): against static
+obstacles and the geofence it is flown for ``hold_s`` and then braked to rest (so that a stop stays possible),
+against the tracks it is held for ``horizon_s`` while they move at constant velocity. The wanted velocity is kept
+when it is safe; otherwise the safe candidate nearest to it in angle and speed (preferring the side chosen last);
+if none is safe, the one that is static-safe with the largest dynamic margin, else the largest static margin.
+Pure: arrays in, arrays out.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from planners.apf_field import norm3
+from planners.apf_kernels import rollout_margins
+
+__all__ = ["ShieldChoice", "ShieldLimits", "candidates", "shield"]
+
+Vec = npt.NDArray[np.float64]
+
+_ANGLES_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 135.0, -135.0, 180.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ShieldLimits:
+    """Limits the rollouts fly with (already reduced by the avoider's margins) and what they must keep."""
+
+    max_speed_mps: float
+    max_accel_mps2: float
+    yaw_rate_rad_s: float
+    pitch_slope: float
+    static_need_m: float
+    fence_side_m: float
+    fence_top_m: float
+    fence_floor_m: float
+    dt_s: float
+    hold_s: float
+    horizon_s: float
+
+    def limits_array(self) -> Vec:
+        return np.array(
+            [
+                self.max_speed_mps,
+                self.max_accel_mps2,
+                self.yaw_rate_rad_s,
+                self.pitch_slope if math.isfinite(self.pitch_slope) else 1e9,
+                self.static_need_m,
+                self.fence_side_m,
+                self.fence_top_m,
+                self.fence_floor_m,
+            ]
+        )
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ShieldChoice:
+    velocity_enu_mps: Vec
+    index: int  # 0: the wanted velocity was kept
+    side: int  # +1 left (counter-clockwise), -1 right, 0 straight
+    margins: Vec  # (K, 2) static and dynamic margins of every candidate
+
+
+_COS = np.cos(np.radians(_ANGLES_DEG))
+_SIN = np.sin(np.radians(_ANGLES_DEG))
+_ROTATION_COSTS = np.abs(np.radians(_ANGLES_DEG))
+_ROTATION_SIDES = np.where(np.abs(_ANGLES_DEG) < 180.0, np.sign(_ANGLES_DEG), 0.0).astype(np.int64)
+_EXTRA_COSTS = np.array([0.4, 0.3, 0.6, 0.6, 2.5])
+
+
+def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
+    """The fan around ``v_want``: rotations about the vertical, faster and slower, climbing and descending, stop.
+
+    Returns the candidate velocities (K, 3), their preference costs (K,) and their sides (K,)."""
+    hx, hy, vz = float(v_want[0]), float(v_want[1]), float(v_want[2])
+    n = len(_ANGLES_DEG)
+    rows = np.empty((n + 5, 3))
+    rows[:n, 0] = _COS * hx - _SIN * hy
+    rows[:n, 1] = _SIN * hx + _COS * hy
+    rows[:n, 2] = vz
+    speed = norm3(v_want)
+    rows[n] = v_want * (min(1.5, max_speed_mps / speed) if speed > 1e-6 else 0.0)
+    rows[n + 1] = 0.5 * v_want
+    climb = 0.8 * pitch_slope * math.hypot(hx, hy) if math.isfinite(pitch_slope) else 0.0
+    rows[n + 2] = (hx, hy, climb)
+    rows[n + 3] = (hx, hy, -climb)
+    rows[n + 4] = 0.0
+    costs = np.concatenate((_ROTATION_COSTS, _EXTRA_COSTS))
+    sides = np.concatenate((_ROTATION_SIDES, np.zeros(5, dtype=np.int64)))
+    return rows, costs, sides
+
+
+def shield(
+    p: Vec,
+    v_prev: Vec,
+    v_want: Vec,
+    track_pos: Vec,
+    track_vel: Vec,
+    track_need: Vec,
+    track_grow: Vec,
+    kinds: npt.NDArray[np.int64],
+    params: Vec,
+    lower: Vec,
+    upper: Vec,
+    limits: ShieldLimits,
+    *,
+    check_static: bool,
+    check_dynamic: bool,
+    prefer_side: int,
+) -> ShieldChoice:
+    """Keep ``v_want`` if its rollout is safe, else the best alternative (see the module docstring)."""
+    cands, costs, sides = candidates(v_want, limits.max_speed_mps, limits.pitch_slope)
+    if not (check_static or check_dynamic):
+        return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=np.full((len(cands), 2), np.inf))
+    if not check_dynamic:
+        track_pos = np.zeros((0, 3))
+        track_vel = track_need = track_grow = np.zeros(0)
+    kinds_used = kinds if check_static else np.zeros(0, dtype=np.int64)
+    arrays = (
+        np.ascontiguousarray(p, dtype=np.float64),
+        np.ascontiguousarray(v_prev, dtype=np.float64),
+    )
+    rest: tuple[Any, ...] = (
+        limits.limits_array(),
+        kinds_used,
+        np.ascontiguousarray(params, dtype=np.float64).reshape(-1, 6),
+        np.ascontiguousarray(lower, dtype=np.float64),
+        np.ascontiguousarray(upper, dtype=np.float64),
+        np.ascontiguousarray(track_pos, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(track_vel, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(track_need, dtype=np.float64),
+        np.ascontiguousarray(track_grow, dtype=np.float64),
+        np.array([limits.dt_s, limits.hold_s, limits.horizon_s]),
+    )
+    first = rollout_margins(*arrays, cands[:1], *rest)  # the wanted velocity alone first: usually it is safe
+    if not check_static:
+        first[:, 0] = np.inf
+    if first[0, 0] >= 0.0 and first[0, 1] >= 0.0:
+        margins = np.full((len(cands), 2), np.nan)
+        margins[0] = first[0]
+        return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=margins)
+    margins = rollout_margins(*arrays, np.ascontiguousarray(cands), *rest)
+    if not check_static:
+        margins[:, 0] = np.inf
+    ok = (margins[:, 0] >= 0.0) & (margins[:, 1] >= 0.0)
+    if ok[0]:
+        return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=margins)
+    if np.any(ok):
+        penalty = np.where((prefer_side != 0) & (sides == -prefer_side), 0.4, 0.0)
+        score = np.where(ok, costs + penalty, np.inf)
+        k = int(np.argmin(score))
+    else:
+        score = np.where(margins[:, 0] >= 0.0, margins[:, 1], -1e6 + margins[:, 0])
+        k = int(np.argmax(score))
+    return ShieldChoice(velocity_enu_mps=cands[k], index=k, side=int(sides[k]), margins=margins)
