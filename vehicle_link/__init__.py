@@ -5,7 +5,8 @@ Layout (``../shared/STYLE.md`` rule 6): each protocol is a sans-I/O state machin
 
 * ``mission_upload`` / ``mission_download`` / ``mission_clear``: the mission protocol (mission, fence, rally),
   robust on lossy links (inactivity deadline, not retry counts; see each module's docstring);
-* ``command`` (COMMAND_LONG/INT), ``heartbeat``, ``offboard`` (setpoint streamer), ``telemetry`` and ``traffic``.
+* ``command`` (COMMAND_LONG/INT), ``heartbeat``, ``offboard`` (setpoint streamer), ``telemetry``, ``traffic`` (ADS-B
+  tracks and the radius registry) and ``clock`` (the control clock that follows the vehicle's ``time_boot_ms``).
 
 ``transport`` has the transport interface, a pymavlink ``mavutil`` implementation and an in-memory pair;
 ``link.VehicleLink`` is the one async facade that owns a transport and its tasks. ``plan_file`` reads
@@ -14,6 +15,7 @@ Layout (``../shared/STYLE.md`` rule 6): each protocol is a sans-I/O state machin
 Public API (checked by a test): the names in ``__all__``.
 """
 
+from vehicle_link.clock import ControlClock
 from vehicle_link.command import Command, CommandOutcome, CommandTimings
 from vehicle_link.errors import (
     CommandError,
@@ -36,11 +38,17 @@ from vehicle_link.mission_clear import MissionClear
 from vehicle_link.mission_download import MissionDownload
 from vehicle_link.mission_item import MissionItem, MissionType
 from vehicle_link.mission_upload import MissionUpload
-from vehicle_link.offboard import OffboardStreamer, PositionTargetNed, VelocityTargetNed, enu_to_ned
+from vehicle_link.offboard import (
+    OffboardStreamer,
+    PositionTargetNed,
+    PositionVelocityTargetNed,
+    VelocityTargetNed,
+    enu_to_ned,
+)
 from vehicle_link.plan_file import Home, Plan, VehicleLimits, load_plan, plan_from_dict
 from vehicle_link.plan_mission import MissionOptions, enu_to_geodetic, geodetic_to_enu, mission_to_enu, plan_to_mission
 from vehicle_link.telemetry import Telemetry, TelemetrySnapshot
-from vehicle_link.traffic import Track, Traffic
+from vehicle_link.traffic import RadiusRegistry, Track, Traffic
 from vehicle_link.transfer import Peer, TransferOutcome, TransferStats, TransferTimings
 from vehicle_link.transport import MavutilTransport, MemoryTransport, Transport, TransportClosed, memory_pair
 
@@ -50,6 +58,7 @@ __all__ = [
     "CommandOutcome",
     "CommandTimeout",
     "CommandTimings",
+    "ControlClock",
     "Heartbeat",
     "HeartbeatTimings",
     "Home",
@@ -75,6 +84,8 @@ __all__ = [
     "Plan",
     "PlanFileError",
     "PositionTargetNed",
+    "PositionVelocityTargetNed",
+    "RadiusRegistry",
     "Telemetry",
     "TelemetrySnapshot",
     "Track",

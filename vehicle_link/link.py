@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from vehicle_link.clock import ControlClock
 from vehicle_link.command import (
     MAV_CMD_COMPONENT_ARM_DISARM,
     MAV_CMD_DO_SET_MODE,
@@ -115,6 +116,7 @@ class VehicleLink:
         self._heartbeat = Heartbeat(timings=self.config.heartbeat)
         self._telemetry = Telemetry()
         self.traffic = Traffic()
+        self.clock = ControlClock()  # the vehicle's time_boot_ms, for loops that tick on the vehicle's clock
         self._active: list[_Active] = []
         self._tasks: list[asyncio.Task[None]] = []
         self._mission_lock = asyncio.Lock()
@@ -396,6 +398,7 @@ class VehicleLink:
             if self._heartbeat.last is not None:
                 self._vehicle_seen.set()
             self._telemetry.on_message(msg, now)
+            self.clock.on_message(msg, now)
             for entry in list(self._active):
                 self._step(entry, entry.machine.on_message, msg, now)
 

@@ -22,6 +22,7 @@ from vehicle_link.transfer import Peer
 __all__ = [
     "OffboardStreamer",
     "PositionTargetNed",
+    "PositionVelocityTargetNed",
     "VelocityTargetNed",
     "enu_to_ned",
     "plan_enu_to_vehicle_ned",
@@ -32,6 +33,7 @@ _log = logging.getLogger(__name__)
 MAV_FRAME_LOCAL_NED = 1
 TYPE_MASK_POSITION_YAW = 2552  # ignore velocity, acceleration, yaw rate (as MAVSDK)
 TYPE_MASK_VELOCITY_YAW = 2503  # ignore position, acceleration, yaw rate (as MAVSDK)
+TYPE_MASK_POSITION_VELOCITY_YAW = 2496  # ignore acceleration and yaw rate (MAVSDK set_position_velocity_ned)
 
 
 def enu_to_ned(east_m: float, north_m: float, up_m: float) -> tuple[float, float, float]:
@@ -74,7 +76,32 @@ class VelocityTargetNed:
         _finite("VelocityTargetNed", self.north_mps, self.east_mps, self.down_mps, self.yaw_rad)
 
 
-Setpoint = PositionTargetNed | VelocityTargetNed
+@dataclass(frozen=True, kw_only=True)
+class PositionVelocityTargetNed:
+    """A position with a velocity feed-forward (PX4: ``v = v_ff + MPC_XY_P (p_sp - p)``) and a yaw."""
+
+    north_m: float
+    east_m: float
+    down_m: float
+    north_mps: float
+    east_mps: float
+    down_mps: float
+    yaw_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        _finite(
+            "PositionVelocityTargetNed",
+            self.north_m,
+            self.east_m,
+            self.down_m,
+            self.north_mps,
+            self.east_mps,
+            self.down_mps,
+            self.yaw_rad,
+        )
+
+
+Setpoint = PositionTargetNed | VelocityTargetNed | PositionVelocityTargetNed
 
 
 class OffboardStreamer:
@@ -172,6 +199,10 @@ def _message(setpoint: Setpoint, peer: Peer, time_boot_ms: int) -> Any:
             (setpoint.north_m, setpoint.east_m, setpoint.down_m),
             (0.0,) * 3,
         )
+    elif isinstance(setpoint, PositionVelocityTargetNed):
+        mask = TYPE_MASK_POSITION_VELOCITY_YAW
+        position = (setpoint.north_m, setpoint.east_m, setpoint.down_m)
+        velocity = (setpoint.north_mps, setpoint.east_mps, setpoint.down_mps)
     else:
         mask, position = TYPE_MASK_VELOCITY_YAW, (0.0,) * 3
         velocity = (setpoint.north_mps, setpoint.east_mps, setpoint.down_mps)

@@ -22,7 +22,7 @@ from vehicle_link.offboard import (
 from vehicle_link.plan_file import Home
 from vehicle_link.plan_mission import enu_to_geodetic, mission_to_enu
 from vehicle_link.telemetry import Telemetry, px4_mode_name
-from vehicle_link.traffic import Traffic
+from vehicle_link.traffic import RadiusRegistry, Traffic
 from vehicle_link.transport import normalise_url
 
 TIMINGS = CommandTimings(retry_s=1.0, attempts=3, in_progress_timeout_s=10.0)
@@ -166,10 +166,31 @@ def test_traffic_tracks_move_and_expire() -> None:
     east, north, up = track.pos_enu_m(home)
     assert east == pytest.approx(100.0, abs=0.02) and north == pytest.approx(50.0, abs=0.02)
     assert up == pytest.approx(30.0, abs=0.01)
-    vel = track.vel_enu_mps()  # heading 90 deg = east, 10 m/s, 2 m/s down
-    assert vel == pytest.approx((10.0, 0.0, -2.0), abs=1e-9)
-    assert track.predicted_enu_m(home, 12.0)[0] == pytest.approx(120.0, abs=0.02)
+    vel = track.vel_enu_mps()  # heading 90 deg = east, 10 m/s; flags 15 lack 128: the climb rate is not valid
+    assert vel == pytest.approx((10.0, 0.0, 0.0), abs=1e-9)
+    assert track.predicted_enu_m(home, 12.0)[0] == pytest.approx(130.0, abs=0.02)  # tslc 1: described at 9 s
     assert traffic.tracks(16.0) == []
+
+
+def test_traffic_back_dates_by_tslc_and_reads_the_climb_only_with_flag_128() -> None:
+    home = Home(lat_deg=47.397742, lon_deg=8.545594, alt_amsl_m=488.0)
+    lat, lon, alt = enu_to_geodetic(0.0, 0.0, 30.0, home)
+    position = (round(lat * 1e7), round(lon * 1e7), 0, round(alt * 1000))
+    traffic = Traffic(expire_s=5.0)
+    msg = dialect.MAVLink_adsb_vehicle_message(0x123, *position, 0, 200, -50, b"DYN1", 14, 2, 1 | 2 | 4 | 8 | 128, 0)
+    traffic.on_message(wire(msg, system_id=1), 10.0)
+    (track,) = traffic.tracks(10.0)
+    assert track.updated_s == 8.0 and track.received_s == 10.0 and track.tslc_s == 2
+    assert track.vel_enu_mps() == pytest.approx((0.0, 2.0, -0.5), abs=1e-9)
+    assert track.predicted_enu_m(home, 10.0)[1] == pytest.approx(4.0, abs=0.02)  # 2 s old at 2 m/s north
+    assert traffic.tracks(13.5) == []  # described 5.5 s ago: expired
+
+
+def test_radius_registry_defaults_unknown_emitters() -> None:
+    registry = RadiusRegistry({"dyn-1": 0.5})
+    assert registry.radius_m("dyn-1") == 0.5 and registry.radius_m("stranger") == 1.0
+    with pytest.raises(ValueError, match="dyn-2"):
+        RadiusRegistry({"dyn-2": -1.0})
 
 
 def test_mission_item_validation_and_frames() -> None:
