@@ -28,6 +28,7 @@ older than ``stale_after_s``; DONE within ``goal_accept_m`` of the goal below ``
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
@@ -61,6 +62,7 @@ __all__ = [
     "ReplanRequest",
     "StepResult",
     "Tracks",
+    "WantFilter",
     "initial_state",
     "replanned",
     "step",
@@ -491,8 +493,22 @@ def _request(
 # -- the step -----------------------------------------------------------------------------------------------------
 
 
-def step(state: ApfState, own: OwnState, tracks: Tracks, world: ApfWorld, params: ApfParams, t_s: float) -> StepResult:
-    """One control tick at time ``t_s`` (see the module docstring)."""
+WantFilter = Callable[[Vec, Vec, Vec, Tracks, float], Vec]
+
+
+def step(
+    state: ApfState,
+    own: OwnState,
+    tracks: Tracks,
+    world: ApfWorld,
+    params: ApfParams,
+    t_s: float,
+    want_filter: WantFilter | None = None,
+) -> StepResult:
+    """One control tick at time ``t_s`` (see the module docstring).
+
+    ``want_filter(pos, vel, v_want, tracks, t_s) -> v_want`` may replace the field's wanted velocity before the
+    shield and the limits (how a baseline such as ORCA is flown through the same machinery); it must be pure."""
     lim = _limits(world.vehicle, params)
     first = not math.isfinite(state.t_s)
     dt = min(max(t_s - state.t_s, 1e-3), 0.25) if not first else 0.05
@@ -525,7 +541,7 @@ def step(state: ApfState, own: OwnState, tracks: Tracks, world: ApfWorld, params
         command, st = _brake(st, world, pos, v_prev, dt, lim)
         events.extend(_mode_events(state, st, t_s))
         return StepResult(command=command, state=st, events=tuple(events), replan=request)
-    return _fly(state, st, pos, vel, v_prev, tracks, world, params, lim, dt, events)
+    return _fly(state, st, pos, vel, v_prev, tracks, world, params, lim, dt, events, want_filter)
 
 
 def _no_blocking() -> tuple[npt.NDArray[np.int64], Vec]:
@@ -583,6 +599,7 @@ def _fly(
     lim: _Limits,
     dt: float,
     events: list[ApfEvent],
+    want_filter: WantFilter | None = None,
 ) -> StepResult:
     """TRACK / AVOID: the field, the speed schedule, the shield, the limits, then the detectors."""
     t_s, guide, vehicle = st.t_s, st.guide, world.vehicle
@@ -616,6 +633,8 @@ def _fly(
     w = 1.0 - math.exp(-dt / p.filter_tau_s)
     force = w * raw + (1.0 - w) * st.force
     v_want = _unit(force) * _speed(st, s_m, d_goal, vehicle, lim, p)
+    if want_filter is not None:
+        v_want = np.asarray(want_filter(pos, vel, v_want, tracks, t_s), dtype=np.float64)
     need = seen.radius + vehicle.radius_m + p.dyn_margin_m + seen.sigma
     grow = p.sigma_growth * row_norms(seen.vel) if seen.vel.size else np.zeros(0)
     closing = (row_norms(seen.vel) + lim.max_speed_mps) * p.shield_horizon_s if seen.vel.size else grow

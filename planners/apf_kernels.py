@@ -7,11 +7,11 @@ and uncertainty radii.
 ``shape_velocity`` turns a wanted velocity into one the vehicle model of ``sim/vehicle.py`` can fly from the
 previous command without clipping: within the pitch cone ``|v_z| <= slope * |v_h|``, the speed limit, a course
 change of at most ``turn_rad`` and a velocity change of at most ``dv_mps``. The course limit is applied before the
-acceleration limit so that the result lies on the segment between the previous command and a vector of the same
-course family: every limit holds at once (the pitch cone is not convex, but within a few degrees of course change
-the segment stays in it to second order, which the margins in the limits absorb). When the wanted velocity points
-backwards it is nearer to brake along the current course than to turn at the course-rate limit; the kernel takes
-whichever ends nearer to the wanted velocity.
+acceleration limit, so the result lies on the segment between the previous command and a vector within the
+reachable course (and while the course is limited the speed does not grow). The pitch cone is not convex, so the
+pitch and acceleration limits are then re-imposed in turn a few times (the excess shrinks quadratically with the
+course change, which is small). When the wanted velocity points backwards it is nearer to brake along the current
+course than to turn at the course-rate limit; the kernel takes whichever ends nearer to the wanted velocity.
 """
 
 from __future__ import annotations
@@ -65,8 +65,12 @@ def shape_velocity(
         course_p = math.atan2(py, px)
         turn = _wrap(math.atan2(wy, wx) - course_p)
         if abs(turn) > turn_rad:
+            # turning at the limit: along the reachable course, and no faster than now (speeding up along the old
+            # course would carry the vehicle further the way it no longer wants to go)
             course = course_p + math.copysign(turn_rad, turn)
-            wx, wy = hw * math.cos(course), hw * math.sin(course)
+            h_new = min(hw * math.cos(min(abs(turn) - turn_rad, 0.5 * math.pi)), hp)
+            wx, wy = h_new * math.cos(course), h_new * math.sin(course)
+            wz = min(max(wz, -slope * h_new), slope * h_new)
     # candidate 1: towards the (course-limited) wanted velocity
     dx, dy, dz = wx - px, wy - py, wz - pz
     step = math.sqrt(dx * dx + dy * dy + dz * dz)

@@ -16,7 +16,7 @@ ALLOWED = {
     "vehicle_link": {"pymavlink", "pymap3d"},
     "sim": {"pymavlink", "numpy", "pymap3d"},
     "msf_gcs": {"planners", "vehicle_link", "sim", "numpy", "matplotlib", "mpl_toolkits", "fastapi", "uvicorn",
-                "pydantic", "pydantic_settings", "pymap3d", "starlette", "python_motion_planning"},
+                "pydantic", "pydantic_settings", "pymap3d", "starlette", "python_motion_planning", "rvo23d"},
 }  # fmt: skip
 
 STDLIB = set(__import__("sys").stdlib_module_names)

@@ -107,12 +107,17 @@ Setpoint = PositionTargetNed | VelocityTargetNed | PositionVelocityTargetNed
 class OffboardStreamer:
     """Stream the latest setpoint to ``peer`` at ``rate_hz``."""
 
-    def __init__(self, *, peer: Peer, rate_hz: float = 20.0, stall_factor: float = 3.0) -> None:
+    def __init__(
+        self, *, peer: Peer, rate_hz: float = 20.0, stall_factor: float = 3.0, send_on_change: bool = True
+    ) -> None:
+        """``send_on_change``: a changed setpoint goes out at once (else only on the rate grid, for a control loop
+        that computes a new setpoint every period and wants exactly ``rate_hz``)."""
         if not (math.isfinite(rate_hz) and 20.0 <= rate_hz <= 50.0):
             raise ValueError(f"rate_hz must be in [20, 50], got {rate_hz}")
         if not stall_factor > 1.0:
             raise ValueError(f"stall_factor must be > 1, got {stall_factor}")
         self._peer = peer
+        self._send_on_change = send_on_change
         self.period_s = 1.0 / rate_hz
         self._stall_after_s = stall_factor * self.period_s
         self._setpoint: Setpoint | None = None
@@ -156,7 +161,7 @@ class OffboardStreamer:
         """Replace the setpoint; while streaming a changed one goes out at once."""
         changed = setpoint != self._setpoint
         self._setpoint = setpoint
-        if self._streaming and changed:
+        if self._streaming and changed and self._send_on_change:
             return [self._send(now_s)]
         return []
 

@@ -91,6 +91,10 @@ class Traffic:
         )
         return []
 
+    def latest(self, icao_address: int) -> Track | None:
+        """The last report of one emitter (``None`` if none is kept)."""
+        return self._tracks.get(icao_address)
+
     def tracks(self, now_s: float) -> list[Track]:
         """Live tracks (described within ``expire_s``), dropping the expired ones."""
         for icao in [k for k, t in self._tracks.items() if now_s - t.updated_s > self.expire_s]:

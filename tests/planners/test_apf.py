@@ -174,7 +174,7 @@ def test_shaped_velocity_is_within_every_limit(want: tuple[float, ...], prev: tu
 
 def test_a_reversal_brakes_along_the_course_instead_of_circling() -> None:
     v = shape(np.array([-2.0, 0.0, 0.0]), np.array([2.0, 0.0, 0.0]), 4.5, 0.15, 0.07, 1.0)
-    np.testing.assert_allclose(v, [1.85, 0.0, 0.0])
+    np.testing.assert_allclose(v, [1.85, 0.0, 0.0], atol=1e-12)
 
 
 def test_no_climb_without_horizontal_motion() -> None:
