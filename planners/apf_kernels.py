@@ -24,7 +24,7 @@ from numba import njit
 
 from planners.geometry import BOX, CYLINDER
 
-__all__ = ["nearest_static", "rollout_margins", "shape", "shape_velocity"]
+__all__ = ["nearest_static", "rollout_margins", "shape", "shape_velocity", "warm_up"]
 
 _MIN_COURSE_SPEED = 1e-3  # the simulator's threshold below which a horizontal course is undefined
 
@@ -241,3 +241,15 @@ def shape(
     w, v = [float(x) for x in want], [float(x) for x in previous]
     out = shape_velocity(w[0], w[1], w[2], v[0], v[1], v[2], max_speed, dv_mps, turn_rad, slope)
     return np.array(out, dtype=np.float64)
+
+
+def warm_up() -> None:
+    """Load (or compile) every kernel once, so that a control loop never stalls on the first call."""
+    kinds, params = np.zeros(1, dtype=np.int64), np.array([[0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
+    shape(np.ones(3), np.zeros(3), 1.0, 0.1, 0.1, 1.0)
+    nearest_static(2.0, 2.0, 2.0, kinds, params)
+    rollout_margins(
+        np.full(3, 2.0), np.zeros(3), np.ones((1, 3)), np.array([5.0, 3.0, 1.5, 1.0, 0.5, 0.1, 0.5, 0.05]),
+        kinds, params, np.zeros(3), np.full(3, 10.0), np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.zeros(1),
+        np.array([0.1, 0.5, 1.0]),
+    )  # fmt: skip

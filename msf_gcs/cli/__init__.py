@@ -10,7 +10,17 @@ import logging
 import sys
 from collections.abc import Sequence
 
-from msf_gcs.cli import bench_cmd, demo_cmd, export_cmd, mission_cmd, plan_cmd, plot_cmd, sim_cmd, validate_cmd
+from msf_gcs.cli import (
+    bench_cmd,
+    demo_cmd,
+    export_cmd,
+    fly_cmd,
+    mission_cmd,
+    plan_cmd,
+    plot_cmd,
+    sim_cmd,
+    validate_cmd,
+)
 
 __all__ = ["main"]
 
@@ -19,7 +29,7 @@ EXIT_FAILURE = 1
 EXIT_INVALID = 2
 EXIT_NO_PATH = 3
 
-_COMMANDS = (plan_cmd, validate_cmd, plot_cmd, sim_cmd, mission_cmd, export_cmd, demo_cmd, bench_cmd)
+_COMMANDS = (plan_cmd, validate_cmd, plot_cmd, sim_cmd, mission_cmd, export_cmd, demo_cmd, bench_cmd, fly_cmd)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -9,7 +9,9 @@ avoider registry; ``plan`` reads a plan file into a ``FlightPlan``; ``summary`` 
 from msf_gcs.flight.avoiders import AVOIDERS, ApfAvoider, Avoider, available_avoiders, make_avoider
 from msf_gcs.flight.controller import FlightConfig, FlightController, FlightEvent, FlightOutcome, Phase
 from msf_gcs.flight.lockstep import LockstepResult, fly_lockstep
+from msf_gcs.flight.loop import FlightLoop
 from msf_gcs.flight.plan import FlightPlan
+from msf_gcs.flight.summary import flight_summary, setpoint_stats
 
 __all__ = [
     "AVOIDERS",
@@ -18,11 +20,14 @@ __all__ = [
     "FlightConfig",
     "FlightController",
     "FlightEvent",
+    "FlightLoop",
     "FlightOutcome",
     "FlightPlan",
     "LockstepResult",
     "Phase",
     "available_avoiders",
+    "flight_summary",
     "fly_lockstep",
     "make_avoider",
+    "setpoint_stats",
 ]

@@ -20,6 +20,7 @@ import numpy.typing as npt
 from msf_gcs.flight.plan import FlightPlan
 from planners import ApfCommand, ApfEvent, ApfMode, ApfParams, ApfWorld, OwnState, Tracks, replan
 from planners.apf import initial_state, replanned, step
+from planners.apf_kernels import warm_up
 
 __all__ = [
     "AVOIDERS",
@@ -71,6 +72,7 @@ class ApfAvoider:
         self.world = ApfWorld.from_scenario(plan.scenario)
         self.state = initial_state(plan.path_enu_m, plan.scenario.vehicle, params)
         self.stats = AvoiderStats()
+        warm_up()  # numba kernels loaded now, not in the first control tick
 
     @property
     def path_enu_m(self) -> npt.NDArray[np.float64]:

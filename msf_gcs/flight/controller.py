@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Any
 
@@ -158,6 +159,7 @@ class FlightController:
         self._hold_since: float | None = None
         self._last_setpoint: ApfCommand | None = None
         self._pending: FlightOutcome | None = None
+        self._last_rx_local = math.nan
         self.collisions: list[str] = []
         self.mode = ApfMode.TRACK
         # flight record, for the summary
@@ -170,6 +172,7 @@ class FlightController:
         self.takeoff_s = math.nan
         self.landed_s = math.nan
         self.goal_distance_m = math.nan
+        self.recorder: Callable[[dict[str, Any]], None] | None = None  # one record per control tick in FOLLOW
 
     # -- the machine ------------------------------------------------------------------------------------------
 
@@ -206,8 +209,12 @@ class FlightController:
             self.heartbeat.target_system = self.peer.target_system
         if msg.get_srcSystem() != self.peer.target_system:
             return []
+        synced = self.clock.synced
+        self._last_rx_local = now_s
         self.clock.on_message(msg, now_s)
         t = self.clock.now(now_s)
+        if not synced and self.clock.synced:
+            self._resync(t)
         self.heartbeat.on_message(msg, t)
         self.telemetry.on_message(msg, t)
         if kind == "LOCAL_POSITION_NED":
@@ -252,6 +259,14 @@ class FlightController:
             self._end(STOPPED, "stopped by the operator before take-off", t)
             return []
         return self._abort(STOPPED, "stopped by the operator: streaming stopped", t)
+
+    def _resync(self, t: float) -> None:
+        """The clock switched from local time to the vehicle's: restart the timers on the new time base."""
+        self._next_tick = -math.inf
+        self._phase_since = t
+        self.heartbeat.start(t)
+        if self.heartbeat.last is not None:
+            self.heartbeat.last = replace(self.heartbeat.last, received_s=t)
 
     # -- inputs -----------------------------------------------------------------------------------------------
 
@@ -368,7 +383,8 @@ class FlightController:
             Phase.STOPPING: self._stopping,
         }[self.phase]
         silence = self.heartbeat.silence_s(t)
-        if self.phase not in (Phase.CONNECT, Phase.STOPPING) and silence > self.config.link_lost_s:
+        quiet_local = now_s - self._last_rx_local  # a stalled ground process is not a lost link
+        if self.phase not in (Phase.CONNECT, Phase.STOPPING) and min(silence, quiet_local) > self.config.link_lost_s:
             self._end(FAILED, f"link lost: no HEARTBEAT for {silence:.1f} s", t)
             return []
         return handler(t, now_s)
@@ -495,6 +511,8 @@ class FlightController:
             self._event("avoider", f"{event.kind} {event.detail}".strip(), t)
         self.mode = result.mode
         self._last_setpoint = result.command
+        if self.recorder is not None:
+            self.recorder(self._record(t, own, tracks, result.command))
         self.streamer.set_setpoint(self._setpoint(result.command), t)
         if result.mode == ApfMode.HOLD:
             self._hold_since = t if self._hold_since is None else self._hold_since
@@ -509,6 +527,33 @@ class FlightController:
         if t - self.follow_start_s > self._flight_timeout():
             return self._abort(FAILED, f"time out: not at the goal after {self._flight_timeout():.0f} s", t)
         return []
+
+    def _record(self, t: float, own: OwnState, tracks: Tracks, command: ApfCommand) -> dict[str, Any]:
+        return {
+            "t": round(t, 3),
+            "mode": self.mode.value,
+            "pos_enu_m": [round(float(v), 4) for v in own.pos_enu_m],
+            "vel_enu_mps": [round(float(v), 4) for v in own.vel_enu_mps],
+            "own_age_s": round(t - own.t_s, 3),
+            "setpoint_enu_m": [round(float(v), 4) for v in command.pos_enu_m],
+            "setpoint_vel_enu_mps": [round(float(v), 4) for v in command.vel_enu_mps],
+            "tracks": {i: [round(float(v), 3) for v in p] for i, p in zip(tracks.ids, tracks.pos_enu_m, strict=True)},
+        }
+
+    def status(self) -> dict[str, Any]:
+        """A small live view for progress displays and the REST service."""
+        pos = self._local[1] if self._local is not None else None
+        goal = self.plan.goal_enu_m
+        return {
+            "phase": self.phase.value,
+            "mode": self.mode.value,
+            "t_s": round(self.clock.last_boot_s, 2) if self.clock.synced else None,
+            "pos_enu_m": None if pos is None else [round(float(v), 2) for v in pos],
+            "goal_distance_m": None if pos is None else round(float(np.linalg.norm(goal - pos)), 2),
+            "tracks": len(self._tracks),
+            "replans": self.avoider.stats.replans,
+            "outcome": None if self.outcome is None else {"code": self.outcome.code, "reason": self.outcome.reason},
+        }
 
     def _land(self, t: float, now_s: float) -> list[Any]:
         done, error = self._command_done()

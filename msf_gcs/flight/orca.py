@@ -17,6 +17,7 @@ from msf_gcs.flight.avoiders import AvoiderStats, AvoiderStep, count_events
 from msf_gcs.flight.plan import FlightPlan
 from planners import ApfParams, ApfWorld, OwnState, Tracks
 from planners.apf import initial_state, step
+from planners.apf_kernels import warm_up
 
 __all__ = ["OrcaAvoider", "orca_available"]
 
@@ -52,6 +53,7 @@ class OrcaAvoider:
         self.world = ApfWorld.from_scenario(plan.scenario)
         self.state = initial_state(plan.path_enu_m, plan.scenario.vehicle, self.params)
         self.stats = AvoiderStats()
+        warm_up()
         self.time_horizon_s = time_horizon_s
         self.neighbor_dist_m = neighbor_dist_m
         self.margin_m = margin_m
