@@ -118,7 +118,8 @@ class ApfParams:
     brake_frac: float = 0.5
     goal_gain: float = 1.0
     shield_dt_s: float = 0.1
-    shield_hold_s: float = 0.5
+    shield_hold_s: float = 0.1
+    calm_offset_m: float = 0.2
     shield_horizon_s: float = 2.0
     static_tolerance_m: float = 0.03
     stuck_window_s: float = 3.0
@@ -156,7 +157,7 @@ class ApfParams:
             "shield_horizon_s", "stuck_window_s", "stuck_progress_m", "osc_window_s", "osc_swing_m",
             "blocked_ahead_m", "blocked_ahead_s", "blocked_window_s", "blocked_period_s", "slow_mps",
             "replan_interval_s",
-            "replan_inflate_cap_m", "replan_near_m", "hold_retry_s", "carrot_time_s", "shield_hold_s",
+            "replan_inflate_cap_m", "replan_near_m", "hold_retry_s", "carrot_time_s", "shield_hold_s", "calm_offset_m",
         )  # fmt: skip
         for name in positive:
             value = getattr(self, name)
@@ -639,10 +640,14 @@ def _fly(
     grow = p.sigma_growth * row_norms(seen.vel) if seen.vel.size else np.zeros(0)
     closing = (row_norms(seen.vel) + lim.max_speed_mps) * p.shield_horizon_s if seen.vel.size else grow
     near = row_norms(seen.pos - pos) - need - grow * p.shield_horizon_s < closing
+    # Following the path with no track near: the path itself keeps r_safe (it was checked exactly), and a straight
+    # roll-out of a vehicle on a bending path that hugs r_safe would "see" the obstacles it bends around.
+    calm = st.mode == ApfMode.TRACK and not (rho.size and float(np.min(rho)) < p.d0_m)
+    calm = calm and norm3(pos - foot) < p.calm_offset_m
     choice = shield(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
-        check_static=p.shield_static, check_dynamic=p.shield_dynamic, prefer_side=st.shield_side,
+        check_static=p.shield_static and not calm, check_dynamic=p.shield_dynamic, prefer_side=st.shield_side,
     )  # fmt: skip
     v_cmd = shape(
         choice.velocity_enu_mps, v_prev, lim.max_speed_mps, lim.accel_mps2 * dt, lim.yaw_rate_rad_s * dt, lim.slope

@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from msf_gcs.cli import (
+    avoid_bench_cmd,
     bench_cmd,
     demo_cmd,
     export_cmd,
@@ -41,6 +42,7 @@ _COMMANDS = (
     bench_cmd,
     scenarios_cmd,
     fly_cmd,
+    avoid_bench_cmd,
 )
 
 

@@ -94,6 +94,8 @@ class FlightConfig:
     flight_timeout_s: float | None = None  # default: 4 x the path at cruise speed + 60 s
     landing_timeout_s: float = 60.0
     link_lost_s: float = 3.0
+    depart_s: float | None = None  # hold at the start until this vehicle time (a benchmark episode's departure)
+    land: bool = True  # False: the flight ends at the goal, hovering (the benchmark's episodes)
     system_id: int = 245
     component_id: int = 190
     command: CommandTimings = field(default_factory=CommandTimings)
@@ -480,7 +482,6 @@ class FlightController:
         if error is not None:
             return self._abort(REFUSED, f"vehicle refused OFFBOARD: {error}", t)
         self._set_phase(Phase.FOLLOW, t)
-        self.follow_start_s = t
         return self._follow(t, now_s)
 
     def _flight_timeout(self) -> float:
@@ -498,6 +499,10 @@ class FlightController:
             return []
         if self._local is None or self.streamer is None:
             return []
+        if self.config.depart_s is not None and t < self.config.depart_s:
+            return []  # holding at the start (the prestream setpoint) until the departure time
+        if not math.isfinite(self.follow_start_s):
+            self.follow_start_s = t
         sample_t, pos, vel = self._local
         own = OwnState(pos_enu_m=pos, vel_enu_mps=vel, t_s=sample_t)
         tracks = self.current_tracks(t)
@@ -522,6 +527,9 @@ class FlightController:
             self._hold_since = None
         if result.mode == ApfMode.DONE:
             self.follow_end_s = t
+            if not self.config.land:
+                self.goal_distance_m = float(np.linalg.norm(pos - self.plan.goal_enu_m))
+                return self._abort(OK, f"at the goal ({self.goal_distance_m:.2f} m), not landing", t)
             self._set_phase(Phase.LAND, t)
             return self._send_command("land", MAV_CMD_NAV_LAND, (math.nan,) * 7, t)
         if t - self.follow_start_s > self._flight_timeout():

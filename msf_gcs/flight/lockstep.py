@@ -65,12 +65,13 @@ def fly_lockstep(
     max_sim_s: float = 600.0,
     loss: float = 0.0,
     seed: int = 0,
-    stop: Callable[[Autopilot, FlightController], bool] | None = None,
+    observe: Callable[[Autopilot], bool] | None = None,
+    stop_on_collision: bool = False,
     tick_hz: float = 100.0,
 ) -> LockstepResult:
-    """Fly ``controller`` against a simulated vehicle of ``scenario`` until the flight ends, ``stop`` returns true,
-    or ``max_sim_s`` of simulation time has passed; a few seconds more after the end let the vehicle settle
-    (auto-disarm) and the log complete."""
+    """Fly ``controller`` against a simulated vehicle of ``scenario`` until the flight ends or ``max_sim_s`` of
+    simulation time has passed (one more second lets the log complete). ``observe(autopilot)`` runs after every
+    simulator step and returns whether it saw a collision; with ``stop_on_collision`` the run ends there."""
     started = time.perf_counter()
     autopilot = Autopilot(scenario, tick_hz=tick_hz)
     rng = np.random.default_rng(seed)
@@ -87,6 +88,7 @@ def fly_lockstep(
         for msg in to_vehicle:
             replies += [o.msg for o in autopilot.on_message(msg, autopilot.t_s, 0)]
         replies += [o.msg for o in autopilot.on_tick(t)]
+        collided = observe(autopilot) if observe is not None else False
         to_ground = down.carry(replies)
         outgoing: list[Any] = []
         for msg in to_ground:
@@ -98,7 +100,7 @@ def fly_lockstep(
         autopilot.events.clear()
         autopilot.records.clear()
         k += 1
-        if ended_at is None and (controller.outcome is not None or (stop is not None and stop(autopilot, controller))):
+        if ended_at is None and (controller.outcome is not None or (stop_on_collision and collided)):
             ended_at = t
         if (ended_at is not None and t - ended_at >= 1.0) or t >= max_sim_s:
             break
