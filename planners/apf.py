@@ -44,9 +44,8 @@ from planners.apf_field import (
     repulsion_position,
     repulsion_velocity,
     row_norms,
-    static_band,
 )
-from planners.apf_kernels import shape
+from planners.apf_kernels import band_force, shape
 from planners.apf_shield import ShieldLimits, shield
 from planners.geometry import pack_obstacles
 from planners.scenario import Scenario, VehicleLimits
@@ -95,15 +94,16 @@ class ApfParams:
     eta_path: float = 1.5
     eta_rep: float = 5.0
     eta_static: float = 0.05
-    d0_m: float = 2.0
+    d0_m: float = 1.5
     d1_m: float = 3.0
     horizon_s: float = 3.0
     carrot_min_m: float = 1.0
     carrot_time_s: float = 0.5
-    tangent_m: float = 0.2
+    tangent_m: float = 0.1
+    tangent_time_s: float = 0.15
     filter_tau_s: float = 0.072
     static_band_m: float = 0.1
-    corner_tolerance_m: float = 0.2
+    corner_tolerance_m: float = 0.1
     dyn_margin_m: float = 0.15
     sigma0_m: float = 0.05
     sigma_growth: float = 0.5
@@ -116,12 +116,12 @@ class ApfParams:
     yaw_frac: float = 0.85
     pitch_frac: float = 0.9
     brake_frac: float = 0.5
-    goal_gain: float = 1.0
+    goal_gain: float = 1.5
     shield_dt_s: float = 0.1
     shield_hold_s: float = 0.1
-    calm_offset_m: float = 0.2
+    calm_offset_m: float = 0.3
     shield_horizon_s: float = 2.0
-    static_tolerance_m: float = 0.03
+    static_tolerance_m: float = 0.04
     stuck_window_s: float = 3.0
     stuck_progress_m: float = 0.5
     osc_window_s: float = 4.0
@@ -131,6 +131,7 @@ class ApfParams:
     blocked_ahead_s: float = 5.0
     blocked_window_s: float = 1.0
     blocked_period_s: float = 0.25
+    blocking_max_speed_mps: float = 0.6
     slow_mps: float = 0.3
     replan_interval_s: float = 1.0
     replan_per_minute: int = 5
@@ -156,8 +157,10 @@ class ApfParams:
             "corner_tolerance_m", "stale_after_s", "goal_accept_m", "done_speed_mps", "goal_gain", "shield_dt_s",
             "shield_horizon_s", "stuck_window_s", "stuck_progress_m", "osc_window_s", "osc_swing_m",
             "blocked_ahead_m", "blocked_ahead_s", "blocked_window_s", "blocked_period_s", "slow_mps",
+            "blocking_max_speed_mps",
             "replan_interval_s",
             "replan_inflate_cap_m", "replan_near_m", "hold_retry_s", "carrot_time_s", "shield_hold_s", "calm_offset_m",
+            "tangent_time_s",
         )  # fmt: skip
         for name in positive:
             value = getattr(self, name)
@@ -255,6 +258,7 @@ class ReplanRequest:
     goal_enu_m: Vec
     spheres: Vec
     reason: str
+    core_spheres: Vec = field(default_factory=lambda: np.zeros((0, 4)))  # the same tracks, not inflated
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -616,7 +620,7 @@ def _fly(
             *_mode_events(before, st, t_s),
         ]
         return StepResult(command=command, state=st, events=tuple(events))
-    tangent = _unit(guide.point_at(s_m + p.tangent_m) - foot)
+    tangent = _unit(guide.point_at(s_m + p.tangent_m + p.tangent_time_s * speed_now) - foot)
     if norm3(tangent) < 0.5:
         tangent = guide.tangents[-1]
     carrot = foot + tangent * min(max(p.carrot_min_m, p.carrot_time_s * speed_now), guide.length_m - s_m)
@@ -629,7 +633,7 @@ def _fly(
         cache = (pos.copy(), reach + 2.0, *world.near(pos, reach + 2.0))
         st = replace(st, near_cache=cache)
     kinds, params = cache[2], cache[3]
-    band, _ = static_band(pos, kinds, params, vehicle.r_safe_m, p.static_band_m, p.eta_static)
+    band = band_force(pos, foot, kinds, params, vehicle.r_safe_m, p.static_band_m, p.eta_static)
     raw = attraction(pos, goal, carrot, p.eta_goal, p.eta_path, p.d1_m) + rep + band
     w = 1.0 - math.exp(-dt / p.filter_tau_s)
     force = w * raw + (1.0 - w) * st.force
@@ -702,7 +706,8 @@ def _detect(
         need = seen.radius + world.vehicle.r_safe_m + seen.sigma
         ahead = max(p.blocked_ahead_m, p.blocked_ahead_s * lim.cruise_mps)
         horizon = ahead / lim.cruise_mps + p.blocked_window_s
-        near = row_norms(seen.pos - pos) - need - row_norms(seen.vel) * horizon < ahead + 1.0
+        slow = row_norms(seen.vel) < p.blocking_max_speed_mps  # fast tracks pass: the field handles them
+        near = (row_norms(seen.pos - pos) - need - row_norms(seen.vel) * horizon < ahead + 1.0) & slow
         found_idx, at = blocking_tracks(
             st.guide, st.s_m, seen.pos[near], seen.vel[near], need[near], lim.cruise_mps, ahead, p.blocked_window_s
         )
@@ -713,12 +718,8 @@ def _detect(
         return st, None
     allowed, spent = _replan_allowed(st, t_s, p)
     reason = "+".join(found)
-    if spent:
-        if st.mode != ApfMode.HOLD:
-            events.append(ApfEvent(t_s=t_s, kind="hold", detail=f"{reason}: re-plan budget spent"))
-        return _enter_hold(st, t_s, "replan budget spent"), None
-    if not allowed:
-        return st, None
+    if not allowed or spent:
+        return st, None  # rate-limited (or the budget of the last minute spent): the field keeps flying
     for kind in found:
         events.append(ApfEvent(t_s=t_s, kind=kind, detail=",".join(seen_ids(blocking[0], kind))))
     request = _request(st, world, pos, vel, seen, blocking, reason, p)

@@ -120,31 +120,39 @@ class Guide:
         return float(np.min(reach))
 
 
-def make_guide(path_enu_m: Vec, max_yaw_rate_rad_s: float, tolerance_m: float = 0.2) -> Guide:
-    """The guide of a path (repeated points dropped). Corner speed of a vertex turning by ``theta`` between legs of
-    lengths ``l_in``, ``l_out``: ``yaw_rate * min(tolerance / tan(theta / 2), min(l_in, l_out) / theta)``."""
+def make_guide(
+    path_enu_m: Vec,
+    max_yaw_rate_rad_s: float,
+    tolerance_m: float = 0.2,
+    window_m: float = 1.0,
+    floor_mps: float = 0.25,
+) -> Guide:
+    """The guide of a path (repeated points dropped). A smoothed corner is many small vertices: the corner speed
+    of a vertex takes the total turn ``theta`` of the path within ``window_m`` around it and is the speed whose
+    turn radius ``v / yaw_rate`` cuts or overshoots that corner by at most ``tolerance_m``:
+    ``yaw_rate * tolerance / tan(theta / 2)`` (the simulator's mission guidance uses the same rule), but at least
+    ``floor_mps`` (a hairpin of a re-planned path would otherwise be crawled through at centimetres per second)."""
     pts = np.asarray(path_enu_m, dtype=np.float64).reshape(-1, 3)
     if pts.shape[0] == 0:
         raise ValueError("path_enu_m: must have at least one point")
-    keep = np.concatenate(([True], row_norms(np.diff(pts, axis=0)) > 1e-9))
+    keep = np.concatenate(([True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9))
     pts = pts[keep]
     if pts.shape[0] == 1:
         pts = np.vstack([pts, pts + np.array([1e-6, 0.0, 0.0])])
     seg = np.diff(pts, axis=0)
-    lengths = row_norms(seg)
+    lengths = np.linalg.norm(seg, axis=1)
     tangents = seg / lengths[:, None]
     s = np.concatenate(([0.0], np.cumsum(lengths)))
     corner = np.full(pts.shape[0], math.inf)
     corner[-1] = 0.0
     if pts.shape[0] > 2:
-        cos_turn = np.clip(np.einsum("ij,ij->i", tangents[:-1], tangents[1:]), -1.0, 1.0)
-        turn = np.arccos(cos_turn)
-        short = np.minimum(lengths[:-1], lengths[1:])
-        with np.errstate(divide="ignore"):
-            limit = max_yaw_rate_rad_s * np.minimum(
-                tolerance_m / np.tan(np.minimum(turn, 3.0) / 2.0), short / np.maximum(turn, 1e-12)
-            )
-        corner[1:-1] = np.where(turn > 1e-6, limit, math.inf)
+        turn = np.arccos(np.clip(np.einsum("ij,ij->i", tangents[:-1], tangents[1:]), -1.0, 1.0))
+        at = s[1:-1]
+        for i in range(len(turn)):
+            near = np.abs(at - at[i]) <= 0.5 * window_m
+            theta = min(float(np.sum(turn[near])), 3.0)
+            if theta > 1e-6:
+                corner[i + 1] = max(max_yaw_rate_rad_s * tolerance_m / math.tan(theta / 2.0), floor_mps)
     return Guide(
         points_enu_m=pts,
         s_m=s,

@@ -24,7 +24,7 @@ from numba import njit
 
 from planners.geometry import BOX, CYLINDER
 
-__all__ = ["nearest_static", "rollout_margins", "shape", "shape_velocity", "warm_up"]
+__all__ = ["band_force", "nearest_static", "rollout_margins", "shape", "shape_velocity", "warm_up"]
 
 _MIN_COURSE_SPEED = 1e-3  # the simulator's threshold below which a horizontal course is undefined
 
@@ -248,8 +248,42 @@ def warm_up() -> None:
     kinds, params = np.zeros(1, dtype=np.int64), np.array([[0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
     shape(np.ones(3), np.zeros(3), 1.0, 0.1, 0.1, 1.0)
     nearest_static(2.0, 2.0, 2.0, kinds, params)
+    band_force(np.full(3, 1.2), np.full(3, 1.3), kinds, params, 0.5, 0.1, 1.0)
     rollout_margins(
         np.full(3, 2.0), np.zeros(3), np.ones((1, 3)), np.array([5.0, 3.0, 1.5, 1.0, 0.5, 0.1, 0.5, 0.05]),
         kinds, params, np.zeros(3), np.full(3, 10.0), np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.zeros(1),
         np.array([0.1, 0.5, 1.0]),
     )  # fmt: skip
+
+
+@njit(cache=True)
+def band_force(
+    p: npt.NDArray[np.float64],
+    foot: npt.NDArray[np.float64],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    r_safe_m: float,
+    band_m: float,
+    eta: float,
+) -> npt.NDArray[np.float64]:
+    """The thin static band, summed over every obstacle: obstacle ``o`` repels (eq. 24 with ``d0 = 2 band``) when
+    the vehicle is within ``band`` of ``ref = min(r_safe, d(foot, o))``, its path point's own clearance, with
+    ``rho = d - (ref - band)``. Summed (not the nearest only) so that between two walls the pushes balance on
+    the path instead of flipping from wall to wall."""
+    out = np.zeros(3)
+    d0 = 2.0 * band_m
+    for o in range(kinds.shape[0]):
+        d, qx, qy, qz = _nearest_one(p[0], p[1], p[2], kinds[o], params, o)
+        if d <= 1e-9 or d >= r_safe_m + band_m:
+            continue
+        df, _, _, _ = _nearest_one(foot[0], foot[1], foot[2], kinds[o], params, o)
+        ref = min(r_safe_m, df)
+        rho = d - (ref - band_m)
+        if rho >= d0:
+            continue
+        r = max(rho, 0.01)
+        magnitude = eta * (1.0 / r - 1.0 / d0) / (r * r)
+        out[0] += magnitude * (p[0] - qx) / d
+        out[1] += magnitude * (p[1] - qy) / d
+        out[2] += magnitude * (p[2] - qz) / d
+    return out

@@ -3,37 +3,72 @@ that block the way (as inflated static spheres).
 
 ``replan(scenario, request)`` runs ``planners.plan`` on the scenario with the request's start and the spheres
 added to the static obstacles (moving obstacles dropped), and returns the new flyable path only when the plan is
-``exact``; anything else is ``None`` (the avoider then holds and retries). Pure and deterministic.
+``exact`` (or breaks only ``max_turn_deg``: the avoider slows for sharp corners); anything else is ``None`` (the
+avoider then holds and retries). Pure and deterministic.
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from planners.apf import ReplanRequest
+from planners.apf_kernels import nearest_static
+from planners.geometry import pack_obstacles
 from planners.pipeline import PlanStatus, plan
 from planners.scenario import Scenario, Sphere
 
 __all__ = ["replan"]
 
+Vec = npt.NDArray[np.float64]
 
-def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo") -> npt.NDArray[np.float64] | None:
-    """The new path from ``request.start_enu_m`` to the goal, or ``None`` when no exact plan exists."""
-    spheres = tuple(
-        Sphere(center_enu_m=(float(s[0]), float(s[1]), float(s[2])), radius_m=float(s[3])) for s in request.spheres
-    )
-    start = request.start_enu_m
-    problem = replace(
+
+def _problem(
+    scenario: Scenario, start: npt.NDArray[np.float64], goal: npt.NDArray[np.float64], spheres: Any
+) -> Scenario:
+    extra = tuple(Sphere(center_enu_m=(float(c[0]), float(c[1]), float(c[2])), radius_m=float(c[3])) for c in spheres)
+    return replace(
         scenario,
         start_enu_m=(float(start[0]), float(start[1]), float(start[2])),
-        goal_enu_m=tuple(float(v) for v in request.goal_enu_m),  # type: ignore[arg-type]
-        obstacles=scenario.obstacles + spheres,
+        goal_enu_m=(float(goal[0]), float(goal[1]), float(goal[2])),
+        obstacles=scenario.obstacles + extra,
         dynamic_obstacles=(),
     )
-    result = plan(problem, planner)
-    if result.status is not PlanStatus.EXACT:
-        return None
-    return np.asarray(result.path_enu_m, dtype=np.float64)
+
+
+def _clear_start(scenario: Scenario, start: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Move a start that lies a little inside ``r_safe`` of a static obstacle (the avoider may fly at
+    ``r_safe - static_tolerance``) straight out to ``r_safe`` + 2 cm."""
+    kinds, params, _ = pack_obstacles(scenario.obstacles)
+    d, qx, qy, qz = nearest_static(float(start[0]), float(start[1]), float(start[2]), kinds, params)
+    need = scenario.vehicle.r_safe_m + 0.02
+    if not (0.0 < d < need):
+        return start
+    return np.asarray(start + (start - np.array([qx, qy, qz])) / d * (need - d), dtype=np.float64)
+
+
+def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo") -> npt.NDArray[np.float64] | None:
+    """The new path from ``request.start_enu_m`` to the goal, or ``None`` when no exact plan exists.
+
+    The blocking tracks are first avoided as the request's inflated spheres; when that leaves no way (an
+    inflated sphere can close a corridor), as spheres of their own radius plus uncertainty only
+    (``request.core_spheres``). A start a little inside ``r_safe`` of a static obstacle is moved out first; the
+    path then begins with the short segment from the vehicle to that point."""
+    start = _clear_start(scenario, np.asarray(request.start_enu_m, dtype=np.float64))
+    goal = np.asarray(request.goal_enu_m, dtype=np.float64)
+    for spheres in (request.spheres, request.core_spheres):
+        result = plan(_problem(scenario, start, goal, spheres), planner)
+        # A corner sharper than max_turn_deg is flyable for the avoider (its speed schedule slows for it); a
+        # clearance, bounds or climb violation is not.
+        turns_only = result.status is PlanStatus.INFEASIBLE and all(v.startswith("turn") for v in result.violations)
+        if result.status is PlanStatus.EXACT or turns_only:
+            path = np.asarray(result.path_enu_m, dtype=np.float64)
+            if float(np.linalg.norm(start - request.start_enu_m)) > 1e-9:
+                path = np.vstack([request.start_enu_m, path])
+            return path
+        if result.status in (PlanStatus.INVALID_GOAL, PlanStatus.INVALID_START) and not len(request.core_spheres):
+            break
+    return None

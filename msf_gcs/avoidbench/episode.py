@@ -26,7 +26,7 @@ import numpy.typing as npt
 from msf_gcs.flight import FlightConfig, FlightController, FlightPlan, fly_lockstep, make_avoider
 from msf_gcs.flight.summary import setpoint_stats
 from msf_gcs.plan_file import plan_to_dict
-from planners import Scenario, load_scenario, plan
+from planners import ApfParams, Scenario, load_scenario, plan
 from planners.apf_kernels import nearest_static
 from planners.dynamic import motion_states
 from planners.geometry import pack_obstacles
@@ -125,6 +125,7 @@ def run_episode(
     registry: bool = True,
     stop_on_collision: bool = True,
     keep: bool = False,
+    params: ApfParams | None = None,
 ) -> EpisodeRun:
     """Fly one episode with one avoider; ``keep`` returns the truth and controller too (for pictures)."""
     started = time.perf_counter()
@@ -140,7 +141,7 @@ def run_episode(
     certificate = entry.get("certificate") or {}
     limit = float(certificate.get("time_limit_s") or 3.0 * entry["nominal_time_s"])
     config = FlightConfig(depart_s=depart, land=False, flight_timeout_s=limit, hold_timeout_s=min(30.0, limit))
-    controller = FlightController(flight_plan, make_avoider(avoider_name, flight_plan), config)
+    controller = FlightController(flight_plan, make_avoider(avoider_name, flight_plan, params), config)
     truth = Truth(scenario, depart + limit + 15.0)
     run = fly_lockstep(
         read_scenario(path),

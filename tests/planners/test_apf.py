@@ -140,7 +140,7 @@ def test_guide_projects_in_a_window_and_brakes_for_corners() -> None:
     s, foot = guide.project(np.array([5.0, 9.0, 3.0]), 5.0, 0.5, 5.0)
     assert s == pytest.approx(5.0) and foot == pytest.approx([5.0, 0.0, 3.0])  # not the far leg, 1 m away
     corner = guide.corner_speed_mps[1]
-    assert corner == pytest.approx(math.radians(90.0) * 0.2 / math.tan(math.radians(45.0)))
+    assert corner == pytest.approx(math.radians(90.0) * 0.2 / math.tan(math.radians(45.0)))  # the turn in 1 m
     assert guide.speed_limit_mps(10.0 - 1e-6, 1.5) == pytest.approx(corner, abs=1e-3)
     assert guide.speed_limit_mps(30.0 - 1e-9, 1.5) == pytest.approx(0.0, abs=1e-3)  # stop at the goal
 
@@ -399,7 +399,7 @@ def test_a_hovering_track_on_the_path_blocks_it_and_the_replan_goes_around() -> 
     assert state.mode == ApfMode.TRACK and state.path_version == 1 and events[0].kind == "replan_ok"
 
 
-def test_replans_are_rate_limited_then_hold() -> None:
+def test_replans_are_rate_limited() -> None:
     scenario = free_scenario()
     world = ApfWorld.from_scenario(scenario)
     params = ApfParams(replan_per_minute=2)
@@ -414,7 +414,7 @@ def test_replans_are_rate_limited_then_hold() -> None:
             asked.append(t)
             state, _ = replanned(state, STRAIGHT, t, params)  # a "new" path that is still blocked
     assert len(asked) == 2 and asked[1] - asked[0] >= params.replan_interval_s - 1e-9
-    assert state.mode == ApfMode.HOLD and state.hold_reason == "replan budget spent"
+    assert state.mode != ApfMode.HOLD  # the budget is spent: the field keeps flying without re-plans
 
 
 def test_params_name_the_bad_field() -> None:
