@@ -93,7 +93,7 @@ class ApfParams:
     eta_goal: float = 0.1
     eta_path: float = 1.5
     eta_rep: float = 5.0
-    eta_static: float = 0.05
+    eta_static: float = 0.002
     d0_m: float = 1.5
     d1_m: float = 3.0
     horizon_s: float = 3.0

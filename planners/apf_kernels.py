@@ -266,15 +266,16 @@ def band_force(
     band_m: float,
     eta: float,
 ) -> npt.NDArray[np.float64]:
-    """The thin static band, summed over every obstacle: obstacle ``o`` repels (eq. 24 with ``d0 = 2 band``) when
-    the vehicle is within ``band`` of ``ref = min(r_safe, d(foot, o))``, its path point's own clearance, with
-    ``rho = d - (ref - band)``. Summed (not the nearest only) so that between two walls the pushes balance on
-    the path instead of flipping from wall to wall."""
+    """The thin static band, summed over every obstacle: obstacle ``o`` repels (eq. 24 with ``d0 = band``) only
+    when the vehicle is nearer to it than ``ref = min(r_safe, d(foot, o))``, its path point's own clearance, with
+    ``rho = d - (ref - band)``: nothing on or outside the path's clearance (a force there stalls the vehicle in
+    dense maps, where the path runs at ``r_safe`` from many obstacles), a push back inside it. Summed (not the
+    nearest only) so that between two walls the pushes balance instead of flipping from wall to wall."""
     out = np.zeros(3)
-    d0 = 2.0 * band_m
+    d0 = band_m
     for o in range(kinds.shape[0]):
         d, qx, qy, qz = _nearest_one(p[0], p[1], p[2], kinds[o], params, o)
-        if d <= 1e-9 or d >= r_safe_m + band_m:
+        if d <= 1e-9 or d >= r_safe_m:
             continue
         df, _, _, _ = _nearest_one(foot[0], foot[1], foot[2], kinds[o], params, o)
         ref = min(r_safe_m, df)

@@ -140,7 +140,9 @@ def run_episode(
     depart = float(entry.get("depart_s", manifest.get("depart_s", 8.0)))
     certificate = entry.get("certificate") or {}
     limit = float(certificate.get("time_limit_s") or 3.0 * entry["nominal_time_s"])
-    config = FlightConfig(depart_s=depart, land=False, flight_timeout_s=limit, hold_timeout_s=min(30.0, limit))
+    config = FlightConfig(
+        depart_s=depart, land=False, flight_timeout_s=limit, hold_timeout_s=min(30.0, limit), quiet_streams=True
+    )
     controller = FlightController(flight_plan, make_avoider(avoider_name, flight_plan, params), config)
     truth = Truth(scenario, depart + limit + 15.0)
     run = fly_lockstep(

@@ -61,6 +61,8 @@ __all__ = ["FlightConfig", "FlightController", "FlightEvent", "FlightOutcome", "
 log = logging.getLogger(__name__)
 
 LOCAL_POSITION_NED_ID = 32
+# GPS_RAW_INT, ATTITUDE_QUATERNION, VFR_HUD, POSITION_TARGET_LOCAL_NED, ALTITUDE, BATTERY_STATUS: unused here
+UNUSED_STREAM_IDS = (24, 31, 74, 85, 141, 147)
 ON_GROUND = 1
 
 OK, FAILED, NOT_EXACT, NO_VEHICLE, REFUSED, OFFBOARD_LOST, HOLD_TIMEOUT, STOPPED = 0, 1, 3, 4, 5, 6, 7, 130
@@ -96,6 +98,7 @@ class FlightConfig:
     link_lost_s: float = 3.0
     depart_s: float | None = None  # hold at the start until this vehicle time (a benchmark episode's departure)
     land: bool = True  # False: the flight ends at the goal, hovering (the benchmark's episodes)
+    quiet_streams: bool = False  # ask the vehicle to stop the streams the loop does not read (the benchmark)
     system_id: int = 245
     component_id: int = 190
     command: CommandTimings = field(default_factory=CommandTimings)
@@ -162,6 +165,7 @@ class FlightController:
         self._last_setpoint: ApfCommand | None = None
         self._pending: FlightOutcome | None = None
         self._last_rx_local = math.nan
+        self._quieted = 0
         self.collisions: list[str] = []
         self.mode = ApfMode.TRACK
         # flight record, for the summary
@@ -406,7 +410,11 @@ class FlightController:
         done, error = self._command_done()
         if done and error is not None:
             log.warning("SET_MESSAGE_INTERVAL refused (%s): flying with the vehicle's own rate", error)
-            self._event("statustext", f"LOCAL_POSITION_NED rate not set: {error}", t)
+            self._event("statustext", f"stream rate not set: {error}", t)
+        if done and self.config.quiet_streams and self._quieted < len(UNUSED_STREAM_IDS):
+            stream = UNUSED_STREAM_IDS[self._quieted]
+            self._quieted += 1
+            return self._send_command("quiet", MAV_CMD_SET_MESSAGE_INTERVAL, (float(stream), -1.0), t)
         if self._command is None and self._local is not None and self._origin_enu is not None:
             self._set_phase(Phase.ARM, t)
             return self._send_command("arm", MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0.0), t)

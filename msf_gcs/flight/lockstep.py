@@ -68,10 +68,12 @@ def fly_lockstep(
     observe: Callable[[Autopilot], bool] | None = None,
     stop_on_collision: bool = False,
     tick_hz: float = 100.0,
+    drop_down: Callable[[Any, float], bool] | None = None,
 ) -> LockstepResult:
     """Fly ``controller`` against a simulated vehicle of ``scenario`` until the flight ends or ``max_sim_s`` of
     simulation time has passed (one more second lets the log complete). ``observe(autopilot)`` runs after every
-    simulator step and returns whether it saw a collision; with ``stop_on_collision`` the run ends there."""
+    simulator step and returns whether it saw a collision; with ``stop_on_collision`` the run ends there.
+    ``drop_down(msg, t_s)`` may drop vehicle-to-ground messages (a frozen telemetry stream, for instance)."""
     started = time.perf_counter()
     autopilot = Autopilot(scenario, tick_hz=tick_hz)
     rng = np.random.default_rng(seed)
@@ -92,7 +94,8 @@ def fly_lockstep(
         to_ground = down.carry(replies)
         outgoing: list[Any] = []
         for msg in to_ground:
-            outgoing += controller.on_message(msg, t)
+            if drop_down is None or not drop_down(msg, t):
+                outgoing += controller.on_message(msg, t)
         outgoing += controller.on_tick(t)
         to_vehicle = up.carry(outgoing)
         result.events += autopilot.events
