@@ -223,6 +223,8 @@ def _row(
         "code": outcome.code if outcome else None,
         "reason": outcome.reason if outcome else "no outcome",
         "collided_at_s": _r(truth.collided_at, 2),
+        # a contact before departure (take-off, the hover at the start) is the episode's, not the avoider's
+        "collided_before_departure": collided and truth.collided_at is not None and truth.collided_at < start,
         "min_clearance_dyn_m": _r(
             float(dyn[airborne].min()) - c.plan.scenario.vehicle.radius_m if airborne.any() and dyn.size else None
         ),

@@ -39,6 +39,7 @@ def _group(rows: list[dict[str, Any]], r_safe_m: float | None) -> dict[str, Any]
         "success_pct": round(100.0 * outcomes.count("success") / n, 1) if n else None,
         "collisions": outcomes.count("collision"),
         "collisions_certified": collided_certified,
+        "collisions_before_departure": sum(bool(r.get("collided_before_departure")) for r in rows),
         "collision_pct_certified": round(
             100.0 * sum(r["outcome"] == "collision" for r in certified) / len(certified), 1
         )
@@ -87,6 +88,7 @@ _COLUMNS = (
     ("success", "success"),
     ("collisions", "collisions"),
     ("collisions_certified", "coll. certified"),
+    ("collisions_before_departure", "coll. before departure"),
     ("timeouts", "timeouts"),
     ("holds", "holds"),
     ("p5_clearance_movers_m", "p5 clearance m"),
@@ -116,7 +118,8 @@ def markdown(summary: dict[str, Any], tier_names: dict[str, str], command: str) 
         "Outcomes from the truth (mover centres from `planners.dynamic`, exact static distances), not from what the",
         "ground believed. time/length ratios: median over successful episodes, flown from departure to the goal,",
         "against the nominal trajectory (the plan at cruise speed). p5 clearance: 5th percentile over episodes of the",
-        "smallest vehicle-surface to mover-surface distance.",
+        "smallest vehicle-surface to mover-surface distance. coll. before departure: contacts during the vertical",
+        "take-off or the hover at the start, before any avoider flies (counted in collisions too).",
         "",
     ]
     return "\n".join(lines)

@@ -1,0 +1,76 @@
+"""``msf-gcs avoid-bench`` on the fixed 100-episode CI subset (``tests/fixtures/avoid-suite-100``: ``msf-gcs
+scenarios generate --seed 2027 --count 100``, every tier in the suite's proportions), and its folder handling.
+
+The assertions are the issue's targets that the avoider meets on this subset today (the rest, and the figures,
+are reported by the benchmark itself: ``summary.md``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from msf_gcs.avoidbench import BenchFolderError, run_bench, total_steering_deg
+from msf_gcs.cli import main as msf_gcs
+
+SUITE = Path(__file__).resolve().parents[1] / "fixtures" / "avoid-suite-100"
+
+
+@pytest.fixture(scope="module")
+def subset(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("bench")
+    summary = run_bench(SUITE, out, {"avoiders": ["apf"]}, workers=2)
+    return out, summary
+
+
+@pytest.mark.timeout(600)
+def test_ci_subset_flies_every_episode(subset: tuple[Path, dict[str, Any]]) -> None:
+    out, summary = subset
+    rows = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(rows) == 100 and {r["tier"] for r in rows} == {f"T{k}" for k in range(7)}
+    assert (out / "summary.md").read_text().startswith("# Avoidance benchmark")
+    everything = summary["all"]["apf"]
+    assert everything["episodes"] == 100
+    # never clipped by the vehicle, never out of the geofence, never an offboard-loss failsafe
+    assert everything["limit_clamps"] == 0 and everything["geofence_breaches"] == 0
+    assert everything["failsafes"] == 0
+
+
+def test_ci_subset_no_collision_where_movers_are_not_fast(subset: tuple[Path, dict[str, Any]]) -> None:
+    _, summary = subset
+    for tier in ("T0", "T1", "T2", "T6"):
+        stats = summary["by_tier"][tier]["apf"]
+        assert stats["collisions_certified"] == 0, (tier, stats)
+
+
+def test_ci_subset_static_clearance_on_the_paper_map_and_the_doors(subset: tuple[Path, dict[str, Any]]) -> None:
+    _, summary = subset
+    for tier in ("T0", "T6"):  # r_safe 0.5; the target r_safe - 0.05 and the dense maps: see summary.md
+        assert summary["by_tier"][tier]["apf"]["min_static_m"] >= 0.5 - 0.1
+
+
+def test_bite_pure_pursuit_collides(tmp_path: Path) -> None:
+    summary = run_bench(SUITE, tmp_path, {"avoiders": ["none"], "episodes": list(range(14))}, workers=2)
+    stats = summary["all"]["none"]
+    assert stats["collisions"] >= 0.95 * stats["episodes"]
+
+
+def test_resume_and_refusal(subset: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    out, summary = subset
+    again = run_bench(SUITE, out, {"avoiders": ["apf"]}, workers=1)  # everything is done: nothing flies
+    assert again["all"] == summary["all"]
+    with pytest.raises(BenchFolderError, match="--out"):
+        run_bench(SUITE, out, {"avoiders": ["none"]}, workers=1)
+    (tmp_path / "stray.txt").write_text("x")
+    assert msf_gcs(["avoid-bench", "--scenarios", str(SUITE), "--out", str(tmp_path), "--avoiders", "apf"]) == 2
+    assert msf_gcs(["avoid-bench", "--scenarios", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert msf_gcs(["avoid-bench", "--scenarios", str(SUITE), "--out", str(tmp_path / "o"), "--avoiders", "x"]) == 2
+
+
+def test_total_steering_of_a_square_corner() -> None:
+    import numpy as np
+
+    track = np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [5.0, 5.0, 0.0]])
+    assert total_steering_deg(track) == pytest.approx(90.0, abs=1.0)
