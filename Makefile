@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-8)
 OUT ?= out
 
-.PHONY: demo test lint typecheck pytest bench clean venv
+.PHONY: demo test lint typecheck pytest bench bench-avoid clean venv
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -37,6 +37,11 @@ test: lint typecheck pytest
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -e '.[test,bench]'
 	$(BIN)/msf-gcs bench
+
+bench-avoid: $(STAMP)  # the 1000-episode avoidance benchmark (hours on 2 cores)
+	$(BIN)/python -m pip install -q -e '.[test,bench]'
+	$(BIN)/msf-gcs scenarios generate --seed 2026 --count 1000 --out $(OUT)/suite --workers 2
+	$(BIN)/msf-gcs avoid-bench --scenarios $(OUT)/suite --out $(OUT)/avoid-bench --workers 2
 
 clean:
 	rm -rf $(VENV) $(OUT) .mypy_cache .ruff_cache .pytest_cache
