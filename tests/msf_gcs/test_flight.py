@@ -82,3 +82,26 @@ def test_frozen_telemetry_holds_within_one_tick() -> None:
     stale_after = 0.5  # ApfParams.stale_after_s
     period = 1.0 / controller.config.rate_hz
     assert freeze["at"] + stale_after <= hold.t_s <= freeze["at"] + stale_after + period + 0.02 + 1e-6
+
+
+def test_operator_stop_ends_streaming_and_commands_hold() -> None:
+    flight_plan, sim_scenario = _paper_plan()
+    controller = FlightController(flight_plan, make_avoider("apf", flight_plan), FlightConfig())
+    stopped: dict[str, float] = {}
+    original = controller.on_tick
+
+    def tick(now_s: float) -> list[Any]:
+        out = original(now_s)
+        if controller.phase.value == "follow" and now_s >= controller.follow_start_s + 2.0 and not stopped:
+            stopped["at"] = now_s
+            out += controller.stop(now_s)
+        return out
+
+    controller.on_tick = tick  # type: ignore[method-assign]
+    result = fly_lockstep(sim_scenario, controller, max_sim_s=60.0)
+    assert result.outcome is not None and result.outcome.code == 130
+    assert "Hold commanded" in result.outcome.reason
+    assert controller.streamer is not None and not controller.streamer.streaming
+    modes = [e for e in result.events if e["event"] == "mode"]
+    assert modes[-1]["mode"] == "HOLD" and modes[-1]["t"] >= stopped["at"]
+    assert "failsafe" not in [e["event"] for e in result.events]
