@@ -16,10 +16,12 @@ from msf_gcs.cli import (
     demo_cmd,
     export_cmd,
     fly_cmd,
+    keys_cmd,
     mission_cmd,
     plan_cmd,
     plot_cmd,
     scenarios_cmd,
+    serve_cmd,
     sim_cmd,
     validate_cmd,
 )
@@ -43,6 +45,8 @@ _COMMANDS = (
     scenarios_cmd,
     fly_cmd,
     avoid_bench_cmd,
+    serve_cmd,
+    keys_cmd,
 )
 
 

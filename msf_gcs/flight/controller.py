@@ -99,8 +99,8 @@ class FlightConfig:
     depart_s: float | None = None  # hold at the start until this vehicle time (a benchmark episode's departure)
     land: bool = True  # False: the flight ends at the goal, hovering (the benchmark's episodes)
     quiet_streams: bool = False  # ask the vehicle to stop the streams the loop does not read (the benchmark)
-    system_id: int = 245
-    component_id: int = 190
+    system_id: int = 246  # as vehicle_link.LinkConfig: never MAVSDK's 245/190 or QGroundControl's 255/190
+    component_id: int = 195
     command: CommandTimings = field(default_factory=CommandTimings)
 
     def __post_init__(self) -> None:

@@ -57,7 +57,11 @@ async def _watch(port: int, modes: list[Any], stop: asyncio.Event) -> None:
 async def _fly(plan_file: Path, ground_port: int, watch_port: int) -> tuple[Any, dict[str, Any], list[Any]]:
     flight_plan = FlightPlan.from_file(plan_file)
     controller = FlightController(flight_plan, make_avoider("apf", flight_plan), FlightConfig(connect_timeout_s=20))
-    loop = FlightLoop(MavutilTransport(f"udpout:127.0.0.1:{ground_port}"), controller)
+    config = controller.config
+    transport = MavutilTransport(
+        f"udpout:127.0.0.1:{ground_port}", system_id=config.system_id, component_id=config.component_id
+    )
+    loop = FlightLoop(transport, controller)
     modes: list[Any] = []
     stop = asyncio.Event()
     watcher = asyncio.ensure_future(_watch(watch_port, modes, stop))
