@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-8)
 OUT ?= out
 
-.PHONY: demo serve test lint typecheck pytest bench compare-smoke clean venv sysdeps
+.PHONY: demo serve test lint typecheck pytest bench bench-avoid compare-smoke clean venv sysdeps
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -60,6 +60,11 @@ bench: $(STAMP)
 compare-smoke: $(STAMP)
 	$(BIN)/msf-gcs compare --maps scenarios/paper-map1.json scenarios/paper-map4.json --methods fast --seeds 3 \
 		--nfe 2000 --workers 2 --out $(OUT)/compare-smoke
+
+bench-avoid: $(STAMP)  # the 1000-episode avoidance benchmark (hours on 2 cores)
+	$(BIN)/python -m pip install -q -e '.[test,bench]'
+	$(BIN)/msf-gcs scenarios generate --seed 2026 --count 1000 --out $(OUT)/suite --workers 2
+	$(BIN)/msf-gcs avoid-bench --scenarios $(OUT)/suite --out $(OUT)/avoid-bench --workers 2
 
 clean:
 	rm -rf $(VENV) $(OUT) .mypy_cache .ruff_cache .pytest_cache

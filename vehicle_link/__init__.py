@@ -5,7 +5,8 @@ Layout (``../shared/STYLE.md`` rule 6): each protocol is a sans-I/O state machin
 
 * ``mission_upload`` / ``mission_download`` / ``mission_clear``: the mission protocol (mission, fence, rally),
   robust on lossy links (inactivity deadline, not retry counts; see each module's docstring);
-* ``command`` (COMMAND_LONG/INT), ``heartbeat``, ``offboard`` (setpoint streamer), ``telemetry`` and ``traffic``.
+* ``command`` (COMMAND_LONG/INT), ``heartbeat``, ``offboard`` (setpoint streamer), ``telemetry``, ``traffic`` (ADS-B
+  tracks and the radius registry) and ``clock`` (the control clock that follows the vehicle's ``time_boot_ms``).
 
 ``transport`` has the transport interface, a pymavlink ``mavutil`` implementation and an in-memory pair;
 ``link.VehicleLink`` is the one async facade that owns a transport and its tasks. ``plan_file`` reads
@@ -17,6 +18,7 @@ and vehicles.
 Public API (checked by a test): the names in ``__all__``.
 """
 
+from vehicle_link.clock import ControlClock
 from vehicle_link.command import Command, CommandOutcome, CommandTimings
 from vehicle_link.errors import (
     CommandError,
@@ -48,12 +50,18 @@ from vehicle_link.mission_server import (
     UploadReceived,
 )
 from vehicle_link.mission_upload import MissionUpload
-from vehicle_link.offboard import OffboardStreamer, PositionTargetNed, VelocityTargetNed, enu_to_ned
+from vehicle_link.offboard import (
+    OffboardStreamer,
+    PositionTargetNed,
+    PositionVelocityTargetNed,
+    VelocityTargetNed,
+    enu_to_ned,
+)
 from vehicle_link.plan_file import Home, Plan, VehicleLimits, load_plan, plan_from_dict
 from vehicle_link.plan_mission import MissionOptions, enu_to_geodetic, geodetic_to_enu, mission_to_enu, plan_to_mission
 from vehicle_link.router import ChannelCounters, ChannelOptions, Divert, Role, Router, RouterConfig, RouterEvent
 from vehicle_link.telemetry import Telemetry, TelemetrySnapshot
-from vehicle_link.traffic import Track, Traffic
+from vehicle_link.traffic import RadiusRegistry, Track, Traffic
 from vehicle_link.transfer import Peer, TransferOutcome, TransferStats, TransferTimings
 from vehicle_link.transport import MavutilTransport, MemoryTransport, Transport, TransportClosed, memory_pair
 
@@ -66,6 +74,7 @@ __all__ = [
     "CommandOutcome",
     "CommandTimeout",
     "CommandTimings",
+    "ControlClock",
     "Divert",
     "Frame",
     "FrameSplitter",
@@ -95,6 +104,8 @@ __all__ = [
     "Plan",
     "PlanFileError",
     "PositionTargetNed",
+    "PositionVelocityTargetNed",
+    "RadiusRegistry",
     "Rejection",
     "Role",
     "Router",

@@ -11,10 +11,12 @@ import sys
 from collections.abc import Sequence
 
 from msf_gcs.cli import (
+    avoid_bench_cmd,
     bench_cmd,
     compare_cmd,
     demo_cmd,
     export_cmd,
+    fly_cmd,
     keys_cmd,
     mission_cmd,
     plan_cmd,
@@ -41,10 +43,12 @@ _COMMANDS = (
     export_cmd,
     demo_cmd,
     bench_cmd,
+    scenarios_cmd,
+    fly_cmd,
+    avoid_bench_cmd,
     serve_cmd,
     keys_cmd,
     compare_cmd,
-    scenarios_cmd,
 )
 
 
