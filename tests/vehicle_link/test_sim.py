@@ -205,7 +205,8 @@ def test_offboard_streaming_against_the_simulator(tmp_path: Path) -> None:
                 mode_while_streaming = link.telemetry.mode
                 link.stop_offboard()
                 failsafe = await _until(lambda: link.telemetry.mode != "OFFBOARD", 5)
-                assert failsafe and not streamer.stalled
+                # what the vehicle cares about: no gap near COM_OF_LOSS_T (1 s); a loaded machine may stall 0.1 s
+                assert failsafe and streamer.longest_gap_s < 0.5
                 return mode_while_streaming, streamer.last_echo, link.telemetry.mode
 
     mode, echo, after = asyncio.run(scenario())

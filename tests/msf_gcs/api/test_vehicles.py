@@ -29,7 +29,7 @@ def flying(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, int]
         assert vehicles, "the simulator's vehicle never showed up"
         sysid = vehicles[0]["sysid"]
         # HOME_POSITION streams at 0.5 Hz: under load the vehicle can be listed before its first one arrived
-        while api.get(f"/v1/vehicles/{sysid}").json()["home"] is None and time.monotonic() < deadline:
+        while api.get(f"/v1/vehicles/{sysid}").json()["home"]["lat_deg"] is None and time.monotonic() < deadline:
             time.sleep(0.1)
         yield api, sysid
 
