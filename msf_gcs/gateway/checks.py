@@ -56,6 +56,9 @@ class ItemChecks:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.checker = CollisionChecker(build_world(scenario))
+        # one query here, off the event loop: on a fresh install it compiles the clearance kernel (seconds), which
+        # would otherwise stall the mission protocol at the first positioned item past the GCS's timeouts
+        self.checker.clearance(np.asarray(scenario.start_enu_m, dtype=float))
 
     def __call__(self, item: MissionItem, count: int) -> Rejection | None:
         seq = item.seq
