@@ -1,8 +1,10 @@
 """Planning benchmarks: cold and warm timings, expansions per second, a large map, and python-motion-planning.
 
 Timings are wall-clock medians over repeated runs in one process (the machine is shared and noisy: compare
-ratios measured side by side, not absolute numbers across runs). ``cold`` is the first call in the process,
-which loads (or, on a fresh checkout, compiles) the numba kernels.
+ratios measured side by side, not absolute numbers across runs); ``median_cpu_ms`` is the median of the planning
+thread's CPU time, which a busy machine inflates less. ``cold`` is the first call in the process, which loads (or,
+on a fresh checkout, compiles) the numba kernels; ``msf_gcs.bench_startup`` measures both cases in child
+processes.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from msf_gcs import worlds
+from msf_gcs.bench_startup import large_scenario
 from planners import Scenario, load_scenario, plan
 
 __all__ = ["BenchRow", "pmp_rows", "run_planning_bench"]
@@ -34,6 +36,7 @@ class BenchRow:
     neighbourhood: int
     runs: int
     median_total_ms: float
+    median_cpu_ms: float
     median_search_ms: float
     expansions: int
     length_m: float
@@ -48,10 +51,12 @@ class BenchRow:
 
 
 def _measure(case: str, scenario: Scenario, planner: str, neighbourhood: int, runs: int) -> BenchRow:
-    totals, searches = [], []
+    totals, cpus, searches = [], [], []
     result = None
     for _ in range(runs):
+        cpu0 = time.thread_time()
         result = plan(scenario, planner, neighbourhood=neighbourhood)
+        cpus.append((time.thread_time() - cpu0) * 1e3)
         totals.append(result.timing_ms["total"])
         searches.append(result.timing_ms.get("search", 0.0))
     if result is None or result.metrics is None:
@@ -62,6 +67,7 @@ def _measure(case: str, scenario: Scenario, planner: str, neighbourhood: int, ru
         neighbourhood=neighbourhood,
         runs=runs,
         median_total_ms=statistics.median(totals),
+        median_cpu_ms=statistics.median(cpus),
         median_search_ms=statistics.median(searches),
         expansions=result.expansions,
         length_m=result.metrics.length_m,
@@ -86,17 +92,19 @@ def run_planning_bench(
                 row = _measure(name, scenario, planner, neighbourhood, runs)
                 rows.append(row)
                 progress(
-                    f"{name} {planner:<11} {neighbourhood:>2} moves: median {row.median_total_ms:6.2f} ms total, "
+                    f"{name} {planner:<11} {neighbourhood:>2} moves: median {row.median_total_ms:6.2f} ms total "
+                    f"({row.median_cpu_ms:6.2f} ms CPU), "
                     f"search {row.median_search_ms:6.2f} ms, {row.expansions:6d} expansions "
                     f"({row.expansions_per_s / 1e6:.2f} M/s), length {row.length_m:.2f} m"
                 )
     progress("building the 200 x 200 x 50 m map with 8000 obstacles ...")
-    large = load_scenario(worlds.random_boxes(42))
+    large = large_scenario(42)
     for neighbourhood in (26,):
         row = _measure("random-200x200x50-8000", large, "msf-mtpo", neighbourhood, large_runs)
         rows.append(row)
         progress(
-            f"large map msf-mtpo {neighbourhood} moves: median {row.median_total_ms:.0f} ms total, "
+            f"large map msf-mtpo {neighbourhood} moves: median {row.median_total_ms:.0f} ms total "
+            f"({row.median_cpu_ms:.0f} ms CPU, search {row.median_search_ms:.0f} ms), "
             f"{row.expansions} expansions ({row.expansions_per_s / 1e6:.2f} M/s), length {row.length_m:.1f} m"
         )
     return {"cold_first_call_ms": cold_ms, "rows": [r.as_dict() for r in rows]}
@@ -142,11 +150,13 @@ def _world_length(grid: Any, path: list[tuple[float, ...]]) -> float:
     return float(np.sum(np.linalg.norm(np.diff(world, axis=0), axis=1))) if len(world) > 1 else 0.0
 
 
-def pmp_rows(scenario_dir: Path, *, progress: Callable[[str], None] = print) -> list[dict[str, Any]]:
-    """python-motion-planning's AStar and ThetaStar against ours on paper maps 4-6 (one timed run each: they
-    take seconds); ratios against our warm medians measured in the same process. Their grid marks a cell blocked
-    when its centre is within r_safe of an obstacle, and their line-of-sight test walks cells, so their paths'
-    exact clearance (reported) can fall below r_safe where a segment cuts a corner between free cells."""
+def pmp_rows(scenario_dir: Path, *, pmp_runs: int = 3, progress: Callable[[str], None] = print) -> list[dict[str, Any]]:
+    """python-motion-planning's AStar and ThetaStar against ours on paper maps 4-6 (medians of ``pmp_runs`` runs:
+    they take about a second each); ratios against our warm medians measured in the same process, just before.
+    ``speedup`` compares like with like (their AStar with our plain A*, their ThetaStar with our pipeline);
+    ``pipeline_speedup`` compares their AStar with our whole ``msf-mtpo`` pipeline. Their grid marks a cell
+    blocked when its centre is within r_safe of an obstacle, and their line-of-sight test walks cells, so their
+    paths' exact clearance (reported) can fall below r_safe where a segment cuts a corner between free cells."""
     import python_motion_planning as pmp
 
     rows = []
@@ -158,10 +168,13 @@ def pmp_rows(scenario_dir: Path, *, progress: Callable[[str], None] = print) -> 
         grid, start, goal = _pmp_grid(scenario)
         ours = {p: _measure(name, scenario, p, 26, 11) for p in ("astar", "msf-mtpo")}
         for label, cls, mine in (("AStar", pmp.AStar, "astar"), ("ThetaStar", pmp.ThetaStar, "msf-mtpo")):
-            planner = cls(map_=grid, start=start, goal=goal)
-            t0 = time.perf_counter()
-            path, info = planner.plan()
-            their_ms = (time.perf_counter() - t0) * 1e3
+            times = []
+            for _ in range(pmp_runs):
+                planner = cls(map_=grid, start=start, goal=goal)
+                t0 = time.perf_counter()
+                path, info = planner.plan()
+                times.append((time.perf_counter() - t0) * 1e3)
+            their_ms = statistics.median(times)
             row = {
                 "map": name,
                 "pmp_planner": label,
@@ -173,6 +186,8 @@ def pmp_rows(scenario_dir: Path, *, progress: Callable[[str], None] = print) -> 
                 "ours_median_ms": ours[mine].median_total_ms,
                 "ours_length_m": ours[mine].length_m,
                 "speedup": their_ms / ours[mine].median_total_ms,
+                "ours_pipeline_ms": ours["msf-mtpo"].median_total_ms,
+                "pipeline_speedup": their_ms / ours["msf-mtpo"].median_total_ms,
             }
             rows.append(row)
             progress(
@@ -180,5 +195,6 @@ def pmp_rows(scenario_dir: Path, *, progress: Callable[[str], None] = print) -> 
                 f"clearance {row['pmp_min_clearance_m'] or float('nan'):.3f} m | "
                 f"ours {mine:<8} {row['ours_median_ms']:6.2f} ms, length {row['ours_length_m']:.2f} m | "
                 f"{row['speedup']:.0f}x faster"
+                + (f"; msf-mtpo pipeline {row['pipeline_speedup']:.0f}x faster" if label == "AStar" else "")
             )
     return rows

@@ -10,18 +10,19 @@ Dijkstra's rule on the reduced costs, and the path is optimal. The side with the
 Keys are rounded to 1e-9 m so that equally short paths tie, and ties prefer nodes nearer the straight
 start-goal segment (smaller ``h_s + h_t``): of several optimal grid paths this keeps the one that prunes
 shortest (measured 38.3 m against 40.3 m on one climb). Meeting nodes tie the same way. Either queue running
-empty ends the search. The g-values of both sides live in flat arrays, so meeting tests are O(1).
+empty ends the search. The g-values of both sides live in flat arrays, so meeting tests are O(1). The open
+lists are ``heap_kernel``'s array heaps (the order of ``heapq`` over tuples, faster).
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numpy as np
 from numba import njit
 
-from planners.search_kernels import distance, expand_grid, expand_virtual, heuristic, position, trace
+from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
+from planners.search_kernels import distance, expand_grid, expand_virtual, heuristic, octile, padded_position, trace
 
 __all__ = ["bidirectional_kernel"]
 
@@ -30,25 +31,34 @@ NO_PATH = 1
 BUDGET = 2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
+def _bound(euclid, p, target, delta):
+    """``search_kernels.heuristic`` given the Euclidean distance already computed."""
+    if delta < 0.0:
+        return euclid
+    return max(euclid, octile(p, target) - delta)
+
+
+@njit(cache=True, nogil=True)
 def _potential(pv, start_pt, goal_pt, delta_start, delta_goal):
     return 0.5 * (heuristic(pv, goal_pt, delta_goal) - heuristic(pv, start_pt, delta_start))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _quantise(key):
     """Keys rounded to 1e-9 m, so that equal-cost paths summed in another order tie exactly."""
     return math.floor(key * 1e9 + 0.5) * 1e-9
 
 
-@njit(cache=True)
-def _clean(heap, closed):
-    """Drop stale entries (closed nodes) from the top of a heap."""
-    while len(heap) > 0 and closed[heap[0][2]] != 0:
-        heapq.heappop(heap)
+@njit(cache=True, nogil=True)
+def _clean(heap, size, closed):
+    """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
+    while size > 0 and closed[np.int64(heap[0, 2])] != 0:
+        _, size = heap_pop(heap, size)
+    return size
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _join(parent_f, parent_r, meet, start, goal):
     """Node ids S..meet from the forward tree, then meet..G from the reverse tree."""
     head = trace(parent_f, meet, start)
@@ -59,21 +69,28 @@ def _join(parent_f, parent_r, meet, start, goal):
     return out
 
 
-@njit(cache=True)
-def _relax(heap, gs, go, ps, u, out_v, out_c, count, sign, meet_state, n_grid, shape, origin, res, start_pt, goal_pt,
-           delta_start, delta_goal, pv):  # fmt: skip
+@njit(cache=True, nogil=True)
+def _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
+           goal_pt, delta_start, delta_goal):  # fmt: skip
     """Label the improved neighbours of ``u`` on one side, push them, and update the meeting state
-    ``[mu, meet, meet_detour]`` where the other side has labelled them too."""
+    ``[mu, meet, meet_detour]`` where the other side has labelled them too; return the heap's new size."""
+    gu = gs[u]
     for q in range(count):
         v = out_v[q]
-        cost = gs[u] + out_c[q]
+        cost = gu + out_c[q]
         gs[v] = cost
         ps[v] = u
-        position(v, n_grid, shape, origin, res, start_pt, goal_pt, pv)
-        hs = heuristic(pv, start_pt, delta_start)
-        ht = heuristic(pv, goal_pt, delta_goal)
-        detour = distance(pv, start_pt) + distance(pv, goal_pt)
-        heapq.heappush(heap, (_quantise(cost + sign * 0.5 * (ht - hs)), detour, v))
+        if v == n_grid:
+            out_p[q, :] = start_pt
+        elif v == n_grid + 1:
+            out_p[q, :] = goal_pt
+        pv = out_p[q]
+        es = distance(pv, start_pt)
+        et = distance(pv, goal_pt)
+        hs = _bound(es, pv, start_pt, delta_start)
+        ht = _bound(et, pv, goal_pt, delta_goal)
+        detour = es + et
+        size = heap_push(heap, size, _quantise(cost + sign * 0.5 * (ht - hs)), detour, v)
         if go[v] < math.inf:
             through = cost + go[v]
             mu = meet_state[0]
@@ -81,57 +98,70 @@ def _relax(heap, gs, go, ps, u, out_v, out_c, count, sign, meet_state, n_grid, s
                 meet_state[0] = min(mu, through)
                 meet_state[1] = v
                 meet_state[2] = detour
+    return size
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
-    shape, moves, move_len, origin, res, clearance = grid
+    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
     start_link, goal_link, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
     g_f, g_r = np.full(n_grid + 2, math.inf), np.full(n_grid + 2, math.inf)
-    parent_f, parent_r = np.full(n_grid + 2, -1, dtype=np.int64), np.full(n_grid + 2, -1, dtype=np.int64)
+    # parents are read only where g is finite, so never before they are written
+    parent_f, parent_r = np.empty(n_grid + 2, dtype=np.int64), np.empty(n_grid + 2, dtype=np.int64)
     closed_f, closed_r = np.zeros(n_grid + 2, dtype=np.uint8), np.zeros(n_grid + 2, dtype=np.uint8)
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)
+    out_p = np.empty((width, 3))
     pu = np.empty(3)
     pv = np.empty(3)
     g_f[start] = 0.0
     g_r[goal] = 0.0
     key_s = _potential(start_pt, start_pt, goal_pt, delta_start, delta_goal)
     key_g = -_potential(goal_pt, start_pt, goal_pt, delta_start, delta_goal)
-    heap_f = [(key_s, 0.0, np.int64(start))]
-    heap_r = [(key_g, 0.0, np.int64(goal))]
+    heap_f, heap_r = heap_new(4 * width), heap_new(4 * width)
+    size_f = heap_push(heap_f, 0, key_s, 0.0, start)
+    size_r = heap_push(heap_r, 0, key_g, 0.0, goal)
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:
-        _clean(heap_f, closed_f)
-        _clean(heap_r, closed_r)
-        if len(heap_f) == 0 or len(heap_r) == 0 or heap_f[0][0] + heap_r[0][0] >= meet_state[0]:
+        size_f = _clean(heap_f, size_f, closed_f)
+        size_r = _clean(heap_r, size_r, closed_r)
+        if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
             break
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
-        forward = heap_f[0][0] <= heap_r[0][0]
-        heap, gs, go, cs, ps = (
-            (heap_f, g_f, g_r, closed_f, parent_f) if forward else (heap_r, g_r, g_f, closed_r, parent_r)
-        )
-        _, _, u = heapq.heappop(heap)
+        forward = heap_f[0, 0] <= heap_r[0, 0]
+        if forward:
+            heap, size, gs, go, cs, ps = heap_f, size_f, g_f, g_r, closed_f, parent_f
+        else:
+            heap, size, gs, go, cs, ps = heap_r, size_r, g_r, g_f, closed_r, parent_r
+        u, size = heap_pop(heap, size)
         cs[u] = 1
         expansions += 1
         if u >= n_grid:
             count = expand_virtual(
                 u, gs, cs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
             )
+            for q in range(count):
+                padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
         else:
             count = expand_grid(
-                u, gs, cs, out_v, out_c, shape, moves, move_len, origin, res, clearance, r, start_link,
-                goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
+                u, gs, cs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+                start_link, goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
             )  # fmt: skip
-        _relax(heap, gs, go, ps, u, out_v, out_c, count, 1.0 if forward else -1.0, meet_state, n_grid, shape,
-               origin, res, start_pt, goal_pt, delta_start, delta_goal, pv)  # fmt: skip
+        if size + count > heap.shape[0]:
+            heap = heap_grow(heap)
+        size = _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, 1.0 if forward else -1.0,
+                      meet_state, n_grid, start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
+        if forward:
+            heap_f, size_f = heap, size
+        else:
+            heap_r, size_r = heap, size
     meet = int(meet_state[1])
     if meet < 0:
         return NO_PATH, np.empty(0, dtype=np.int64), expansions

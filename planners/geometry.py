@@ -44,33 +44,39 @@ _GOLDEN = 0.6180339887498949
 def pack_obstacles(
     obstacles: tuple[Obstacle, ...],
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Pack scenario obstacles into ``(kinds, params, aabbs)`` arrays for the kernels."""
-    kinds: list[int] = []
-    params: list[tuple[float, ...]] = []
-    aabbs: list[tuple[float, ...]] = []
-    for o in obstacles:
+    """Pack scenario obstacles into ``(kinds, params, aabbs)`` arrays for the kernels.
+
+    One flat list of numbers per obstacle, then whole-array arithmetic per kind (a Python loop building rows
+    took 0.8 ms for the paper maps' 500 boxes).
+    """
+    n = len(obstacles)
+    kinds = np.empty(n, dtype=np.int64)
+    rows: list[float] = []
+    for q, o in enumerate(obstacles):
         if isinstance(o, Box):
-            kinds.append(BOX)
-            params.append((*o.min_enu_m, *o.max_enu_m))
-            aabbs.append(params[-1])
+            kinds[q] = BOX
+            rows.extend(o.min_enu_m)
+            rows.extend(o.max_enu_m)
         elif isinstance(o, Cylinder):
-            kinds.append(CYLINDER)
-            (cx, cy), r = o.center_en_m, o.radius_m
-            params.append((cx, cy, r, o.z_min_m, o.z_max_m, 0.0))
-            aabbs.append((cx - r, cy - r, o.z_min_m, cx + r, cy + r, o.z_max_m))
+            kinds[q] = CYLINDER
+            rows.extend((*o.center_en_m, o.radius_m, o.z_min_m, o.z_max_m, 0.0))
         else:
-            kinds.append(SPHERE)
-            (x, y, z), r = o.center_enu_m, o.radius_m
-            params.append((x, y, z, r, 0.0, 0.0))
-            aabbs.append((x - r, y - r, z - r, x + r, y + r, z + r))
-    return (
-        np.array(kinds, dtype=np.int64),
-        np.array(params, dtype=np.float64).reshape(-1, 6),
-        np.array(aabbs, dtype=np.float64).reshape(-1, 6),
+            kinds[q] = SPHERE
+            rows.extend((*o.center_enu_m, o.radius_m, 0.0, 0.0))
+    params = np.array(rows, dtype=np.float64).reshape(n, 6)
+    aabbs = params.copy()
+    cyl = kinds == CYLINDER
+    c = params[cyl]
+    aabbs[cyl] = np.stack(
+        [c[:, 0] - c[:, 2], c[:, 1] - c[:, 2], c[:, 3], c[:, 0] + c[:, 2], c[:, 1] + c[:, 2], c[:, 4]], 1
     )
+    sph = kinds == SPHERE
+    s = params[sph]
+    aabbs[sph] = np.concatenate([s[:, :3] - s[:, 3:4], s[:, :3] + s[:, 3:4]], axis=1)
+    return kinds, params, aabbs
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _point_box(px: float, py: float, pz: float, P: npt.NDArray[np.float64], o: int) -> float:
     dx = max(P[o, 0] - px, 0.0, px - P[o, 3])
     dy = max(P[o, 1] - py, 0.0, py - P[o, 4])
@@ -78,20 +84,20 @@ def _point_box(px: float, py: float, pz: float, P: npt.NDArray[np.float64], o: i
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _point_cylinder(px: float, py: float, pz: float, P: npt.NDArray[np.float64], o: int) -> float:
     radial = max(math.hypot(px - P[o, 0], py - P[o, 1]) - P[o, 2], 0.0)
     vertical = max(P[o, 3] - pz, 0.0, pz - P[o, 4])
     return math.hypot(radial, vertical)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _point_sphere(px: float, py: float, pz: float, P: npt.NDArray[np.float64], o: int) -> float:
     dx, dy, dz = px - P[o, 0], py - P[o, 1], pz - P[o, 2]
     return max(math.sqrt(dx * dx + dy * dy + dz * dz) - float(P[o, 3]), 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def point_distance(px: float, py: float, pz: float, kind: int, P: npt.NDArray[np.float64], o: int) -> float:
     """Distance (m) from the point to one obstacle's solid (0 inside)."""
     if kind == BOX:
@@ -101,7 +107,7 @@ def point_distance(px: float, py: float, pz: float, kind: int, P: npt.NDArray[np
     return _point_sphere(px, py, pz, P, o)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _axis_term(a: float, d: float, lo: float, hi: float, tm: float) -> tuple[float, float, float]:
     """Coefficients of one axis's squared excess ``qa t^2 + qb t + qc`` on an interval holding ``tm``."""
     x = a + tm * d
@@ -114,7 +120,7 @@ def _axis_term(a: float, d: float, lo: float, hi: float, tm: float) -> tuple[flo
     return d * d, 2.0 * d * off, off * off
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _box_sq_on_interval(
     a: npt.NDArray[np.float64],
     dx: float,
@@ -146,7 +152,7 @@ def _box_sq_on_interval(
     return max(qa * t * t + qb * t + qc, 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _insert(cuts: npt.NDArray[np.float64], n: int, t: float) -> int:
     """Insert ``t`` into the sorted prefix ``cuts[:n]`` when it lies strictly inside (0, 1)."""
     if not 0.0 < t < 1.0:
@@ -159,7 +165,7 @@ def _insert(cuts: npt.NDArray[np.float64], n: int, t: float) -> int:
     return n + 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _segment_box(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],
@@ -188,7 +194,7 @@ def _segment_box(
     return math.sqrt(best)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _segment_sphere(
     a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], P: npt.NDArray[np.float64], o: int
 ) -> float:
@@ -201,7 +207,7 @@ def _segment_sphere(
     return _point_sphere(a[0] + t * dx, a[1] + t * dy, a[2] + t * dz, P, o)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _segment_cylinder(
     a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], P: npt.NDArray[np.float64], o: int
 ) -> float:
@@ -231,7 +237,7 @@ def _segment_cylinder(
     return min(f1, f2, ends)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def segment_distance(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],
@@ -251,7 +257,7 @@ def segment_distance(
     return _segment_sphere(a, b, P, o)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def segment_aabb_gap(
     a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], boxes: npt.NDArray[np.float64], o: int
 ) -> float:

@@ -15,6 +15,7 @@ added for every horizontal direction of the set, so that the search can still ch
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from itertools import product
 
 import numpy as np
@@ -60,6 +61,12 @@ def move_set(neighbourhood: int, max_pitch_deg: float) -> npt.NDArray[np.int64]:
         raise ValueError(f"neighbourhood: must be one of {NEIGHBOURHOODS}, got {neighbourhood!r}")
     if not 0.0 < max_pitch_deg <= 90.0:
         raise ValueError(f"max_pitch_deg: must be in (0, 90], got {max_pitch_deg!r}")
+    return _move_set(neighbourhood, float(max_pitch_deg)).copy()  # a copy: callers may write to it
+
+
+@lru_cache(maxsize=64)
+def _move_set(neighbourhood: int, max_pitch_deg: float) -> npt.NDArray[np.int64]:
+    """``move_set`` without the checks, memoised (building it took about 0.2 ms per search)."""
     base = _block(1 if neighbourhood == 26 else 2)
     allowed = [d for d in base if _pitch_deg(d) <= max_pitch_deg + 1e-9]
     if not any(d[2] != 0 for d in allowed):

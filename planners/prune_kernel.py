@@ -14,7 +14,7 @@ __all__ = ["dp_prune_kernel", "greedy_prune_kernel", "visible"]
 _EPS = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def visible(a, b, r, tan_pitch, origin, res, geo):
     """The straight segment is flyable: climb angle within the limit and the capsule free (exact)."""
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
@@ -24,7 +24,7 @@ def visible(a, b, r, tan_pitch, origin, res, geo):
     return segment_free(a, b, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def greedy_prune_kernel(points, r, tan_pitch, origin, res, geo):
     """Indices kept by the paper's rule (Sec. 3): extend from the current point while the segment is
     flyable; on the first failure the previous point becomes the current one and is kept."""
@@ -45,7 +45,7 @@ def greedy_prune_kernel(points, r, tan_pitch, origin, res, geo):
     return keep[: count + 1]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
     """Indices of the flyable sub-polyline with the fewest segments among those at most ``1 + length_slack``
     times as long as the shortest one, shortest among equals (``length_slack = inf``: fewest, then shortest).
@@ -90,7 +90,7 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, check_prev, check_next):
     """Move vertex i towards ``target`` by the largest bisected fraction that keeps the checked segments to its
     neighbours flyable; return the distance moved."""
@@ -116,7 +116,7 @@ def _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, che
     return lo * math.sqrt(np.sum((target - v) ** 2))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _chord_point(a, b, v):
     """The point of segment a-b closest to v."""
     d = b - a
@@ -125,7 +125,7 @@ def _chord_point(a, b, v):
     return a + t * d
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def slide_kernel(points, r, tan_pitch, origin, res, geo, passes, iterations):
     """Shorten a flyable polyline in place by moving interior vertices (keeps the count and the end points).
 

@@ -17,6 +17,7 @@ import numpy.typing as npt
 from planners.astar_kernel import astar_kernel
 from planners.bidirectional_kernel import bidirectional_kernel
 from planners.neighbourhood import NEIGHBOURHOODS, move_set
+from planners.search_kernels import pad_clearance
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
@@ -110,18 +111,23 @@ def grid_search(
     goal = np.asarray(goal_enu_m, dtype=np.float64)
     moves = move_set(params.neighbourhood, w.max_pitch_deg)
     move_len = np.linalg.norm(moves, axis=1) * w.resolution_m
-    n_grid = int(np.prod(w.shape))
     start_nodes, start_node_cost = _links(checker, start, moves)
     goal_nodes, goal_node_cost = _links(checker, goal, moves)
-    start_cost = np.full(n_grid, math.inf)
-    start_cost[start_nodes] = start_node_cost
-    goal_cost = np.full(n_grid, math.inf)
-    goal_cost[goal_nodes] = goal_node_cost
     direct = float(np.linalg.norm(goal - start))
     direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
     direct_cost = direct if direct_ok else math.inf
-    grid = (w.shape, moves, move_len, w.origin_m, w.resolution_m, w.clearance_m)
-    links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)
+    pad = int(np.max(np.abs(moves)))
+    pshape = w.shape + 2 * pad
+    offsets = (moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2]
+    clearance = pad_clearance(w.clearance_m, w.shape, pad)
+    n_padded = clearance.shape[0]
+    start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
+    start_cost = np.full(n_padded, math.inf)
+    start_cost[start_padded] = start_node_cost
+    goal_cost = np.full(n_padded, math.inf)
+    goal_cost[goal_padded] = goal_node_cost
+    grid = (pshape, pad, moves, offsets, move_len, w.origin_m, w.resolution_m, clearance)
+    links = (start_cost, goal_cost, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)
     unit = bool(np.all(np.abs(moves) <= 1))
     delta_start = _octile_slack(w, start, start_nodes) if unit else -1.0
     delta_goal = _octile_slack(w, goal, goal_nodes) if unit else -1.0
@@ -132,7 +138,7 @@ def grid_search(
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
         return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
-    path = _node_positions(checker, nodes, start, goal)
+    path = _node_positions(checker, _from_padded(nodes[1:-1], w.shape, pad), start, goal)
     cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
     return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
 
@@ -151,11 +157,19 @@ def _octile_slack(world: World, point: Points3, nodes: npt.NDArray[np.int64]) ->
     return float(max(np.max(octile - np.linalg.norm(d, axis=1)), 0.0))
 
 
-def _node_positions(checker: CollisionChecker, nodes: npt.NDArray[np.int64], start: Points3, goal: Points3) -> Points3:
+def _to_padded(flat: npt.NDArray[np.int64], shape: npt.NDArray[np.int64], pad: int) -> npt.NDArray[np.int64]:
+    """Ids of the padded grid (``search_kernels.pad_clearance``) of the grid nodes ``flat``."""
+    py, pz = shape[1] + 2 * pad, shape[2] + 2 * pad
+    i, j, k = flat // (shape[1] * shape[2]) + pad, (flat // shape[2]) % shape[1] + pad, flat % shape[2] + pad
+    return np.asarray((i * py + j) * pz + k, dtype=np.int64)
+
+
+def _from_padded(nodes: npt.NDArray[np.int64], shape: npt.NDArray[np.int64], pad: int) -> npt.NDArray[np.int64]:
+    """Grid indices ``(n, 3)`` of ids of the padded grid."""
+    py, pz = shape[1] + 2 * pad, shape[2] + 2 * pad
+    return np.stack([nodes // (py * pz) - pad, (nodes // pz) % py - pad, nodes % pz - pad], axis=-1)
+
+
+def _node_positions(checker: CollisionChecker, idx: npt.NDArray[np.int64], start: Points3, goal: Points3) -> Points3:
     w = checker.world
-    int(np.prod(w.shape))
-    inner = nodes[1:-1]
-    idx = np.stack(
-        [inner // (w.shape[1] * w.shape[2]), (inner // w.shape[2]) % w.shape[1], inner % w.shape[2]], axis=-1
-    )
     return np.vstack([start[None, :], w.node_position(idx).reshape(-1, 3), goal[None, :]])

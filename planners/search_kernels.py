@@ -6,9 +6,13 @@ each other when the straight segment is flyable). Edge costs are Euclidean lengt
 when it would improve the neighbour's cost: first the neighbour's clearance, then the clearance-field proof, and
 only then the exact capsule test against the true shapes.
 
+The A* and bidirectional searches run on the grid grown by a border of never-free nodes (``pad_clearance``), so
+a neighbour is ``u + offset`` with one precomputed flat offset per move and no bounds test; their node ids are
+ids of that padded grid (``S = N``, ``G = N + 1`` for its N nodes) and ``search.grid_search`` maps them back.
+
 The hot kernels take plain arrays, not tuples of arrays: passing tuples through the hot calls measured about
 twice as slow. The searches receive three tuples and unpack them once:
-``grid = (shape, moves, move_len, origin, res, clearance)``,
+``grid = (pshape, pad, moves, offsets, move_len, origin, res, padded clearance)``,
 ``links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
 """
@@ -20,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.geometry import segment_aabb_gap, segment_distance
+from planners.geometry import segment_distance
 from planners.world_kernels import segment_free
 
 __all__ = [
@@ -30,6 +34,8 @@ __all__ = [
     "expand_virtual",
     "heuristic",
     "octile",
+    "pad_clearance",
+    "padded_position",
     "position",
     "trace",
 ]
@@ -37,7 +43,7 @@ __all__ = [
 _EPS = 1e-9
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def position(v, n_grid, shape, origin, res, start_pt, goal_pt, out):
     """Write the ENU position of node ``v`` into ``out``."""
     if v == n_grid:
@@ -51,7 +57,21 @@ def position(v, n_grid, shape, origin, res, start_pt, goal_pt, out):
         out[2] = origin[2] + (v % nz) * res
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
+def padded_position(v, n_grid, pshape, pad, origin, res, start_pt, goal_pt, out):
+    """Write the ENU position of node ``v`` of the padded grid (``pad_clearance``) into ``out``."""
+    if v == n_grid:
+        out[:] = start_pt
+    elif v == n_grid + 1:
+        out[:] = goal_pt
+    else:
+        py, pz = pshape[1], pshape[2]
+        out[0] = origin[0] + (v // (py * pz) - pad) * res
+        out[1] = origin[1] + ((v // pz) % py - pad) * res
+        out[2] = origin[2] + (v % pz - pad) * res
+
+
+@njit(cache=True, nogil=True, inline="always")
 def distance(a, b):
     """Euclidean distance between two 3-vectors."""
     dx = a[0] - b[0]
@@ -60,7 +80,7 @@ def distance(a, b):
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def octile(a, b):
     """The 26-neighbourhood grid distance between two points (exact for unobstructed 26-move paths):
     ``d1 + (sqrt 2 - 1) d2 + (sqrt 3 - sqrt 2) d3`` for the sorted absolute coordinate differences."""
@@ -73,7 +93,7 @@ def octile(a, b):
     return hi + 0.41421356237309515 * mid + 0.31783724519578205 * lo
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def heuristic(p, target, delta):
     """Admissible, consistent cost-to-go estimate from ``p`` to the exact ``target``.
 
@@ -88,7 +108,7 @@ def heuristic(p, target, delta):
     return max(e, octile(p, target) - delta)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def clearance_proves_free(cu, cv, length, r):
     """The capsule of radius ``r`` about a segment lies in the union of the balls of radii ``cu``, ``cv`` about
     its end points (which no obstacle enters), so the segment is free.
@@ -106,7 +126,7 @@ def clearance_proves_free(cu, cv, length, r):
     return cu * cu - x0 * x0 >= (r - _EPS) * (r - _EPS)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _add(v, c, gu, g, closed, out_v, out_c, n):
     if closed[v] == 0 and gu + c < g[v]:
         out_v[n] = v
@@ -115,7 +135,7 @@ def _add(v, c, gu, g, closed, out_v, out_c, n):
     return n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _axis_cells(i, d, cells):
     """The cell range ``[lo, hi]`` a move of ``d`` cells from node ``i`` crosses on one axis (clamped)."""
     if d > 0:
@@ -127,27 +147,39 @@ def _axis_cells(i, d, cells):
     return min(max(lo, 0), cells - 1), min(max(hi, 0), cells - 1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs, scratch):
-    """Some obstacle listed in the cells between the move's end nodes comes within ``r`` of the segment."""
+    """Some obstacle listed in the cells between the move's end nodes comes within ``r`` of the segment.
+
+    Each listed obstacle is first tested by the squared gap between its box and the segment's box against
+    ``r^2`` (a conservative filter: the gap is at most the true distance, and a blocking obstacle is nearer than
+    ``r - 1e-9``); the segment's box is computed once per move, not per obstacle.
+    """
     i0, i1 = _axis_cells(i, di, cells[0])
     j0, j1 = _axis_cells(j, dj, cells[1])
     k0, k1 = _axis_cells(k, dk, cells[2])
+    lx, hx = min(pu[0], pv[0]), max(pu[0], pv[0])
+    ly, hy = min(pu[1], pv[1]), max(pu[1], pv[1])
+    lz, hz = min(pu[2], pv[2]), max(pu[2], pv[2])
+    r2 = r * r
     for ci in range(i0, i1 + 1):
         for cj in range(j0, j1 + 1):
             for ck in range(k0, k1 + 1):
                 cell = (ci * cells[1] + cj) * cells[2] + ck
                 for q in range(cell_start[cell], cell_start[cell + 1]):
                     o = cell_items[q]
+                    gx = max(aabbs[o, 0] - hx, 0.0, lx - aabbs[o, 3])
+                    gy = max(aabbs[o, 1] - hy, 0.0, ly - aabbs[o, 4])
+                    gz = max(aabbs[o, 2] - hz, 0.0, lz - aabbs[o, 5])
                     if (
-                        segment_aabb_gap(pu, pv, aabbs, o) < r
+                        gx * gx + gy * gy + gz * gz < r2
                         and segment_distance(pu, pv, kinds[o], params, o, scratch) < r - _EPS
                     ):
                         return True
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def expand_virtual(u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost):
     """Neighbours of a virtual node (``S = n_grid`` or ``G = n_grid + 1``) that the edge improves."""
     gu = g[u]
@@ -163,41 +195,64 @@ def expand_virtual(u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, 
     return n
 
 
-@njit(cache=True)
-def expand_grid(u, g, closed, out_v, out_c, shape, moves, move_len, origin, res, clearance, r, start_link, goal_link,
-                cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv):  # fmt: skip
-    """Neighbours of grid node ``u`` that the move improves and whose move is flyable.
+@njit(cache=True, nogil=True)
+def pad_clearance(clearance, shape, pad):
+    """The clearance field on the grid grown by ``pad`` nodes on every side, with ``-1`` (never free) there.
 
-    Writes ``(neighbour, edge cost)`` pairs into ``out_v``/``out_c`` and returns their count; ``start_link`` and
-    ``goal_link`` hold each node's edge cost to S and G (``inf`` when not joined). Tests run cheapest first:
-    bounds, closed, neighbour clearance, cost improvement, the clearance-field proof, the exact capsule test.
+    The searches index this padded grid, so a move's neighbour is ``u + offset`` with no bounds test: a move
+    of at most ``pad`` cells per axis from an inner node lands inside the padded grid, on a padding node at
+    worst, which the clearance test rejects.
+    """
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    py, pz = ny + 2 * pad, nz + 2 * pad
+    out = np.full((nx + 2 * pad) * py * pz, -1.0)
+    for i in range(nx):
+        for j in range(ny):
+            src = (i * ny + j) * nz
+            dst = ((i + pad) * py + j + pad) * pz + pad
+            out[dst : dst + nz] = clearance[src : src + nz]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def expand_grid(u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+                start_link, goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu,
+                pv):  # fmt: skip
+    """Neighbours of grid node ``u`` (an id of the padded grid, ``pad_clearance``) that the move improves and
+    whose move is flyable.
+
+    Writes ``(neighbour, edge cost, neighbour position)`` into ``out_v``/``out_c``/``out_p`` and returns their
+    count; ``start_link`` and ``goal_link`` hold each node's edge cost to S and G (``inf`` when not joined), S
+    and G being ``n_grid`` and ``n_grid + 1`` for the ``n_grid`` padded nodes. Tests run cheapest first:
+    neighbour clearance (which rejects the padding), closed, cost improvement, the clearance-field proof, the
+    exact capsule test.
     """
     n_grid = clearance.shape[0]
-    nx, ny, nz = shape[0], shape[1], shape[2]
-    i = u // (ny * nz)
-    j = (u // nz) % ny
-    k = u % nz
+    py, pz = pshape[1], pshape[2]
+    pi = u // (py * pz)
+    rem = u - pi * (py * pz)
+    pj = rem // pz
+    pk = rem - pj * pz
+    i, j, k = pi - pad, pj - pad, pk - pad
     pu[0] = origin[0] + i * res
     pu[1] = origin[1] + j * res
     pu[2] = origin[2] + k * res
     cu = clearance[u]
     gu = g[u]
+    floor = r - _EPS
     n = 0
-    for m in range(moves.shape[0]):
-        di, dj, dk = moves[m, 0], moves[m, 1], moves[m, 2]
-        ii, jj, kk = i + di, j + dj, k + dk
-        if ii < 0 or jj < 0 or kk < 0 or ii >= nx or jj >= ny or kk >= nz:
-            continue
-        v = (ii * ny + jj) * nz + kk
+    for m in range(offsets.shape[0]):
+        v = u + offsets[m]
         cv = clearance[v]
-        if closed[v] != 0 or cv < r - _EPS or gu + move_len[m] >= g[v]:
+        if cv < floor or closed[v] != 0 or gu + move_len[m] >= g[v]:
             continue
+        di, dj, dk = moves[m, 0], moves[m, 1], moves[m, 2]
+        pv[0] = origin[0] + (i + di) * res
+        pv[1] = origin[1] + (j + dj) * res
+        pv[2] = origin[2] + (k + dk) * res
         if not clearance_proves_free(cu, cv, move_len[m], r):
-            pv[0] = origin[0] + ii * res
-            pv[1] = origin[1] + jj * res
-            pv[2] = origin[2] + kk * res
             # Moves of up to two cells per axis lie in the block of cells between their end nodes, whose lists
-            # hold every obstacle they can come within r of. Written out here: the call costs more than the test.
+            # hold every obstacle they can come within r of.
             if abs(di) <= 2 and abs(dj) <= 2 and abs(dk) <= 2:
                 if _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs,
                                   scratch):  # fmt: skip
@@ -208,6 +263,9 @@ def expand_grid(u, g, closed, out_v, out_c, shape, moves, move_len, origin, res,
                 continue
         out_v[n] = v
         out_c[n] = move_len[m]
+        out_p[n, 0] = pv[0]
+        out_p[n, 1] = pv[1]
+        out_p[n, 2] = pv[2]
         n += 1
     if start_link[u] < math.inf:
         n = _add(n_grid, start_link[u], gu, g, closed, out_v, out_c, n)
@@ -216,7 +274,7 @@ def expand_grid(u, g, closed, out_v, out_c, shape, moves, move_len, origin, res,
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def trace(parent, last, first):
     """Node ids from ``first`` to ``last`` following ``parent`` links back from ``last``."""
     count = 1

@@ -29,7 +29,7 @@ __all__ = [
 _EPS = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def clearance_field(
     origin: npt.NDArray[np.float64],
     res: float,
@@ -60,7 +60,7 @@ def clearance_field(
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def build_broadphase(
     origin: npt.NDArray[np.float64],
     res: float,
@@ -95,12 +95,12 @@ def build_broadphase(
     return start, items
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _cell_of(x: float, origin: float, res: float, cells: int) -> int:
     return min(max(math.floor((x - origin) / res), 0), cells - 1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _walk_setup(a: float, b: float, origin: float, res: float, cells: int) -> tuple[int, int, int, float, float]:
     """Amanatides-Woo set-up on one axis: ``(cell, end cell, step, t_max, t_delta)``."""
     c = _cell_of(a, origin, res, cells)
@@ -113,7 +113,7 @@ def _walk_setup(a: float, b: float, origin: float, res: float, cells: int) -> tu
     return c, end, 0, math.inf, math.inf
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _cell_clear(
     cell: int,
     a: npt.NDArray[np.float64],
@@ -141,7 +141,7 @@ def _cell_clear(
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_free(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],
@@ -201,7 +201,7 @@ def segment_free(
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def min_segment_clearance(
     points: npt.NDArray[np.float64],
     kinds: npt.NDArray[np.int64],
@@ -231,7 +231,7 @@ def min_segment_clearance(
     return best, best_seg, best_obs
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segments_free(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],

@@ -21,6 +21,11 @@ def register(sub: Any) -> None:
     parser.add_argument("--runs", type=int, default=21, help="timed runs per configuration (median reported)")
     parser.add_argument("--large-runs", type=int, default=3, help="timed runs on the 200 x 200 x 50 map")
     parser.add_argument("--no-pmp", action="store_true", help="skip the python-motion-planning comparison")
+    parser.add_argument(
+        "--no-startup",
+        action="store_true",
+        help="skip the start-up figures (a child process compiling the kernels into an empty cache: a minute)",
+    )
     parser.add_argument("--out", metavar="BENCH.json", help="write all figures here")
     parser.set_defaults(handler=run)
 
@@ -31,6 +36,8 @@ def _progress(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from msf_gcs.bench import pmp_rows, run_planning_bench
+    from msf_gcs.bench_startup import startup_figures, thread_figures
+    from planners import load_scenario
 
     folder = Path(args.scenarios)
     missing = [n for n in ("paper-map4", "paper-map5", "paper-map6") if not (folder / f"{n}.json").is_file()]
@@ -42,6 +49,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     report: dict[str, Any] = {"python": sys.version.split()[0]}
     report.update(run_planning_bench(folder, runs=args.runs, large_runs=args.large_runs, progress=_progress))
+    report["threads"] = thread_figures(load_scenario(folder / "paper-map6.json"), progress=_progress)
+    if not args.no_startup:
+        report["startup"] = startup_figures(folder / "paper-map4.json", progress=_progress)
     if not args.no_pmp:
         try:
             import python_motion_planning  # noqa: F401

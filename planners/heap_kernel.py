@@ -1,0 +1,101 @@
+"""A 4-ary min-heap in one interleaved array, for the numba grid searches.
+
+Entries are ``(key, tie, node)`` compared lexicographically, the order numba's ``heapq`` gives tuples, so the
+searches pop in exactly the order they did over a list of tuples. Each entry is one row of a ``(capacity, 3)``
+float64 array (node ids are below 2**53, so exact as floats): a comparison touches one cache line, not three,
+and the four children of a node share one or two. A 4-ary heap halves the depth of a binary one; sifts move a
+hole (one store per level instead of a swap). The heap grows by doubling; stale entries (a node pushed again with
+a lower key) stay in the heap and are skipped by the caller on pop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["heap_grow", "heap_new", "heap_pop", "heap_push"]
+
+
+@njit(cache=True, nogil=True)
+def heap_new(capacity):
+    """An empty heap array of ``capacity`` rows (at least 16); the caller keeps the size."""
+    return np.empty((max(capacity, 16), 3))
+
+
+@njit(cache=True, nogil=True)
+def heap_grow(heap):
+    """The same entries in an array of twice the capacity."""
+    out = np.empty((2 * heap.shape[0], 3))
+    out[: heap.shape[0]] = heap
+    return out
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _less(heap, a, k, t, v):
+    """Row ``a`` orders before the entry ``(k, t, v)``."""
+    ka = heap[a, 0]
+    if ka != k:
+        return ka < k
+    ta = heap[a, 1]
+    if ta != t:
+        return ta < t
+    return heap[a, 2] < v
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _after(heap, a, k, t, v):
+    """Row ``a`` orders after the entry ``(k, t, v)``."""
+    ka = heap[a, 0]
+    if ka != k:
+        return ka > k
+    ta = heap[a, 1]
+    if ta != t:
+        return ta > t
+    return heap[a, 2] > v
+
+
+@njit(cache=True, nogil=True, inline="always")
+def heap_push(heap, size, key, tie, node):
+    """Insert an entry (the capacity must exceed ``size``: see ``heap_grow``); return the new size."""
+    v = float(node)
+    hole = size
+    while hole > 0:
+        up = (hole - 1) >> 2
+        if not _after(heap, up, key, tie, v):
+            break
+        heap[hole, 0] = heap[up, 0]
+        heap[hole, 1] = heap[up, 1]
+        heap[hole, 2] = heap[up, 2]
+        hole = up
+    heap[hole, 0] = key
+    heap[hole, 1] = tie
+    heap[hole, 2] = v
+    return size + 1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def heap_pop(heap, size):
+    """Remove the smallest entry (``size > 0``); return its node and the new size."""
+    top = np.int64(heap[0, 2])
+    size -= 1
+    k, t, v = heap[size, 0], heap[size, 1], heap[size, 2]
+    hole = 0
+    while True:
+        first = 4 * hole + 1
+        if first >= size:
+            break
+        best = first
+        for c in range(first + 1, min(first + 4, size)):
+            if _less(heap, c, heap[best, 0], heap[best, 1], heap[best, 2]):
+                best = c
+        if not _less(heap, best, k, t, v):
+            break
+        heap[hole, 0] = heap[best, 0]
+        heap[hole, 1] = heap[best, 1]
+        heap[hole, 2] = heap[best, 2]
+        hole = best
+    if size > 0:
+        heap[hole, 0] = k
+        heap[hole, 1] = t
+        heap[hole, 2] = v
+    return top, size
