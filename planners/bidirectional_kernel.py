@@ -22,7 +22,16 @@ import numpy as np
 from numba import njit
 
 from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
-from planners.search_kernels import distance, expand_grid, expand_virtual, heuristic, octile, padded_position, trace
+from planners.search_kernels import (
+    copy3,
+    distance,
+    expand_grid,
+    expand_virtual,
+    heuristic,
+    octile,
+    padded_position,
+    trace,
+)
 
 __all__ = ["bidirectional_kernel"]
 
@@ -64,8 +73,10 @@ def _join(parent_f, parent_r, meet, start, goal):
     head = trace(parent_f, meet, start)
     tail = trace(parent_r, meet, goal)[::-1]
     out = np.empty(head.shape[0] + tail.shape[0] - 1, dtype=np.int64)
-    out[: head.shape[0]] = head
-    out[head.shape[0] :] = tail[1:]
+    for q in range(head.shape[0]):  # loops, not slice assignments: see search_kernels.copy3
+        out[q] = head[q]
+    for q in range(1, tail.shape[0]):
+        out[head.shape[0] + q - 1] = tail[q]
     return out
 
 
@@ -81,9 +92,9 @@ def _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, sign, meet_sta
         gs[v] = cost
         ps[v] = u
         if v == n_grid:
-            out_p[q, :] = start_pt
+            copy3(start_pt, out_p[q])
         elif v == n_grid + 1:
-            out_p[q, :] = goal_pt
+            copy3(goal_pt, out_p[q])
         pv = out_p[q]
         es = distance(pv, start_pt)
         et = distance(pv, goal_pt)

@@ -26,7 +26,10 @@ def heap_new(capacity):
 def heap_grow(heap):
     """The same entries in an array of twice the capacity."""
     out = np.empty((2 * heap.shape[0], 3))
-    out[: heap.shape[0]] = heap
+    for i in range(heap.shape[0]):  # a loop, not a slice assignment: that compiles for seconds
+        out[i, 0] = heap[i, 0]
+        out[i, 1] = heap[i, 1]
+        out[i, 2] = heap[i, 2]
     return out
 
 

@@ -136,13 +136,15 @@ def slide_kernel(points, r, tan_pitch, origin, res, geo, passes, iterations):
     more than 1 mm.
     """
     n = points.shape[0]
+    yes, no = n > 0, n < 0
     for _ in range(passes):
         moved = 0.0
         for i in range(1, n - 1):
             target = _chord_point(points[i - 1], points[i + 1], points[i])
-            moved += _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, True, True)
-            moved += _try_move(points, i, points[i - 1].copy(), r, tan_pitch, origin, res, geo, iterations, False, True)
-            moved += _try_move(points, i, points[i + 1].copy(), r, tan_pitch, origin, res, geo, iterations, True, False)
+            # the flags are variables, not literals: literal flags compile _try_move once per combination
+            moved += _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, yes, yes)
+            moved += _try_move(points, i, points[i - 1].copy(), r, tan_pitch, origin, res, geo, iterations, no, yes)
+            moved += _try_move(points, i, points[i + 1].copy(), r, tan_pitch, origin, res, geo, iterations, yes, no)
         if moved < 1e-3:
             break
     return points

@@ -17,7 +17,7 @@ import numpy.typing as npt
 from planners.astar_kernel import astar_kernel
 from planners.bidirectional_kernel import bidirectional_kernel
 from planners.neighbourhood import NEIGHBOURHOODS, move_set
-from planners.search_kernels import pad_clearance
+from planners.search_kernels import link_nodes, pad_clearance
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
@@ -64,8 +64,10 @@ class SearchResult:
     expansions: int
 
 
-def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
-    """Flat ids of the grid nodes near ``point`` that are free and within the linking radius."""
+def _link_box(
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], float]:
+    """The index box ``[lo, hi]`` of the grid nodes that may link to ``point``, and the horizontal reach (m)."""
     w = checker.world
     res = w.resolution_m
     tan_pitch = w.tan_pitch
@@ -75,6 +77,14 @@ def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArr
     local = (point - w.origin_m) / res
     lo = np.maximum(np.floor(local - np.array([reach_xy, reach_xy, reach_z]) / res), 0).astype(np.int64)
     hi = np.minimum(np.ceil(local + np.array([reach_xy, reach_xy, reach_z]) / res), w.shape - 1).astype(np.int64)
+    return lo, hi, reach_xy
+
+
+def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    """Flat ids of the grid nodes near ``point`` that are free and within the linking radius."""
+    w = checker.world
+    tan_pitch = w.tan_pitch
+    lo, hi, reach_xy = _link_box(checker, point, moves)
     axes = [np.arange(lo[k], hi[k] + 1) for k in range(3)]
     idx = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     flat = (idx[:, 0] * w.shape[1] + idx[:, 1]) * w.shape[2] + idx[:, 2]
@@ -92,6 +102,21 @@ def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArr
 def _links(
     checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """Flat ids and lengths of the checked segments joining ``point`` to the grid (one kernel call; the numpy
+    version, ``_links_numpy``, cost about 0.4 ms per end point in array set-up)."""
+    w = checker.world
+    lo, hi, reach_xy = _link_box(checker, point, moves)
+    p = np.ascontiguousarray(point, dtype=np.float64)
+    flat, cost = link_nodes(
+        p, lo, hi, reach_xy, w.tan_pitch, w.shape, w.origin_m, w.resolution_m, w.clearance_m, w.r_safe_m, *checker.geo()
+    )
+    return np.asarray(flat), np.asarray(cost)
+
+
+def _links_numpy(
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """``_links`` in numpy (the reference its kernel is tested against)."""
     flat = _link_candidates(checker, point, moves)
     w = checker.world
     shape = w.shape
@@ -138,7 +163,8 @@ def grid_search(
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
         return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
-    path = _node_positions(checker, _from_padded(nodes[1:-1], w.shape, pad), start, goal)
+    inner = w.node_position(_from_padded(nodes[1:-1], w.shape, pad)).reshape(-1, 3)
+    path = np.vstack([start[None, :], inner, goal[None, :]])
     cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
     return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
 
@@ -170,6 +196,11 @@ def _from_padded(nodes: npt.NDArray[np.int64], shape: npt.NDArray[np.int64], pad
     return np.stack([nodes // (py * pz) - pad, (nodes // pz) % py - pad, nodes % pz - pad], axis=-1)
 
 
-def _node_positions(checker: CollisionChecker, idx: npt.NDArray[np.int64], start: Points3, goal: Points3) -> Points3:
+def _node_positions(checker: CollisionChecker, nodes: npt.NDArray[np.int64], start: Points3, goal: Points3) -> Points3:
+    """The path of flat grid ids ``S, ..., G`` (the unpadded ids of the baselines' kernels)."""
     w = checker.world
+    inner = nodes[1:-1]
+    idx = np.stack(
+        [inner // (w.shape[1] * w.shape[2]), (inner // w.shape[2]) % w.shape[1], inner % w.shape[2]], axis=-1
+    )
     return np.vstack([start[None, :], w.node_position(idx).reshape(-1, 3), goal[None, :]])

@@ -29,10 +29,12 @@ from planners.world_kernels import segment_free
 
 __all__ = [
     "clearance_proves_free",
+    "copy3",
     "distance",
     "expand_grid",
     "expand_virtual",
     "heuristic",
+    "link_nodes",
     "octile",
     "pad_clearance",
     "padded_position",
@@ -44,12 +46,21 @@ _EPS = 1e-9
 
 
 @njit(cache=True, nogil=True, inline="always")
+def copy3(src, out):
+    """``out[:] = src`` for 3-vectors, written out: numba's slice assignment compiles a broadcasting machine
+    (seconds of compile time per call site)."""
+    out[0] = src[0]
+    out[1] = src[1]
+    out[2] = src[2]
+
+
+@njit(cache=True, nogil=True, inline="always")
 def position(v, n_grid, shape, origin, res, start_pt, goal_pt, out):
     """Write the ENU position of node ``v`` into ``out``."""
     if v == n_grid:
-        out[:] = start_pt
+        copy3(start_pt, out)
     elif v == n_grid + 1:
-        out[:] = goal_pt
+        copy3(goal_pt, out)
     else:
         ny, nz = shape[1], shape[2]
         out[0] = origin[0] + (v // (ny * nz)) * res
@@ -61,9 +72,9 @@ def position(v, n_grid, shape, origin, res, start_pt, goal_pt, out):
 def padded_position(v, n_grid, pshape, pad, origin, res, start_pt, goal_pt, out):
     """Write the ENU position of node ``v`` of the padded grid (``pad_clearance``) into ``out``."""
     if v == n_grid:
-        out[:] = start_pt
+        copy3(start_pt, out)
     elif v == n_grid + 1:
-        out[:] = goal_pt
+        copy3(goal_pt, out)
     else:
         py, pz = pshape[1], pshape[2]
         out[0] = origin[0] + (v // (py * pz) - pad) * res
@@ -167,7 +178,7 @@ def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items
             for ck in range(k0, k1 + 1):
                 cell = (ci * cells[1] + cj) * cells[2] + ck
                 for q in range(cell_start[cell], cell_start[cell + 1]):
-                    o = cell_items[q]
+                    o = np.int64(cell_items[q])  # one signature of segment_distance for every caller
                     gx = max(aabbs[o, 0] - hx, 0.0, lx - aabbs[o, 3])
                     gy = max(aabbs[o, 1] - hy, 0.0, ly - aabbs[o, 4])
                     gz = max(aabbs[o, 2] - hz, 0.0, lz - aabbs[o, 5])
@@ -210,7 +221,8 @@ def pad_clearance(clearance, shape, pad):
         for j in range(ny):
             src = (i * ny + j) * nz
             dst = ((i + pad) * py + j + pad) * pz + pad
-            out[dst : dst + nz] = clearance[src : src + nz]
+            for k in range(nz):  # a loop, not a slice assignment: see copy3
+                out[dst + k] = clearance[src + k]
     return out
 
 
@@ -272,6 +284,38 @@ def expand_grid(u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, 
     if goal_link[u] < math.inf:
         n = _add(n_grid + 1, goal_link[u], gu, g, closed, out_v, out_c, n)
     return n
+
+
+@njit(cache=True, nogil=True)
+def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, origin, res, clearance, r, cells, cell_start, cell_items,
+               kinds, params, aabbs, stamps, scratch):  # fmt: skip
+    """Flat ids (ascending) and lengths of the flyable segments from ``point`` to the free grid nodes of the index
+    box ``[lo, hi]`` within ``reach_xy`` horizontally and within the pitch limit (``search._links``)."""
+    count = (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1)
+    flat = np.empty(max(count, 0), dtype=np.int64)
+    cost = np.empty(max(count, 0))
+    pv = np.empty(3)
+    ny, nz = shape[1], shape[2]
+    n = 0
+    for i in range(lo[0], hi[0] + 1):
+        for j in range(lo[1], hi[1] + 1):
+            for k in range(lo[2], hi[2] + 1):
+                f = (i * ny + j) * nz + k
+                pv[0] = origin[0] + i * res
+                pv[1] = origin[1] + j * res
+                pv[2] = origin[2] + k * res
+                dx, dy, dz = pv[0] - point[0], pv[1] - point[1], pv[2] - point[2]
+                horizontal = math.hypot(dx, dy)
+                # written as the numpy filter was, so a nan (an infinite limit times 0) fails the same way
+                ok = clearance[f] >= r - _EPS and horizontal <= reach_xy + _EPS
+                if not (ok and abs(dz) <= tan_pitch * horizontal + _EPS):
+                    continue
+                if segment_free(point, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps,
+                                scratch):  # fmt: skip
+                    flat[n] = f
+                    cost[n] = math.sqrt(dx * dx + dy * dy + dz * dz)
+                    n += 1
+    return flat[:n].copy(), cost[:n].copy()
 
 
 @njit(cache=True, nogil=True)

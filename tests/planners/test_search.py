@@ -163,3 +163,17 @@ def test_move_sets() -> None:
     tight = move_set(26, 10.0)
     pitches = np.degrees(np.arctan2(np.abs(tight[:, 2]), np.hypot(tight[:, 0], tight[:, 1])))
     assert np.all(pitches <= 10.0 + 1e-9) and np.any(tight[:, 2] != 0)
+
+
+@pytest.mark.parametrize("max_pitch_deg", [90.0, 45.0, 20.0])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_link_kernel_matches_the_numpy_links(seed: int, max_pitch_deg: float) -> None:
+    from planners.search import _links_numpy
+
+    checker = CollisionChecker(build_world(load_scenario(_small_world(seed, max_pitch_deg))))
+    moves = move_set(26, max_pitch_deg)
+    rng = np.random.default_rng(seed)
+    for point in rng.uniform([0.2, 0.2, 0.2], [11.8, 11.8, 5.8], size=(20, 3)):
+        got, want = _links(checker, point, moves), _links_numpy(checker, point, moves)
+        assert np.array_equal(got[0], want[0])
+        assert np.array_equal(got[1], want[1])
