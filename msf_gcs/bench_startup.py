@@ -26,12 +26,13 @@ __all__ = ["startup_figures", "thread_figures"]
 
 _CHILD = """
 import json, sys, time
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 from planners import load_scenario, plan
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 result = plan(load_scenario(sys.argv[1]), "msf-mtpo")
-t2 = time.perf_counter()
-print(json.dumps({"import_s": t1 - t0, "first_plan_s": t2 - t1, "status": result.status.value}))
+t2, c2 = time.perf_counter(), time.process_time()
+print(json.dumps({"import_s": t1 - t0, "first_plan_s": t2 - t1, "import_cpu_s": c1 - c0, "first_plan_cpu_s": c2 - c1,
+                  "status": result.status.value}))
 """
 
 
@@ -55,12 +56,14 @@ def startup_figures(scenario: Path, *, progress: Callable[[str], None] = print) 
         fresh = _child(scenario, cache_dir)
         progress(
             f"fresh checkout (empty numba cache): first plan {fresh['first_plan_s']:.1f} s "
-            f"(import {fresh['import_s']:.2f} s, whole process {fresh['process_s']:.1f} s)"
+            f"({fresh['first_plan_cpu_s']:.1f} s CPU; import {fresh['import_s']:.2f} s, "
+            f"whole process {fresh['process_s']:.1f} s)"
         )
         cached = _child(scenario, cache_dir)
         progress(
             f"cold process, cache present: first plan {cached['first_plan_s']:.2f} s "
-            f"(import {cached['import_s']:.2f} s, whole process {cached['process_s']:.2f} s)"
+            f"({cached['first_plan_cpu_s']:.2f} s CPU; import {cached['import_s']:.2f} s, "
+            f"whole process {cached['process_s']:.2f} s)"
         )
     return {"fresh_checkout": fresh, "cold_with_cache": cached}
 

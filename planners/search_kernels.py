@@ -178,7 +178,7 @@ def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items
             for ck in range(k0, k1 + 1):
                 cell = (ci * cells[1] + cj) * cells[2] + ck
                 for q in range(cell_start[cell], cell_start[cell + 1]):
-                    o = np.int64(cell_items[q])  # one signature of segment_distance for every caller
+                    o = cell_items[q] + 0  # int64 (int32 + 0): one signature of segment_distance for every caller
                     gx = max(aabbs[o, 0] - hx, 0.0, lx - aabbs[o, 3])
                     gy = max(aabbs[o, 1] - hy, 0.0, ly - aabbs[o, 4])
                     gz = max(aabbs[o, 2] - hz, 0.0, lz - aabbs[o, 5])

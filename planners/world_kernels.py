@@ -130,7 +130,7 @@ def _cell_clear(
 ) -> bool:
     """The segment keeps ``r_m`` from every obstacle listed in ``cell`` not yet seen by this query."""
     for q in range(cell_start[cell], cell_start[cell + 1]):
-        o = np.int64(cell_items[q])  # one signature of segment_distance for every caller
+        o = cell_items[q] + 0  # int64 (int32 + 0): one signature of segment_distance for every caller
         if stamps[o] == tag:
             continue
         stamps[o] = tag
