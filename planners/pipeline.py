@@ -34,6 +34,7 @@ from planners.metrics import PathMetrics, measure_path
 from planners.scenario import Scenario
 from planners.search import SearchOutcome, SearchParams, grid_search
 from planners.tangent_smoothing import SmoothParams, smooth_path
+from planners.turn_search import turn_prune, turn_search
 from planners.world import CollisionChecker, Points3, build_world
 
 __all__ = ["PIPELINES", "PLANNERS", "PipelineParams", "PlanResult", "PlanStatus", "plan", "plan_baseline"]
@@ -72,6 +73,9 @@ class PipelineParams:
         than a cell (a small window) can fall between the nodes of one lattice and hold those of another.
     smooth
         Run tangent-circle smoothing.
+    limit_search
+        When the path breaks a vehicle limit (turn, pitch) or the clearance, plan again with the limit-aware search
+        and pruning (``planners.turn_search``) before reporting ``infeasible``.
     lam, scale_m, arc_step_deg, max_shrinks
         Smoothing (see ``SmoothParams``); ``arc_step_deg`` is capped by the vehicle's ``max_turn_deg``.
     """
@@ -85,6 +89,7 @@ class PipelineParams:
     slide: bool = True
     smooth: bool = True
     refine_grid: bool = True
+    limit_search: bool = True
     lam: float = 1.0
     scale_m: float = 1.0
     arc_step_deg: float = 10.0
@@ -93,7 +98,7 @@ class PipelineParams:
     def __post_init__(self) -> None:
         if self.prune not in ("dp", "greedy", "none"):
             raise ValueError(f"prune: must be 'dp', 'greedy' or 'none', got {self.prune!r}")
-        for name in ("bidirectional", "slide", "smooth", "refine_grid"):
+        for name in ("bidirectional", "slide", "smooth", "refine_grid", "limit_search"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         self.search_params()
@@ -123,9 +128,9 @@ class PipelineParams:
 
 PIPELINES: dict[str, PipelineParams] = {
     "msf-mtpo": PipelineParams(),
-    "astar": PipelineParams(bidirectional=False, prune="none", smooth=False),
-    "bidir-astar": PipelineParams(bidirectional=True, prune="none", smooth=False),
-    "astar-greedy": PipelineParams(bidirectional=False, prune="greedy", smooth=False),
+    "astar": PipelineParams(bidirectional=False, prune="none", smooth=False, limit_search=False),
+    "bidir-astar": PipelineParams(bidirectional=True, prune="none", smooth=False, limit_search=False),
+    "astar-greedy": PipelineParams(bidirectional=False, prune="greedy", smooth=False, limit_search=False),
 }
 
 PLANNERS: dict[str, PipelineParams | Baseline] = {**PIPELINES, **BASELINES}
@@ -259,6 +264,10 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
     metrics = measure_path(smoothed, pruned, checker, expansions=expansions)
     violations = _violations(smoothed, checker, scenario, metrics)
     clock.lap("verify")
+    if violations and settings.limit_search:
+        within = _plan_within_limits(scenario, planner, settings, clock, expansions)
+        if within is not None:
+            return within
     return PlanResult(
         planner=planner,
         status=PlanStatus.INFEASIBLE if violations else PlanStatus.EXACT,
@@ -270,6 +279,52 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
         expansions=expansions,
         violations=tuple(violations),
         grid=grid,
+    )
+
+
+def _plan_within_limits(
+    scenario: Scenario, planner: str, settings: PipelineParams, clock: _Clock, expansions: int
+) -> PlanResult | None:
+    """The plan of the limit-aware stage (``turn_search``): on the first lattice where the turn-limited search
+    finds a path, its turn-limited pruning, then smoothing; the first of smoothed, pruned and raw path that passes
+    the end check is the plan (the raw path is within the limits by construction). ``None`` when no lattice
+    holds a path within the limits, so the caller reports its own result."""
+    vehicle = scenario.vehicle
+    start = np.asarray(scenario.start_enu_m, dtype=np.float64)
+    goal = np.asarray(scenario.goal_enu_m, dtype=np.float64)
+    attempts = 0
+    for res, offset in _lattices(scenario, settings.refine_grid):
+        attempts += 1
+        checker = CollisionChecker(build_world(scenario, node_offset=offset, resolution_m=res))
+        found = turn_search(checker, start, goal, vehicle.max_turn_deg, max_expansions=settings.max_expansions)
+        expansions += found.expansions
+        clock.lap("limit_search")
+        if found.outcome is SearchOutcome.FOUND:
+            break
+    else:
+        return None
+    raw = found.path_enu_m
+    pruned = turn_prune(raw, checker, vehicle.max_turn_deg, settings.prune_params(), slide=settings.slide)
+    clock.lap("prune")
+    smoothed = smooth_path(pruned, checker, settings.smooth_params(vehicle.max_turn_deg)) if settings.smooth else pruned
+    clock.lap("smooth")
+    for path, waypoints in ((smoothed, pruned), (pruned, pruned), (raw, raw)):
+        metrics = measure_path(path, waypoints, checker, expansions=expansions)
+        violations = _violations(path, checker, scenario, metrics)
+        if not violations:
+            break
+    clock.lap("verify")
+    return PlanResult(
+        planner=planner,
+        status=PlanStatus.INFEASIBLE if violations else PlanStatus.EXACT,
+        path_enu_m=path,
+        waypoints_enu_m=waypoints,
+        stages={"search": raw, "pruned": waypoints, "smoothed": path},
+        metrics=metrics,
+        timing_ms=clock.total(),
+        expansions=expansions,
+        violations=tuple(violations),
+        grid={"resolution_m": res, "node_offset": offset, "attempts": float(attempts), "limit_search": 1.0},
     )
 
 

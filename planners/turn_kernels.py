@@ -1,0 +1,269 @@
+"""numba kernels of the limit-aware planning stage (``planners.turn_search``): A* over (node, incoming move)
+states with a turn limit, and the turn-limited dynamic programme that prunes its path.
+
+State graph of ``turn_search_kernel``: state ``v * M + m`` is grid node v entered by move m (``M`` moves); state
+``n_grid * M + l`` is the node of start link l entered from the exact start; the last state is the exact goal.
+A move m_out may follow the state's incoming direction only when the angle between them is at most
+``max_turn_deg`` (the table ``turn_ok`` for moves, ``link_ok`` for start links; the goal link is tested on the
+fly). Edge costs are Euclidean lengths, the heuristic is the Euclidean distance to the goal (consistent), so the
+first time the goal is popped its path is the shortest path of the state graph: every segment within the pitch
+limit (the move set), every vertex within the turn limit, every segment free (exact capsule test). Ties prefer
+the smaller heuristic (deeper states), then the smaller state id: deterministic.
+
+A move's validity depends only on its node, not on the incoming move, so it is tested once per (node, move) and
+cached (``0`` unknown, ``1`` free, ``2`` blocked).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+from numba import njit
+
+from planners.prune_kernel import visible
+from planners.search_kernels import clearance_proves_free
+
+__all__ = ["turn_dp_kernel", "turn_search_kernel"]
+
+FOUND = 0
+NO_PATH = 1
+BUDGET = 2
+
+_EPS = 1e-9
+
+
+@njit(cache=True, inline="always")
+def _node_xyz(v, shape, origin, res, out):
+    ny, nz = shape[1], shape[2]
+    out[0] = origin[0] + (v // (ny * nz)) * res
+    out[1] = origin[1] + ((v // nz) % ny) * res
+    out[2] = origin[2] + (v % nz) * res
+
+
+@njit(cache=True, inline="always")
+def _turn_within(ax, ay, az, bx, by, bz, cos_max):
+    """The angle between two non-zero vectors is at most the limit whose cosine is ``cos_max``."""
+    na = math.sqrt(ax * ax + ay * ay + az * az)
+    nb = math.sqrt(bx * bx + by * by + bz * bz)
+    if na < 1e-12 or nb < 1e-12:
+        return True
+    return (ax * bx + ay * by + az * bz) / (na * nb) >= cos_max - 1e-12
+
+
+@njit(cache=True)
+def _move_free(v, m, w, pu, pv, cache, clearance, move_len, r, tan_pitch, origin, res, geo):
+    """The move m from node v to node w is free (cached per (node, move))."""
+    key = v * move_len.shape[0] + m
+    if cache[key] == 0:
+        ok = clearance_proves_free(clearance[v], clearance[w], move_len[m], r) or visible(
+            pu, pv, r, tan_pitch, origin, res, geo
+        )
+        cache[key] = 1 if ok else 2
+    return cache[key] == 1
+
+
+@njit(cache=True)
+def _push(heap, g, parent, s, cost, from_state, h):
+    if cost < g[s] - 1e-12:
+        g[s] = cost
+        parent[s] = from_state
+        heapq.heappush(heap, (cost + h, h, s))
+
+
+@njit(cache=True)
+def _trace(parent, goal_state):
+    count = 0
+    s = parent[goal_state]
+    while s >= 0:
+        count += 1
+        s = parent[s]
+    out = np.empty(count, dtype=np.int64)
+    s = parent[goal_state]
+    for q in range(count - 1, -1, -1):
+        out[q] = s
+        s = parent[s]
+    return out
+
+
+@njit(cache=True)
+def _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max, start_pt,
+            goal_pt, pu, pv):  # fmt: skip
+    """Relax the successors of state s (its moves within the turn limit, and the goal link)."""
+    shape, moves, move_len, origin, res, clearance = grid
+    start_nodes, start_cost, goal_link, direct_cost = links
+    n_moves = moves.shape[0]
+    n_grid = clearance.shape[0]
+    n_states = n_grid * n_moves
+    goal_state = n_states + start_nodes.shape[0]
+    if s < n_states:
+        v, m_in = s // n_moves, s % n_moves
+        _node_xyz(v, shape, origin, res, pu)
+        dx, dy, dz = float(moves[m_in, 0]), float(moves[m_in, 1]), float(moves[m_in, 2])
+        row = turn_ok[m_in]
+    else:
+        v = start_nodes[s - n_states]
+        _node_xyz(v, shape, origin, res, pu)
+        dx, dy, dz = pu[0] - start_pt[0], pu[1] - start_pt[1], pu[2] - start_pt[2]
+        row = link_ok[s - n_states]
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    i, j, k = v // (ny * nz), (v // nz) % ny, v % nz
+    for m in range(n_moves):
+        if row[m] == 0:
+            continue
+        ii, jj, kk = i + moves[m, 0], j + moves[m, 1], k + moves[m, 2]
+        if ii < 0 or jj < 0 or kk < 0 or ii >= nx or jj >= ny or kk >= nz:
+            continue
+        w = (ii * ny + jj) * nz + kk
+        t = w * n_moves + m
+        cost = g[s] + move_len[m]
+        if closed[t] != 0 or clearance[w] < r - _EPS or cost >= g[t] - 1e-12:
+            continue
+        _node_xyz(w, shape, origin, res, pv)
+        if not _move_free(v, m, w, pu, pv, cache, clearance, move_len, r, tan_pitch, origin, res, geo):
+            continue
+        h = math.sqrt((pv[0] - goal_pt[0]) ** 2 + (pv[1] - goal_pt[1]) ** 2 + (pv[2] - goal_pt[2]) ** 2)
+        _push(heap, g, parent, t, cost, s, h)
+    if goal_link[v] < math.inf and _turn_within(
+        dx, dy, dz, goal_pt[0] - pu[0], goal_pt[1] - pu[1], goal_pt[2] - pu[2], cos_max
+    ):
+        _push(heap, g, parent, goal_state, g[s] + goal_link[v], s, 0.0)
+
+
+@njit(cache=True)
+def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max, start_pt, goal_pt, max_expansions):
+    """Return ``(status, states on the path, expansions)``; the state list excludes the exact start and goal
+    (empty for the direct segment). Status FOUND, NO_PATH or BUDGET."""
+    shape, moves, move_len, origin, res, clearance = grid
+    start_nodes, start_cost, goal_link, direct_cost = links
+    n_moves = moves.shape[0]
+    n_states = clearance.shape[0] * n_moves
+    goal_state = n_states + start_nodes.shape[0]
+    g = np.full(goal_state + 1, math.inf)
+    parent = np.full(goal_state + 1, -1, dtype=np.int64)
+    closed = np.zeros(goal_state + 1, dtype=np.uint8)
+    cache = np.zeros(n_states, dtype=np.uint8)
+    pu = np.empty(3)
+    pv = np.empty(3)
+    heap = [(math.inf, 0.0, np.int64(0))]
+    heapq.heappop(heap)
+    for q in range(start_nodes.shape[0]):
+        _node_xyz(start_nodes[q], shape, origin, res, pv)
+        h = math.sqrt((pv[0] - goal_pt[0]) ** 2 + (pv[1] - goal_pt[1]) ** 2 + (pv[2] - goal_pt[2]) ** 2)
+        _push(heap, g, parent, n_states + q, start_cost[q], -1, h)
+    if direct_cost < math.inf:
+        _push(heap, g, parent, goal_state, direct_cost, -1, 0.0)
+    expansions = 0
+    while len(heap) > 0:
+        _, _, s = heapq.heappop(heap)
+        if closed[s] != 0:
+            continue
+        if s == goal_state:
+            return FOUND, _trace(parent, goal_state), expansions
+        if expansions >= max_expansions:
+            return BUDGET, np.empty(0, dtype=np.int64), expansions
+        closed[s] = 1
+        expansions += 1
+        _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max,
+                start_pt, goal_pt, pu, pv)  # fmt: skip
+    return NO_PATH, np.empty(0, dtype=np.int64), expansions
+
+
+@njit(cache=True, inline="always")
+def _seg_len(points, i, j):
+    return math.sqrt(
+        (points[j, 0] - points[i, 0]) ** 2 + (points[j, 1] - points[i, 1]) ** 2 + (points[j, 2] - points[i, 2]) ** 2
+    )
+
+
+@njit(cache=True)
+def _corner_ok(points, i, j, k, cos_max):
+    return _turn_within(
+        points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2],
+        points[k, 0] - points[j, 0], points[k, 1] - points[j, 1], points[k, 2] - points[j, 2], cos_max,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _seen(vis, points, i, j, r, tan_pitch, origin, res, geo):
+    """Visibility of the candidate pair (i, j), tested once; consecutive candidates are the input's own legs."""
+    if j == i + 1:
+        return True
+    if vis[i, j] == 0:
+        vis[i, j] = 1 if visible(points[i], points[j], r, tan_pitch, origin, res, geo) else 2
+    return vis[i, j] == 1
+
+
+@njit(cache=True)
+def _better(segs_a, len_a, segs_b, len_b, by_segments):
+    if by_segments:
+        return segs_a < segs_b or (segs_a == segs_b and len_a < len_b - 1e-12)
+    return len_a < len_b - 1e-12
+
+
+@njit(cache=True)
+def _turn_dp(points, vis, r, tan_pitch, origin, res, geo, cos_max, by_segments):
+    """Best sub-polyline over states (i, j) = "last segment i -> j", every corner within the turn limit.
+
+    ``by_segments``: fewest segments, then shortest; else shortest. Returns the kept indices."""
+    n = points.shape[0]
+    length = np.full((n, n), math.inf)
+    segs = np.full((n, n), 1 << 30, dtype=np.int64)
+    prev = np.full((n, n), -1, dtype=np.int64)
+    for j in range(1, n):
+        if _seen(vis, points, 0, j, r, tan_pitch, origin, res, geo):
+            length[0, j] = _seg_len(points, 0, j)
+            segs[0, j] = 1
+    for j in range(1, n - 1):
+        for i in range(j):
+            if length[i, j] == math.inf:
+                continue
+            for k in range(j + 1, n):
+                cand_len = length[i, j] + _seg_len(points, j, k)
+                if not _better(segs[i, j] + 1, cand_len, segs[j, k], length[j, k], by_segments):
+                    continue
+                if not _corner_ok(points, i, j, k, cos_max):
+                    continue
+                if not _seen(vis, points, j, k, r, tan_pitch, origin, res, geo):
+                    continue
+                length[j, k] = cand_len
+                segs[j, k] = segs[i, j] + 1
+                prev[j, k] = i
+    best = -1
+    for i in range(n - 1):
+        if length[i, n - 1] < math.inf and (
+            best < 0 or _better(segs[i, n - 1], length[i, n - 1], segs[best, n - 1], length[best, n - 1], by_segments)
+        ):
+            best = i
+    if best < 0:
+        return np.arange(n)
+    out = np.empty(segs[best, n - 1] + 1, dtype=np.int64)
+    j, i = n - 1, best
+    q = out.shape[0] - 1
+    while i >= 0:
+        out[q] = j
+        q -= 1
+        j, i = i, prev[i, j]
+    out[0] = j
+    return out
+
+
+@njit(cache=True)
+def turn_dp_kernel(points, r, tan_pitch, origin, res, geo, cos_max, length_slack):
+    """Indices of the flyable sub-polyline whose every corner turns by at most the limit: the fewest segments
+    when that path is at most ``1 + length_slack`` times as long as the shortest such path, else the shortest.
+
+    The input polyline must itself respect the turn limit (then it is a feasible answer, so one always exists).
+    """
+    n = points.shape[0]
+    vis = np.zeros((n, n), dtype=np.uint8)
+    shortest = _turn_dp(points, vis, r, tan_pitch, origin, res, geo, cos_max, False)
+    fewest = _turn_dp(points, vis, r, tan_pitch, origin, res, geo, cos_max, True)
+    total_s = 0.0
+    for q in range(shortest.shape[0] - 1):
+        total_s += _seg_len(points, shortest[q], shortest[q + 1])
+    total_f = 0.0
+    for q in range(fewest.shape[0] - 1):
+        total_f += _seg_len(points, fewest[q], fewest[q + 1])
+    return fewest if total_f <= total_s * (1.0 + length_slack) + 1e-9 else shortest
