@@ -7,9 +7,12 @@ the Euclidean or octile bounds of ``search_kernels.heuristic``; keys are ``g + p
 ``g_f(v) + g_r(v)`` over nodes labelled by both sides (updated whenever either side improves a label), and the
 search stops when ``key_f(top_f) + key_r(top_r) >= mu``: the potentials sum to zero, so this is bidirectional
 Dijkstra's rule on the reduced costs, and the path is optimal. The side with the smaller top key is expanded.
-Keys are rounded to 1e-9 m so that equally short paths tie, and ties prefer nodes nearer the straight
-start-goal segment (smaller ``h_s + h_t``): of several optimal grid paths this keeps the one that prunes
-shortest (measured 38.3 m against 40.3 m on one climb). Meeting nodes tie the same way. Either queue running
+Keys are rounded to 1e-9 m so that equally short paths tie. Which of the many optimal grid paths is returned
+decides what pruning can make of it. Queue ties prefer the node nearer the side's own target (smaller ``h_t``
+forward, ``h_s`` backward: plain A*'s rule); preferring nodes near the straight start-goal segment instead
+returned, on paper-map4, an optimal path that DP pruning leaves with 9 turning points (7 now, as after plain A*).
+Equally short meetings prefer the node nearer that segment (smaller ``h_s + h_t``): of several optimal grid
+paths this keeps the one that prunes shortest (measured 38.4 m against 40.9 m on a climb). Either queue running
 empty ends the search. The g-values of both sides live in flat arrays, so meeting tests are O(1).
 """
 
@@ -73,7 +76,7 @@ def _relax(heap, gs, go, ps, u, out_v, out_c, count, sign, meet_state, n_grid, s
         hs = heuristic(pv, start_pt, delta_start)
         ht = heuristic(pv, goal_pt, delta_goal)
         detour = distance(pv, start_pt) + distance(pv, goal_pt)
-        heapq.heappush(heap, (_quantise(cost + sign * 0.5 * (ht - hs)), detour, v))
+        heapq.heappush(heap, (_quantise(cost + sign * 0.5 * (ht - hs)), ht if sign > 0 else hs, v))
         if go[v] < math.inf:
             through = cost + go[v]
             mu = meet_state[0]
