@@ -12,7 +12,8 @@ Corrections adopted from NOTES.md (Sec. 3):
   vertex-visibility graph, which gives the fewest turning points (then the shortest path among those). The
   fewest turns can cost length (measured: 3.3 % on a climb under a 25 deg pitch limit), so by default the DP
   picks the fewest turns among paths at most ``length_slack`` (1 %) longer than the shortest flyable one;
-  ``length_slack=inf`` is the pure rule.
+  ``length_slack=inf`` is the pure rule. The slack never buys length with more turning points than the greedy
+  rule leaves on the same path: its segment count caps the DP's.
 """
 
 from __future__ import annotations
@@ -109,7 +110,12 @@ def prune_path(path_enu_m: Points3, checker: CollisionChecker, params: PrunePara
         w.resolution_m,
         checker.geo(),
     )
-    keep = dp_prune_kernel(*args, float(params.length_slack)) if params.method == "dp" else greedy_prune_kernel(*args)
+    if params.method == "greedy":
+        keep = greedy_prune_kernel(*args)
+    else:
+        # the greedy rule's segment count caps the DP's, so the length slack never costs turning points against it
+        cap = len(greedy_prune_kernel(*args)) - 1 if math.isfinite(params.length_slack) else len(candidates)
+        keep = dp_prune_kernel(*args, float(params.length_slack), np.int64(cap))
     return np.asarray(candidates[keep].copy())
 
 

@@ -46,9 +46,11 @@ def greedy_prune_kernel(points, r, tan_pitch, origin, res, geo):
 
 
 @njit(cache=True)
-def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
+def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack, max_segments):
     """Indices of the flyable sub-polyline with the fewest segments among those at most ``1 + length_slack``
-    times as long as the shortest one, shortest among equals (``length_slack = inf``: fewest, then shortest).
+    times as long as the shortest one, shortest among equals (``length_slack = inf``: fewest, then shortest),
+    but never more than ``max_segments`` segments when a path of that many exists (the greedy rule's count, so
+    the DP never leaves more turning points than the paper's rule on the same path).
 
     A dynamic programme over the vertex-visibility graph in path order (NOTES.md, Sec. 3): ``best[k, j]`` is
     the shortest length reaching vertex j with exactly k segments. Consecutive vertices are always visible
@@ -80,7 +82,9 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
                     prev[k, j] = i
     shortest = np.min(best[:, n - 1])
     k = 1
-    while not (best[k, n - 1] < math.inf and best[k, n - 1] <= shortest * (1.0 + length_slack) + 1e-9):
+    while not (
+        best[k, n - 1] < math.inf and (best[k, n - 1] <= shortest * (1.0 + length_slack) + 1e-9 or k >= max_segments)
+    ):
         k += 1
     out = np.empty(k + 1, dtype=np.int64)
     v = n - 1

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from msf_gcs import worlds
 from planners import load_scenario
@@ -101,3 +103,39 @@ def test_slide_vertices_shortens_and_stays_flyable(searched: list) -> None:
         np.testing.assert_array_equal(slid[[0, -1]], pruned[[0, -1]])
         assert _length(slid) <= _length(pruned) + 1e-9
         assert checker.check_path(slid)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    seed=st.integers(0, 10_000),
+    count=st.integers(5, 60),
+    pitch=st.sampled_from([15.0, 25.0, 35.0, 45.0, 90.0]),
+    goal=st.tuples(st.floats(10.0, 19.0), st.floats(10.0, 19.0), st.floats(1.0, 9.0)),
+    neighbourhood=st.sampled_from([26, 98]),
+    bidirectional=st.booleans(),
+    slack=st.sampled_from([0.0, 0.01, 0.05, math.inf]),
+)
+def test_dp_never_leaves_more_turning_points_than_greedy_on_the_same_path(
+    seed: int,
+    count: int,
+    pitch: float,
+    goal: tuple[float, float, float],
+    neighbourhood: int,
+    bidirectional: bool,
+    slack: float,
+) -> None:
+    doc = worlds.random_boxes(seed, size=(20.0, 20.0, 10.0), count=count, max_side_m=3.0)
+    doc["vehicle"]["max_pitch_deg"] = pitch
+    doc["goal"] = list(goal)
+    try:
+        scenario = load_scenario(doc)
+    except ValueError:
+        assume(False)
+    checker = CollisionChecker(build_world(scenario))
+    params = SearchParams(neighbourhood=neighbourhood, bidirectional=bidirectional)
+    raw = grid_search(checker, np.array(scenario.start_enu_m), np.array(scenario.goal_enu_m), params).path_enu_m
+    assume(len(raw) > 0)
+    dp = prune_path(raw, checker, PruneParams(length_slack=slack))
+    greedy = prune_path(raw, checker, PruneParams(method="greedy"))
+    assert len(turning_points(dp, 1e-3)) <= len(turning_points(greedy, 1e-3))
+    assert checker.check_path(dp) and _is_subsequence(dp, raw)
