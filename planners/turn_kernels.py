@@ -1,3 +1,5 @@
+# mypy: disallow-untyped-defs=False, disallow-incomplete-defs=False, disallow-untyped-calls=False
+# (numba kernels take tuples of arrays that numba types at compile time; the wrappers in turn_search are typed)
 """numba kernels of the limit-aware planning stage (``planners.turn_search``): A* over (node, incoming move)
 states with a turn limit, and the turn-limited dynamic programme that prunes its path.
 
@@ -92,7 +94,7 @@ def _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, t
             goal_pt, pu, pv):  # fmt: skip
     """Relax the successors of state s (its moves within the turn limit, and the goal link)."""
     shape, moves, move_len, origin, res, clearance = grid
-    start_nodes, start_cost, goal_link, direct_cost = links
+    start_nodes, _, goal_link, _ = links
     n_moves = moves.shape[0]
     n_grid = clearance.shape[0]
     n_states = n_grid * n_moves
@@ -135,8 +137,8 @@ def _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, t
 def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max, start_pt, goal_pt, max_expansions):
     """Return ``(status, states on the path, expansions)``; the state list excludes the exact start and goal
     (empty for the direct segment). Status FOUND, NO_PATH or BUDGET."""
-    shape, moves, move_len, origin, res, clearance = grid
-    start_nodes, start_cost, goal_link, direct_cost = links
+    shape, moves, _, origin, res, clearance = grid
+    start_nodes, start_cost, _, direct_cost = links
     n_moves = moves.shape[0]
     n_states = clearance.shape[0] * n_moves
     goal_state = n_states + start_nodes.shape[0]

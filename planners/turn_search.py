@@ -142,9 +142,7 @@ def turn_prune(
     candidates = np.ascontiguousarray(path[index])
     w = checker.world
     limit = w.max_pitch_deg
-    tan_pitch = (
-        math.inf if limit >= 90.0 else math.tan(math.radians(max(limit - params.pitch_margin_deg, 0.5 * limit)))
-    )
+    tan_pitch = math.inf if limit >= 90.0 else math.tan(math.radians(max(limit - params.pitch_margin_deg, 0.5 * limit)))
     keep = turn_dp_kernel(
         candidates, w.r_safe_m, tan_pitch, w.origin_m, w.resolution_m, checker.geo(), _cos_max(max_turn_deg),
         float(params.length_slack),

@@ -50,7 +50,9 @@ def test_issue_wall_example_is_flown_over_within_the_limits() -> None:
     assert any(v.startswith("turn ") for v in plain.violations)
 
 
-def _python_reference_cost(checker: CollisionChecker, start: np.ndarray, goal: np.ndarray, max_turn_deg: float) -> float:
+def _python_reference_cost(
+    checker: CollisionChecker, start: np.ndarray, goal: np.ndarray, max_turn_deg: float
+) -> float:
     """Dijkstra over (node, incoming direction) states in plain Python, every move checked by ``check_motion``
     and every turn by ``arccos``: the state graph ``turn_search`` claims to search, built independently."""
     w = checker.world
@@ -58,7 +60,9 @@ def _python_reference_cost(checker: CollisionChecker, start: np.ndarray, goal: n
     shape = w.shape
 
     def pos(v: int) -> np.ndarray:
-        return np.asarray(w.node_position(np.array([v // (shape[1] * shape[2]), (v // shape[2]) % shape[1], v % shape[2]])))
+        return np.asarray(
+            w.node_position(np.array([v // (shape[1] * shape[2]), (v // shape[2]) % shape[1], v % shape[2]]))
+        )
 
     def turn_ok(a: np.ndarray, b: np.ndarray) -> bool:
         cos = float(a @ b) / (float(np.linalg.norm(a)) * float(np.linalg.norm(b)))
@@ -128,14 +132,19 @@ def test_turn_search_finds_no_path_when_the_turn_limit_closes_the_lattice() -> N
     seed=st.integers(0, 1000),
 )
 def test_turn_prune_keeps_every_limit(pitch: float, turn: float, slack: float, seed: int) -> None:
-    scenario = load_scenario(limit_worlds.wall_climb(pitch_deg=pitch, turn_deg=turn, height_m=9.0, gap_m=4.0, seed=seed))
+    scenario = load_scenario(
+        limit_worlds.wall_climb(pitch_deg=pitch, turn_deg=turn, height_m=9.0, gap_m=4.0, seed=seed)
+    )
     checker = CollisionChecker(build_world(scenario))
     raw = turn_search(checker, np.array(scenario.start_enu_m), np.array(scenario.goal_enu_m), turn).path_enu_m
     assert len(raw) and within_turn_limit(raw, turn)
     pruned = turn_prune(raw, checker, turn, PruneParams(length_slack=slack), slide=False)
     np.testing.assert_array_equal(pruned[[0, -1]], raw[[0, -1]])
     assert within_turn_limit(pruned, turn) and checker.check_path(pruned)
-    assert np.sum(np.linalg.norm(np.diff(pruned, axis=0), axis=1)) <= np.sum(np.linalg.norm(np.diff(raw, axis=0), axis=1)) + 1e-9
+    assert (
+        np.sum(np.linalg.norm(np.diff(pruned, axis=0), axis=1))
+        <= np.sum(np.linalg.norm(np.diff(raw, axis=0), axis=1)) + 1e-9
+    )
     assert len(turning_points(pruned)) <= len(turning_points(raw))
     slid = turn_prune(raw, checker, turn, PruneParams(length_slack=slack))
     assert within_turn_limit(slid, turn) and checker.check_path(slid)
