@@ -143,7 +143,7 @@ def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max
     n_states = clearance.shape[0] * n_moves
     goal_state = n_states + start_nodes.shape[0]
     g = np.full(goal_state + 1, math.inf)
-    parent = np.full(goal_state + 1, -1, dtype=np.int64)
+    parent = np.full(goal_state + 1, -1, dtype=np.int32)
     closed = np.zeros(goal_state + 1, dtype=np.uint8)
     cache = np.zeros(n_states, dtype=np.uint8)
     pu = np.empty(3)

@@ -31,8 +31,9 @@ from planners.world import CollisionChecker, Points3, pitch_ok
 
 __all__ = ["MAX_STATES", "turn_prune", "turn_search", "within_turn_limit"]
 
-MAX_STATES = 12_000_000
-"""Largest (node, move) state space searched (about 14 bytes a state); larger grids report ``NO_PATH`` here."""
+MAX_STATES = 6_000_000
+"""Largest (node, move) state space searched (14 bytes a state: cost, parent, closed flag, move cache), so at
+most about 84 MB; a larger lattice reports ``NO_PATH`` here and the plan stays ``infeasible``."""
 
 
 def _cos_max(max_turn_deg: float) -> float:
