@@ -80,16 +80,20 @@ async def plan_legs(
     scenario: Scenario, legs: Sequence[Leg], executor: Executor, planner: str, quantisation_m: float = 0.01
 ) -> list[LegPlan]:
     """Plan all ``legs`` in parallel on ``executor``, each by the first of these that gives an ``exact`` plan:
-    the widened margin with the planner's defaults, without corner sliding, with 98 moves, then the true margin
-    (and :func:`verify_dense` decides whether its rounded points still keep r_safe). On paper-map4 about one
-    leg in eight comes back ``infeasible`` from the first (a smoothed corner a few tenths of a degree over the
-    turn limit); the second or third fixes nearly all of them."""
+    the widened margin with the planner's defaults, without corner sliding, with 98 moves (these three without
+    the limit-aware stage), then with it, then the true margin (and :func:`verify_dense` decides whether its
+    rounded points still keep r_safe). On paper-map4 about one leg in eight comes back ``infeasible`` from the
+    first (a smoothed corner a few tenths of a degree over the turn limit); the second or third fixes nearly all
+    of them. The limit-aware stage (``planners.turn_search``) comes last because its path keeps to the grid's
+    moves: its first and last legs can point elsewhere than the ordinary plan's, and the joints between legs
+    are turns the vehicle flies too (measured: a 95 deg joint on paper-map4 where the ordinary plan's was 72)."""
     loop = asyncio.get_running_loop()
     widened = _widened(scenario, quantisation_m)
     attempts: list[tuple[Scenario, dict[str, Any]]] = [
+        (widened, {"limit_search": False}),
+        (widened, {"slide": False, "limit_search": False}),
+        (widened, {"neighbourhood": 98, "limit_search": False}),
         (widened, {}),
-        (widened, {"slide": False}),
-        (widened, {"neighbourhood": 98}),
         (scenario, {}),
     ]
     plans: list[LegPlan | None] = [None] * len(legs)
