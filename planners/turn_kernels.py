@@ -7,8 +7,11 @@ State graph of ``turn_search_kernel``: state ``v * M + m`` is grid node v entere
 ``n_grid * M + l`` is the node of start link l entered from the exact start; the last state is the exact goal.
 A move m_out may follow the state's incoming direction only when the angle between them is at most
 ``max_turn_deg`` (the table ``turn_ok`` for moves, ``link_ok`` for start links; the goal link is tested on the
-fly). Edge costs are Euclidean lengths, the heuristic is the Euclidean distance to the goal (consistent), so the
-first time the goal is popped its path is the shortest path of the state graph: every segment within the pitch
+fly). Edge costs are Euclidean lengths. The heuristic is the exact cost to go of the same moves without the turn
+limit (``goal_distance_kernel``, a Dijkstra from the goal over the nodes): a relaxation, so admissible and
+consistent, and far tighter than the straight-line distance where the limits force long detours (measured on
+the wall example of issue 11: 1.1 k expansions against 109 k). The first time the goal is popped its path is the
+shortest path of the state graph: every segment within the pitch
 limit (the move set), every vertex within the turn limit, every segment free (exact capsule test). Ties prefer
 the smaller heuristic (deeper states), then the smaller state id: deterministic.
 
@@ -27,7 +30,7 @@ from numba import njit
 from planners.prune_kernel import visible
 from planners.search_kernels import clearance_proves_free
 
-__all__ = ["turn_dp_kernel", "turn_search_kernel"]
+__all__ = ["goal_distance_kernel", "turn_dp_kernel", "turn_search_kernel"]
 
 FOUND = 0
 NO_PATH = 1
@@ -91,7 +94,7 @@ def _trace(parent, goal_state):
 
 @njit(cache=True)
 def _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max, start_pt,
-            goal_pt, pu, pv):  # fmt: skip
+            goal_pt, pu, pv, h_node):  # fmt: skip
     """Relax the successors of state s (its moves within the turn limit, and the goal link)."""
     shape, moves, move_len, origin, res, clearance = grid
     start_nodes, _, goal_link, _ = links
@@ -120,13 +123,12 @@ def _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, t
         w = (ii * ny + jj) * nz + kk
         t = w * n_moves + m
         cost = g[s] + move_len[m]
-        if closed[t] != 0 or clearance[w] < r - _EPS or cost >= g[t] - 1e-12:
+        if closed[t] != 0 or h_node[w] == math.inf or cost >= g[t] - 1e-12:
             continue
         _node_xyz(w, shape, origin, res, pv)
         if not _move_free(v, m, w, pu, pv, cache, clearance, move_len, r, tan_pitch, origin, res, geo):
             continue
-        h = math.sqrt((pv[0] - goal_pt[0]) ** 2 + (pv[1] - goal_pt[1]) ** 2 + (pv[2] - goal_pt[2]) ** 2)
-        _push(heap, g, parent, t, cost, s, h)
+        _push(heap, g, parent, t, cost, s, h_node[w])
     if goal_link[v] < math.inf and _turn_within(
         dx, dy, dz, goal_pt[0] - pu[0], goal_pt[1] - pu[1], goal_pt[2] - pu[2], cos_max
     ):
@@ -134,10 +136,11 @@ def _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, t
 
 
 @njit(cache=True)
-def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max, start_pt, goal_pt, max_expansions):
+def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max, start_pt, goal_pt, max_expansions,
+                       h_node):  # fmt: skip
     """Return ``(status, states on the path, expansions)``; the state list excludes the exact start and goal
     (empty for the direct segment). Status FOUND, NO_PATH or BUDGET."""
-    shape, moves, _, origin, res, clearance = grid
+    _, moves, _, _, _, clearance = grid
     start_nodes, start_cost, _, direct_cost = links
     n_moves = moves.shape[0]
     n_states = clearance.shape[0] * n_moves
@@ -151,9 +154,8 @@ def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max
     heap = [(math.inf, 0.0, np.int64(0))]
     heapq.heappop(heap)
     for q in range(start_nodes.shape[0]):
-        _node_xyz(start_nodes[q], shape, origin, res, pv)
-        h = math.sqrt((pv[0] - goal_pt[0]) ** 2 + (pv[1] - goal_pt[1]) ** 2 + (pv[2] - goal_pt[2]) ** 2)
-        _push(heap, g, parent, n_states + q, start_cost[q], -1, h)
+        if h_node[start_nodes[q]] < math.inf:
+            _push(heap, g, parent, n_states + q, start_cost[q], -1, h_node[start_nodes[q]])
     if direct_cost < math.inf:
         _push(heap, g, parent, goal_state, direct_cost, -1, 0.0)
     expansions = 0
@@ -168,8 +170,48 @@ def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max
         closed[s] = 1
         expansions += 1
         _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max,
-                start_pt, goal_pt, pu, pv)  # fmt: skip
+                start_pt, goal_pt, pu, pv, h_node)  # fmt: skip
     return NO_PATH, np.empty(0, dtype=np.int64), expansions
+
+
+@njit(cache=True)
+def goal_distance_kernel(grid, goal_link, geo, r, tan_pitch):
+    """Shortest distance (m) from every grid node to the exact goal over the moves and the goal links, without
+    the turn limit (``inf`` where the goal is out of reach). The move set is symmetric and a move's validity does
+    not depend on its direction, so a Dijkstra from the goal over the same moves gives it."""
+    shape, moves, move_len, origin, res, clearance = grid
+    n_grid = clearance.shape[0]
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    dist = goal_link.copy()
+    done = np.zeros(n_grid, dtype=np.uint8)
+    pu = np.empty(3)
+    pv = np.empty(3)
+    heap = [(math.inf, np.int64(0))]
+    heapq.heappop(heap)
+    for linked in range(n_grid):
+        if dist[linked] < math.inf:
+            heapq.heappush(heap, (dist[linked], np.int64(linked)))
+    while len(heap) > 0:
+        d, v = heapq.heappop(heap)
+        if done[v] != 0:
+            continue
+        done[v] = 1
+        _node_xyz(v, shape, origin, res, pu)
+        i, j, k = v // (ny * nz), (v // nz) % ny, v % nz
+        for m in range(moves.shape[0]):
+            ii, jj, kk = i + moves[m, 0], j + moves[m, 1], k + moves[m, 2]
+            if ii < 0 or jj < 0 or kk < 0 or ii >= nx or jj >= ny or kk >= nz:
+                continue
+            w = (ii * ny + jj) * nz + kk
+            if done[w] != 0 or clearance[w] < r - _EPS or d + move_len[m] >= dist[w]:
+                continue
+            _node_xyz(w, shape, origin, res, pv)
+            if clearance_proves_free(clearance[v], clearance[w], move_len[m], r) or visible(
+                pu, pv, r, tan_pitch, origin, res, geo
+            ):
+                dist[w] = d + move_len[m]
+                heapq.heappush(heap, (dist[w], np.int64(w)))
+    return dist
 
 
 @njit(cache=True, inline="always")

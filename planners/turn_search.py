@@ -26,7 +26,7 @@ import numpy.typing as npt
 from planners.inflection import PruneParams, slide_vertices, turning_points, vertex_turns_deg
 from planners.neighbourhood import move_set
 from planners.search import SearchOutcome, SearchResult
-from planners.turn_kernels import turn_dp_kernel, turn_search_kernel
+from planners.turn_kernels import goal_distance_kernel, turn_dp_kernel, turn_search_kernel
 from planners.world import CollisionChecker, Points3, pitch_ok
 
 __all__ = ["MAX_STATES", "turn_prune", "turn_search", "within_turn_limit"]
@@ -116,9 +116,10 @@ def turn_search(
     grid = (w.shape, moves, np.linalg.norm(directions, axis=1) * w.resolution_m, w.origin_m, w.resolution_m,
             w.clearance_m)  # fmt: skip
     links = (start_nodes, start_cost, goal_link, float(np.linalg.norm(goal - start)) if direct_ok else math.inf)
+    h_node = goal_distance_kernel(grid, goal_link, checker.geo(), w.r_safe_m, w.tan_pitch)
     status, states, expansions = turn_search_kernel(
         grid, links, checker.geo(), w.r_safe_m, w.tan_pitch, _turn_table(directions, directions, cos_max),
-        _turn_table(link_dirs, directions, cos_max), cos_max, start, goal, np.int64(max_expansions),
+        _turn_table(link_dirs, directions, cos_max), cos_max, start, goal, np.int64(max_expansions), h_node,
     )  # fmt: skip
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
