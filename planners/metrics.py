@@ -21,7 +21,7 @@ import numpy.typing as npt
 from planners.inflection import turning_points, vertex_turns_deg
 from planners.world import CollisionChecker, Points3
 
-__all__ = ["PathMetrics", "measure_path", "normalised_costs", "resample_by_arc_length"]
+__all__ = ["PathMetrics", "max_vertex_turn_deg", "measure_path", "normalised_costs", "resample_by_arc_length"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -62,13 +62,28 @@ def _max_pitch_deg(path: Points3) -> float:
     return float(np.degrees(np.max(np.arctan2(np.abs(d[:, 2]), horizontal))))
 
 
+def max_vertex_turn_deg(path_enu_m: Points3, min_segment_m: float = 1e-6) -> float:
+    """The sharpest turn (deg) of a polyline at any vertex, with segments shorter than ``min_segment_m`` merged
+    into the next: a vanishing segment would otherwise count as no turn at either end and hide the corner."""
+    path = np.asarray(path_enu_m, dtype=np.float64)
+    if len(path) < 3:
+        return 0.0
+    kept = [path[0]]
+    for point in path[1:]:
+        if float(np.linalg.norm(point - kept[-1])) >= min_segment_m:
+            kept.append(point)
+    if len(kept) > 1 and float(np.linalg.norm(path[-1] - kept[-1])) > 0.0:
+        kept[-1] = path[-1]
+    turns = vertex_turns_deg(np.asarray(kept))
+    return float(np.max(turns)) if len(turns) else 0.0
+
+
 def measure_path(
     path_enu_m: Points3, waypoints_enu_m: Points3, checker: CollisionChecker, *, expansions: int = 0
 ) -> PathMetrics:
     """Metrics of a flyable path and of its waypoint polyline (turning points)."""
     path = np.asarray(path_enu_m, dtype=np.float64)
     fine = resample_by_arc_length(path, 0.1)
-    turns = vertex_turns_deg(path)
     clearance, _, _ = checker.path_clearance(path)
     return PathMetrics(
         length_m=float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
@@ -76,7 +91,7 @@ def measure_path(
         total_turn_deg=float(np.sum(vertex_turns_deg(fine))),
         min_clearance_m=clearance,
         turning_points=len(turning_points(waypoints_enu_m, 1e-3)),
-        max_vertex_turn_deg=float(np.max(turns)) if len(turns) else 0.0,
+        max_vertex_turn_deg=max_vertex_turn_deg(path),
         max_pitch_deg=_max_pitch_deg(path),
         expansions=expansions,
     )

@@ -30,7 +30,7 @@ from numba import njit
 from planners.prune_kernel import visible
 from planners.search_kernels import clearance_proves_free
 
-__all__ = ["goal_distance_kernel", "turn_dp_kernel", "turn_search_kernel"]
+__all__ = ["goal_distance_kernel", "turn_dp_kernel", "turn_search_kernel", "turn_slide_kernel"]
 
 FOUND = 0
 NO_PATH = 1
@@ -311,3 +311,61 @@ def turn_dp_kernel(points, r, tan_pitch, origin, res, geo, cos_max, length_slack
     for q in range(fewest.shape[0] - 1):
         total_f += _seg_len(points, fewest[q], fewest[q + 1])
     return fewest if total_f <= total_s * (1.0 + length_slack) + 1e-9 else shortest
+
+
+@njit(cache=True)
+def _corner_ok_at(points, i, u, cos_max):
+    """The corners at i - 1, i and i + 1 stay within the limit when vertex i moves to ``u``."""
+    n = points.shape[0]
+    for c in range(max(i - 1, 1), min(i + 2, n - 1)):
+        a = u if c - 1 == i else points[c - 1]
+        b = u if c == i else points[c]
+        d = u if c + 1 == i else points[c + 1]
+        if not _turn_within(b[0] - a[0], b[1] - a[1], b[2] - a[2], d[0] - b[0], d[1] - b[1], d[2] - b[2], cos_max):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _slide_one(points, i, target, r, tan_pitch, origin, res, geo, cos_max, iterations):
+    """Move vertex i towards ``target`` by the largest bisected fraction that keeps its two segments flyable and
+    the three corners around it within the turn limit; return the distance moved."""
+    v = points[i].copy()
+    lo, hi = 0.0, 1.0
+    u = np.empty(3)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        u[:] = v + mid * (target - v)
+        if (
+            _corner_ok_at(points, i, u, cos_max)
+            and visible(points[i - 1], u, r, tan_pitch, origin, res, geo)
+            and visible(u, points[i + 1], r, tan_pitch, origin, res, geo)
+        ):
+            lo = mid
+        else:
+            hi = mid
+    if lo == 0.0:
+        return 0.0
+    points[i] = v + lo * (target - v)
+    return lo * math.sqrt(np.sum((target - v) ** 2))
+
+
+@njit(cache=True)
+def turn_slide_kernel(points, r, tan_pitch, origin, res, geo, cos_max, passes, iterations):
+    """``prune_kernel.slide_kernel`` with the turn limit: each interior vertex moves towards the chord of its
+    neighbours, then along each leg, only as far as every segment stays flyable and every corner within the
+    limit. The sum of the distances to the neighbours is convex, so no move lengthens the path."""
+    n = points.shape[0]
+    for _ in range(passes):
+        moved = 0.0
+        for i in range(1, n - 1):
+            a, b = points[i - 1], points[i + 1]
+            d = b - a
+            dd = np.sum(d * d)
+            t = 0.0 if dd == 0.0 else min(max(np.sum((points[i] - a) * d) / dd, 0.0), 1.0)
+            moved += _slide_one(points, i, a + t * d, r, tan_pitch, origin, res, geo, cos_max, iterations)
+            moved += _slide_one(points, i, points[i - 1].copy(), r, tan_pitch, origin, res, geo, cos_max, iterations)
+            moved += _slide_one(points, i, points[i + 1].copy(), r, tan_pitch, origin, res, geo, cos_max, iterations)
+        if moved < 1e-3:
+            break
+    return points

@@ -8,8 +8,8 @@ direction turns by at most ``max_turn_deg`` from the incoming one (``turn_kernel
 reversal becomes a turnaround of two or more corners, a climb in a shaft a helix. The result is the shortest
 path of that state graph, so wherever the lattice holds a path within the limits, it is found. Pruning then
 keeps the turn limit at every new corner (``turn_kernels.turn_dp_kernel``: fewest segments within a length
-slack, the turn-limited analogue of ``inflection.prune_path``), and corner sliding is kept only where it leaves
-every corner within the limit.
+slack, the turn-limited analogue of ``inflection.prune_path``), and corners slide along their legs only as far
+as every corner stays within the limit (``turn_kernels.turn_slide_kernel``).
 
 References: the state-lattice idea of searching over (position, heading) (Pivtoraiko, Knepper and Kelly,
 "Differentially constrained mobile robot motion planning in state lattices", J. Field Robotics 2009), reduced
@@ -23,10 +23,11 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from planners.inflection import PruneParams, slide_vertices, turning_points, vertex_turns_deg
+from planners.inflection import PruneParams, turning_points
+from planners.metrics import max_vertex_turn_deg
 from planners.neighbourhood import move_set
 from planners.search import SearchOutcome, SearchResult
-from planners.turn_kernels import goal_distance_kernel, turn_dp_kernel, turn_search_kernel
+from planners.turn_kernels import goal_distance_kernel, turn_dp_kernel, turn_search_kernel, turn_slide_kernel
 from planners.world import CollisionChecker, Points3, pitch_ok
 
 __all__ = ["MAX_STATES", "turn_prune", "turn_search", "within_turn_limit"]
@@ -41,9 +42,9 @@ def _cos_max(max_turn_deg: float) -> float:
 
 
 def within_turn_limit(path_enu_m: Points3, max_turn_deg: float) -> bool:
-    """Every vertex of the polyline turns by at most ``max_turn_deg`` (with the end check's 1e-6 deg tolerance)."""
-    turns = vertex_turns_deg(path_enu_m)
-    return not len(turns) or float(np.max(turns)) <= max_turn_deg + 1e-6
+    """Every vertex of the polyline turns by at most ``max_turn_deg`` (as the end check measures it, with its
+    1e-6 deg tolerance)."""
+    return max_vertex_turn_deg(path_enu_m) <= max_turn_deg + 1e-6
 
 
 def _turn_table(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], cos_max: float) -> npt.NDArray[np.uint8]:
@@ -150,8 +151,14 @@ def turn_prune(
         float(params.length_slack),
     )  # fmt: skip
     pruned = np.asarray(candidates[keep].copy())
-    if slide:
-        slid = slide_vertices(pruned, checker, pitch_margin_deg=params.pitch_margin_deg)
-        if within_turn_limit(slid, max_turn_deg):
-            return slid
+    if not slide or len(pruned) <= 2:
+        return pruned
+    slid = turn_slide_kernel(
+        pruned.copy(), w.r_safe_m, tan_pitch, w.origin_m, w.resolution_m, checker.geo(), _cos_max(max_turn_deg), 3, 8
+    )
+    # a corner slid (nearly) onto its neighbour leaves a vanishing segment: drop it, then judge the merged corner
+    gaps = np.linalg.norm(np.diff(slid, axis=0), axis=1)
+    slid = slid[np.concatenate([[True], gaps[:-1] >= 1e-6, [True]])]
+    if within_turn_limit(slid, max_turn_deg) and checker.check_path(slid):
+        return np.asarray(slid)
     return pruned

@@ -22,8 +22,13 @@ LATTICES = ((1.0, 0.5), (1.0, 0.0), (0.5, 0.5), (0.5, 0.0))
 
 
 def _turns_deg(path: np.ndarray) -> np.ndarray:
-    d = np.diff(path, axis=0)
-    d = d[np.linalg.norm(d, axis=1) > 1e-12]
+    """Turns between consecutive segments, a segment shorter than 1e-6 m merged into the next one."""
+    kept = [path[0]]
+    for point in path[1:]:
+        if np.linalg.norm(point - kept[-1]) >= 1e-6:
+            kept.append(point)
+    kept[-1] = path[-1]
+    d = np.diff(np.asarray(kept), axis=0)
     if len(d) < 2:
         return np.zeros(0)
     a, b = d[:-1], d[1:]
