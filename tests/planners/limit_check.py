@@ -21,7 +21,7 @@ LATTICES = ((1.0, 0.5), (1.0, 0.0), (0.5, 0.5), (0.5, 0.0))
 """(fraction of the scenario's resolution, node offset) of the pipeline's lattices, in its order."""
 
 
-def _turns_deg(path: np.ndarray) -> np.ndarray:
+def turns_deg(path: np.ndarray) -> np.ndarray:
     """Turns between consecutive segments, a segment shorter than 1e-6 m merged into the next one."""
     kept = [path[0]]
     for point in path[1:]:
@@ -55,7 +55,7 @@ def path_problems(scenario: Scenario, path: np.ndarray, field: ObstacleField | N
         # fcl's GJK is within ~3e-5 m on cylinders
         if clearance < scenario.vehicle.r_safe_m - 1e-4:
             found.append(f"fcl clearance {clearance:.3f} m")
-    turns = _turns_deg(path)
+    turns = turns_deg(path)
     if len(turns) and float(np.max(turns)) > scenario.vehicle.max_turn_deg + 1e-6:
         found.append(f"turn {float(np.max(turns)):.2f} deg")
     pitch = _pitch_deg(path)

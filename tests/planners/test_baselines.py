@@ -12,8 +12,8 @@ import pytest
 from msf_gcs import worlds
 from planners import PIPELINES, PLANNERS, load_scenario, plan
 from planners.baselines import BASELINES
-from planners.inflection import vertex_turns_deg
 from planners.pipeline import PlanStatus
+from tests.planners.limit_check import turns_deg
 from tests.planners.test_pipeline import BATTERY, _field
 
 # small budgets: the battery checks behaviour, not quality
@@ -31,7 +31,7 @@ def _oracle_violations(name: str, scenario: Any, path: np.ndarray) -> list[str]:
     pitch = np.degrees(np.arctan2(np.abs(d[:, 2]), np.hypot(d[:, 0], d[:, 1])))
     if len(pitch) and pitch.max() > v.max_pitch_deg + 1e-4:
         found.append("pitch")
-    turns = vertex_turns_deg(path)
+    turns = turns_deg(path)  # a vanishing segment merged into the next, so it cannot hide a corner
     if len(turns) and turns.max() > v.max_turn_deg + 1e-4:
         found.append("turn")
     if np.any(path < np.asarray(scenario.bounds.min_enu_m) - 1e-9) or np.any(
