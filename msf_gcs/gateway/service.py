@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from msf_gcs.gateway.broker import BrokeredMission, BrokerOptions, MissionBroker
 from msf_gcs.gateway.endpoints import Endpoint, open_endpoint
@@ -119,7 +120,14 @@ class Gateway:
         self._link_transport: MemoryTransport | None = None
         self.broker: MissionBroker | None = None
         self._housekeeping: asyncio.Task[None] | None = None
+        self._warm_up: asyncio.Future[Any] | None = None
         self._events_seen = 0
+
+    @property
+    def planner_warm(self) -> bool:
+        """True once the planner's warm-up plan (started by :meth:`start`) has finished: on a fresh install it
+        compiles the kernels, so the first upload before then waits for that (seconds to minutes)."""
+        return self._warm_up is None or self._warm_up.done()
 
     @property
     def link(self) -> VehicleLink:
@@ -174,7 +182,7 @@ class Gateway:
             self.broker.start()
             await self.broker.ready()
             if self.settings.warm_planner and self.settings.scenario is not None:
-                asyncio.get_running_loop().run_in_executor(
+                self._warm_up = asyncio.get_running_loop().run_in_executor(
                     self._executor, warm_up, self.settings.scenario, self.settings.broker.planner
                 )
         self._housekeeping = asyncio.create_task(self._housekeep())

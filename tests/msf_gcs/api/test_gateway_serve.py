@@ -17,7 +17,7 @@ from tests.msf_gcs.gateway.qgc import QgcClient
 SPEEDUP = 5.0
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(600)  # a fresh checkout compiles the planner's kernels during the warm-up
 def test_a_gcs_upload_through_serve_is_a_mission_of_the_rest_side(tmp_path: Any) -> None:
     url = f"sqlite:///{tmp_path / 'gw.db'}"
     scenario = str(SCENARIOS / "paper-map4.json")
@@ -30,6 +30,12 @@ def test_a_gcs_upload_through_serve_is_a_mission_of_the_rest_side(tmp_path: Any)
         deadline = time.monotonic() + 20
         while not api.get("/v1/vehicles").json()["items"] and time.monotonic() < deadline:
             time.sleep(0.1)
+        # the planning executor is a thread pool here: a cold numba compile in it would hold the GIL for the
+        # length of the upload (the process pool of `serve` does not); wait for the warm-up to finish first
+        deadline = time.monotonic() + 500
+        while not gateway.planner_warm and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert gateway.planner_warm, "the gateway's planner warm-up did not finish"
         [vehicle] = api.get("/v1/vehicles").json()["items"]
         qgc = QgcClient(f"tcp:127.0.0.1:{gateway.gcs_endpoints[0].local_port}")
         try:
