@@ -45,6 +45,9 @@ class Settings(BaseSettings):
     gcs_mission: Literal["plan", "pass"] = Field(default="plan", description="plan GCS uploads, or route only")
     gcs_ack: Literal["vehicle", "planned"] = Field(default="vehicle", description="GCS final ACK: vehicle's or planned")
     gcs_readback: Literal["sparse", "dense"] = Field(default="sparse", description="what a GCS download returns")
+    gcs_fence: Literal["pass", "obstacles"] = Field(
+        default="pass", description="plan GCS missions around the vehicle's exclusion fence (obstacles), or not"
+    )
 
     @field_validator("http")
     @classmethod

@@ -34,7 +34,7 @@ def build_gateway(settings: Settings, executor: Executor, recorder: BrokeredMiss
         gcs_urls=settings.gcs,
         scenario=scenario,
         mission=settings.gcs_mission,
-        broker=BrokerOptions(ack=settings.gcs_ack, readback=settings.gcs_readback),
+        broker=BrokerOptions(ack=settings.gcs_ack, readback=settings.gcs_readback, fence=settings.gcs_fence),
     )
     return Gateway(gateway_settings, executor, on_mission=recorder)
 

@@ -1,5 +1,6 @@
 """``msf-gcs serve [--http HOST:PORT] [--db URL] [--vehicle URL]... [--scenario FILE] [--workers N] [--sim FILE]
-[--gcs URL]... [--gcs-mission plan|pass] [--gcs-ack vehicle|planned] [--gcs-readback sparse|dense]``.
+[--gcs URL]... [--gcs-mission plan|pass] [--gcs-ack vehicle|planned] [--gcs-readback sparse|dense]
+[--gcs-fence pass|obstacles]``.
 
 ``--gcs`` puts the MAVLink gateway (``msf_gcs.gateway``) between ground stations and the one vehicle.
 
@@ -37,6 +38,10 @@ def register(sub: Any) -> None:
     parser.add_argument("--gcs-mission", choices=("plan", "pass"), help="plan GCS mission uploads (default) or route")
     parser.add_argument("--gcs-ack", choices=("vehicle", "planned"), help="GCS final ACK: the vehicle's (default)")
     parser.add_argument("--gcs-readback", choices=("sparse", "dense"), help="GCS download: what it uploaded (default)")
+    parser.add_argument(
+        "--gcs-fence", choices=("pass", "obstacles"),
+        help="plan GCS missions around the vehicle's exclusion fence (obstacles), or leave it to the vehicle (default)",
+    )  # fmt: skip
     parser.set_defaults(handler=run)
 
 
@@ -54,6 +59,7 @@ def build_settings(args: argparse.Namespace, extra_vehicles: tuple[str, ...] = (
         ("gcs_mission", "gcs_mission"),
         ("gcs_ack", "gcs_ack"),
         ("gcs_readback", "gcs_readback"),
+        ("gcs_fence", "gcs_fence"),
     ):
         value = getattr(args, option)
         if value is not None:

@@ -27,10 +27,15 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from msf_gcs.gateway.checks import ItemChecks
+from msf_gcs.gateway.fence_zones import fence_of_items, outside_inclusion, with_exclusions, zone_of_waypoint
 from msf_gcs.gateway.legs import DenseMission, build_dense, legs_of
-from msf_gcs.gateway.planning import clearance_rounder, plan_legs, verify_dense
+from msf_gcs.gateway.planning import clearance_rounder, flight_segments, plan_legs, verify_dense
 from planners import PlanStatus, Scenario
+from planners.world import CollisionChecker, build_world
+from sim.fence import Fence
 from vehicle_link import (
     ClearRequested,
     Frame,
@@ -40,6 +45,7 @@ from vehicle_link import (
     MissionRejected,
     MissionServer,
     MissionTimeout,
+    MissionType,
     Rejection,
     Role,
     ServerTimings,
@@ -71,7 +77,9 @@ MISSION_ITEM_REACHED = 46
 @dataclass(frozen=True, kw_only=True)
 class BrokerOptions:
     """``ack``: ``vehicle`` (the final ACK is the vehicle's) or ``planned`` (ACK once planned, for MAVSDK's
-    2.5 s budget); ``readback``: what a GCS downloads, ``sparse`` (what it uploaded) or ``dense``."""
+    2.5 s budget); ``readback``: what a GCS downloads, ``sparse`` (what it uploaded) or ``dense``; ``fence``:
+    ``obstacles`` plans around the exclusion zones of the fence the vehicle holds (:mod:`.fence_zones`), ``pass``
+    leaves the fence to the vehicle."""
 
     ack: str = "vehicle"
     readback: str = "sparse"
@@ -80,11 +88,14 @@ class BrokerOptions:
     service_component: int = 195
     tick_s: float = 0.02
     quantisation_m: float = 0.01
+    fence: str = "pass"
     timings: ServerTimings = field(default_factory=ServerTimings)
 
     def __post_init__(self) -> None:
         if self.ack not in ("vehicle", "planned"):
             raise ValueError(f"ack must be 'vehicle' or 'planned', got {self.ack!r}")
+        if self.fence not in ("pass", "obstacles"):
+            raise ValueError(f"fence must be 'pass' or 'obstacles', got {self.fence!r}")
         if self.readback not in ("sparse", "dense"):
             raise ValueError(f"readback must be 'sparse' or 'dense', got {self.readback!r}")
 
@@ -355,7 +366,9 @@ class MissionBroker:
         self._finish(partner, result, summary if result == ACCEPTED else text, severity, record, state)
 
     async def _plan(self, items: tuple[MissionItem, ...], record: BrokeredMission) -> DenseMission:
-        scenario = self.scenario
+        scenario, checker, fence = self.scenario, self.checks.checker, None
+        if self.options.fence == "obstacles":
+            scenario, checker, fence = await self._fenced(items)
         launch = self._launch_enu_m()
         legs = legs_of(items, scenario.home, launch)
         plans = await plan_legs(scenario, legs, self._executor, self.options.planner, self.options.quantisation_m)
@@ -365,13 +378,33 @@ class MissionBroker:
                 raise _Refused(INVALID, f"msf: no path {origin}->wp{leg.to_seq}")
         paths = [p.path_enu_m for p in plans]
         radius = max(scenario.vehicle.safety_margin_m, 0.1)
-        rounder = clearance_rounder(self.checks.checker, scenario.home)
+        rounder = clearance_rounder(checker, scenario.home)
         dense = build_dense(items, legs, paths, scenario.home, radius, rounder)
-        problem = verify_dense(dense, scenario, self.checks.checker, launch)
+        problem = verify_dense(dense, scenario, checker, launch)
+        if problem is None and fence is not None:
+            problem = _leaves_inclusion(dense, scenario, launch, fence)
         if problem is not None:
             raise _Refused(INVALID, problem)
         record.length_m = float(sum(p.length_m for p in plans))
         return dense
+
+    async def _fenced(self, items: tuple[MissionItem, ...]) -> tuple[Scenario, CollisionChecker, Fence]:
+        """The scenario with the vehicle's exclusion zones as obstacles, its checker and the fence; refuses a
+        waypoint that the fence forbids, or a fence that cannot be read."""
+        try:
+            fence_items = await self._link.download_mission(mission_type=MissionType.FENCE)
+        except (MissionError, LinkError) as error:
+            raise _Refused(ERROR, f"msf: cannot read the vehicle's fence: {error}"[:150]) from error
+        fence = fence_of_items(fence_items, self.scenario)
+        for item in items:
+            zone = zone_of_waypoint(item, self.scenario, fence)
+            if zone is not None:
+                raise _Refused(INVALID, f"msf: wp {item.seq} breaks {zone}")
+        if not any(not zone.inclusion for zone in fence.zones):
+            return self.scenario, self.checks.checker, fence
+        scenario = with_exclusions(self.scenario, fence)
+        checker = await asyncio.to_thread(lambda: CollisionChecker(build_world(scenario)))
+        return scenario, checker, fence
 
     def _launch_enu_m(self) -> tuple[float, float, float]:
         """Where the vehicle takes off: below the scenario's start (the simulator spawns there)."""
@@ -476,3 +509,16 @@ class MissionBroker:
             MAV_CMD_DO_SET_MISSION_CURRENT, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
         )
         self._emit([ack])
+
+
+def _leaves_inclusion(
+    dense: DenseMission, scenario: Scenario, launch_enu_m: tuple[float, float, float], fence: Fence
+) -> str | None:
+    """The STATUSTEXT for the first leg of the dense mission (as stored) that leaves an inclusion zone, or None."""
+    chains, _ = flight_segments(dense.items, scenario.home, launch_enu_m)
+    for chain in chains:
+        found = outside_inclusion(np.array([point for _, point in chain], dtype=float), fence)
+        if found is not None:
+            label, index = found
+            return f"msf: leg to wp {dense.sparse_of_dense[chain[index][0]]} leaves {label}"
+    return None
