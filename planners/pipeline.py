@@ -8,7 +8,8 @@ path is a status value; bad parameters raise ``ValueError`` naming the parameter
 Registered planners (one pipeline, different stages on; see ``PLANNERS``):
 
 - ``msf-mtpo``: bidirectional A* with the adaptive neighbourhood, DP pruning (then corner sliding),
-  tangent-circle smoothing;
+  tangent-circle smoothing; when that path breaks a limit, the limit-aware stage (``planners.turn_search``:
+  a search over (node, incoming move) states within ``max_turn_deg``, turn-limited pruning, smoothing);
 - ``astar``: plain A* (26 moves), the raw grid path;
 - ``bidir-astar``: bidirectional A*, the raw grid path;
 - ``astar-greedy``: plain A* followed by the paper's greedy pruning (the baseline of the acceptance check).
