@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 
 from msf_gcs import limit_worlds
 from planners import load_scenario, plan
-from planners.inflection import PruneParams, turning_points
+from planners.inflection import PruneParams, turning_points, vertex_turns_deg
+from planners.metrics import max_vertex_turn_deg
 from planners.neighbourhood import move_set
 from planners.pipeline import PlanStatus
 from planners.turn_search import _links, turn_prune, turn_search, within_turn_limit
@@ -148,3 +149,11 @@ def test_turn_prune_keeps_every_limit(pitch: float, turn: float, slack: float, s
     assert len(turning_points(pruned)) <= len(turning_points(raw))
     slid = turn_prune(raw, checker, turn, PruneParams(length_slack=slack))
     assert within_turn_limit(slid, turn) and checker.check_path(slid)
+
+
+def test_a_vanishing_segment_does_not_hide_a_corner_from_the_end_check() -> None:
+    """A 90 deg corner split by a 1.4e-9 m diagonal segment into two 45 deg turns is still a 90 deg corner."""
+    path = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0 + 1e-9, 1e-9, 0.0], [1.0 + 1e-9, 1.0, 0.0]])
+    assert vertex_turns_deg(path).max() == pytest.approx(45.0)
+    assert max_vertex_turn_deg(path) == pytest.approx(90.0)
+    assert not within_turn_limit(path, 60.0)
