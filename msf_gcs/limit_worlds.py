@@ -6,8 +6,10 @@ the vehicle's pitch and turn limits planned for, not added afterwards.
 - ``vertical_shaft``: a slab across the whole map with one square shaft through it, the goal above it;
 - ``hairpin``: two parallel corridors joined at one end, start and goal at the closed end: a 180 deg turnaround;
 - ``slalom``: full-height walls across the map with their openings at alternate ends;
-- ``limit_battery``: many variants of each, with tight pitch (15-35 deg) and turn (45-90 deg) limits and
-  seeded jitter of start and goal.
+- ``limit_battery``: many variants of each, with tight pitch (15-35 deg) and turn (30-90 deg) limits and
+  seeded jitter of start and goal. Under 30 deg the grid's moves cannot turn at all (their smallest horizontal
+  turn is 45 deg), so those cases test that a plan is ``exact`` only when its smoothing brings it within the
+  limit, and honest otherwise.
 
 Each builder is deterministic for its arguments.
 """
@@ -146,18 +148,18 @@ def slalom(
 
 
 def limit_battery(*, size: str = "test", resolution_m: float = 1.0) -> list[dict[str, Any]]:
-    """The limit-bound battery: ``size="test"`` (about 60 cases, for ``tests/planners``) or ``"sweep"`` (about
-    three times as many, for ``benchmarks/planner_sweep``)."""
+    """The limit-bound battery: ``size="test"`` (56 cases, for ``tests/planners``) or ``"sweep"`` (204, for
+    ``benchmarks/planner_sweep``, which runs it at two resolutions)."""
     full = size == "sweep"
     seeds = (None, 1, 2) if full else (None,)
     docs: list[dict[str, Any]] = []
     pitches = (15.0, 20.0, 25.0, 30.0, 35.0)
-    for pitch, turn, seed in itertools.product(pitches, (45.0, 60.0, 90.0), seeds):
+    for pitch, turn, seed in itertools.product(pitches, (30.0, 45.0, 60.0, 90.0), seeds):
         height, gap = (16.0, 5.0) if pitch >= 25.0 else (9.0, 4.0)
         docs.append(wall_climb(pitch_deg=pitch, turn_deg=turn, height_m=height, gap_m=gap, seed=seed,
                                resolution_m=resolution_m))  # fmt: skip
     for shaft, slab, pitch, turn, seed in itertools.product(
-        (3.0, 4.0, 5.0), (2.0, 4.0), (25.0, 35.0), (60.0, 90.0) if full else (60.0,), seeds
+        (3.0, 4.0, 5.0), (2.0, 4.0), (25.0, 35.0), (30.0, 60.0, 90.0) if full else (30.0, 60.0), seeds
     ):
         docs.append(vertical_shaft(shaft_m=shaft, slab_m=slab, pitch_deg=pitch, turn_deg=turn, seed=seed,
                                    resolution_m=resolution_m))  # fmt: skip

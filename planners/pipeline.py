@@ -286,18 +286,40 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
 def _plan_within_limits(
     scenario: Scenario, planner: str, settings: PipelineParams, clock: _Clock, expansions: int
 ) -> PlanResult | None:
-    """The plan of the limit-aware stage (``turn_search``): on the first lattice where the turn-limited search
-    finds a path, its turn-limited pruning, then smoothing; the first of smoothed, pruned and raw path that passes
-    the end check is the plan (the raw path is within the limits by construction). ``None`` when no lattice
-    holds a path within the limits, so the caller reports its own result."""
-    vehicle = scenario.vehicle
+    """The plan of the limit-aware stage (``turn_search``), or ``None`` when no lattice holds a path within the
+    limits (the caller then reports its own result).
+
+    The search runs with the vehicle's turn limit first: its path, pruned within the limit, is flyable by
+    construction. Only where that finds nothing or does not pass the end check, it runs again with a looser limit
+    (45, then 90 deg: the 26 moves cannot turn by less than 35 deg in the horizontal), whose corners only the
+    smoothing's fillets (chords of at most ``max_turn_deg``) can bring within the limit; the end check decides.
+    """
+    first: PlanResult | None = None
+    limit = scenario.vehicle.max_turn_deg
+    for search_turn_deg in [limit] + [t for t in (45.0, 90.0) if t > limit + 1e-9]:
+        attempt = _limit_attempt(scenario, planner, settings, clock, search_turn_deg)
+        if attempt is None:
+            continue
+        expansions += attempt.expansions
+        if attempt.status is PlanStatus.EXACT:
+            return replace(attempt, expansions=expansions, timing_ms=clock.total())
+        first = first or attempt
+    return None if first is None else replace(first, expansions=expansions, timing_ms=clock.total())
+
+
+def _limit_attempt(
+    scenario: Scenario, planner: str, settings: PipelineParams, clock: _Clock, search_turn_deg: float
+) -> PlanResult | None:
+    """On the first lattice where ``turn_search`` finds a path with corners of at most ``search_turn_deg``: its
+    turn-limited pruning, then smoothing; the first of smoothed, pruned and raw path that passes the end check
+    (its ``expansions`` are this attempt's)."""
     start = np.asarray(scenario.start_enu_m, dtype=np.float64)
     goal = np.asarray(scenario.goal_enu_m, dtype=np.float64)
-    attempts = 0
+    attempts = expansions = 0
     for res, offset in _lattices(scenario, settings.refine_grid):
         attempts += 1
         checker = CollisionChecker(build_world(scenario, node_offset=offset, resolution_m=res))
-        found = turn_search(checker, start, goal, vehicle.max_turn_deg, max_expansions=settings.max_expansions)
+        found = turn_search(checker, start, goal, search_turn_deg, max_expansions=settings.max_expansions)
         expansions += found.expansions
         clock.lap("limit_search")
         if found.outcome is SearchOutcome.FOUND:
@@ -305,9 +327,10 @@ def _plan_within_limits(
     else:
         return None
     raw = found.path_enu_m
-    pruned = turn_prune(raw, checker, vehicle.max_turn_deg, settings.prune_params(), slide=settings.slide)
+    pruned = turn_prune(raw, checker, search_turn_deg, settings.prune_params(), slide=settings.slide)
     clock.lap("prune")
-    smoothed = smooth_path(pruned, checker, settings.smooth_params(vehicle.max_turn_deg)) if settings.smooth else pruned
+    max_turn = scenario.vehicle.max_turn_deg
+    smoothed = smooth_path(pruned, checker, settings.smooth_params(max_turn)) if settings.smooth else pruned
     clock.lap("smooth")
     for path, waypoints in ((smoothed, pruned), (pruned, pruned), (raw, raw)):
         metrics = measure_path(path, waypoints, checker, expansions=expansions)
@@ -315,6 +338,7 @@ def _plan_within_limits(
         if not violations:
             break
     clock.lap("verify")
+    grid = {"resolution_m": res, "node_offset": offset, "attempts": float(attempts)}
     return PlanResult(
         planner=planner,
         status=PlanStatus.INFEASIBLE if violations else PlanStatus.EXACT,
@@ -322,10 +346,10 @@ def _plan_within_limits(
         waypoints_enu_m=waypoints,
         stages={"search": raw, "pruned": waypoints, "smoothed": path},
         metrics=metrics,
-        timing_ms=clock.total(),
+        timing_ms={},
         expansions=expansions,
         violations=tuple(violations),
-        grid={"resolution_m": res, "node_offset": offset, "attempts": float(attempts), "limit_search": 1.0},
+        grid={**grid, "limit_search": 1.0, "search_turn_deg": search_turn_deg},
     )
 
 
