@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-8)
 OUT ?= out
 
-.PHONY: demo serve test lint typecheck pytest bench bench-avoid compare-smoke clean venv sysdeps
+.PHONY: demo serve test lint typecheck pytest bench bench-avoid bench-generalisation compare-smoke clean venv sysdeps
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -60,6 +60,16 @@ bench: $(STAMP)
 compare-smoke: $(STAMP)
 	$(BIN)/msf-gcs compare --maps scenarios/paper-map1.json scenarios/paper-map4.json --methods fast --seeds 3 \
 		--nfe 2000 --workers 2 --out $(OUT)/compare-smoke
+
+# the comparison on fresh maps of the paper's two classes (nothing tuned to six maps): ~40 min on 2 cores
+bench-generalisation: $(STAMP)
+	$(BIN)/python -m pip install -q -e '.[test,bench,compare]'
+	mkdir -p $(OUT)/generalisation
+	for kind in paper20 paper50; do for seed in 101 102 103; do \
+	  $(BIN)/msf-gcs scenarios random --kind $$kind --seed $$seed --out $(OUT)/generalisation/$$kind-s$$seed.json; \
+	done; done
+	nice -n 10 $(BIN)/msf-gcs compare --maps $(OUT)/generalisation/paper*.json --methods all --seeds 10 --nfe 20000 \
+		--workers 2 --out $(OUT)/generalisation/compare
 
 bench-avoid: $(STAMP)  # the 1000-episode avoidance benchmark (hours on 2 cores)
 	$(BIN)/python -m pip install -q -e '.[test,bench]'
