@@ -38,3 +38,14 @@ def test_planning_bench_reports_medians_and_expansion_rates() -> None:
     assert all(r["median_total_ms"] > 0 and r["expansions"] > 0 and r["expansions_per_s"] > 0 for r in rows)
     assert rows[-1]["case"] == "random-200x200x50-8000"
     assert any("large map" in line for line in lines)
+
+
+def test_thread_figures_time_two_plans_both_ways() -> None:
+    from msf_gcs.bench_startup import thread_figures
+    from planners import load_scenario
+
+    lines: list[str] = []
+    report = thread_figures(load_scenario(REPO / "scenarios" / "paper-map1.json"), repeats=1, progress=lines.append)
+    assert report["sequential_ms"] > 0 and report["threads_ms"] > 0
+    assert report["ratio"] == report["threads_ms"] / report["sequential_ms"]
+    assert lines and "two threads" in lines[0]
