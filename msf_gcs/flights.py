@@ -1,11 +1,13 @@
 """Mission uploads and flights run by the service (background tasks, one per vehicle at a time).
 
 A flight in ``mission`` mode: upload the plan's mission (lossy-proof ``VehicleLink.upload_mission``, with NAV_LAND at
-the end), arm, switch to MISSION, follow the vehicle until it has reached the last item and disarmed. States:
-created -> uploading -> arming -> airborne -> landing -> landed, or aborted (``abort``: Hold, then RTL), preempted
-(someone else changed the mode), failed (the link or the vehicle refused). Telemetry is recorded at
-``settings.telemetry_hz`` as ENU metres about the plan's home. ``offboard-apf`` is answered 501 by the router until
-the avoidance loop of the ``msf-gcs fly`` issue lands: it plugs in as another coroutine next to :meth:`_fly`.
+the end), arm, switch to MISSION, follow the vehicle until it has reached the last item and disarmed. A flight in
+``offboard-apf`` mode: ``msf-gcs fly``'s ground loop (take-off, OFFBOARD, the APF avoider against the ADS-B tracks,
+land at the goal) in a thread of its own over the same ``VehicleLink`` (``msf_gcs.offboard_flights``). States:
+created -> uploading (mission mode only) -> arming -> airborne -> landing -> landed, or aborted (``abort``: Hold,
+then RTL), preempted (someone else changed the mode), failed (the link or the vehicle refused, or an offboard
+flight did not land within 1 m of the goal). Telemetry is recorded at ``settings.telemetry_hz`` as ENU metres about
+the plan's home, with the moving obstacles as the ground sees them (ADS-B).
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from msf_gcs.flight import FlightEvent
 from msf_gcs.mission_json import mission_document
+from msf_gcs.offboard_flights import OffboardDone, OffboardRun, OffboardStatus, state_of_outcome, state_of_phase
 from msf_gcs.store.ids import new_id, utc_now
 from msf_gcs.vehicles import Vehicle
 from vehicle_link import (
@@ -42,6 +46,7 @@ _log = logging.getLogger(__name__)
 
 FLIGHT_STATES = ("created", "uploading", "arming", "airborne", "landing", "landed", "aborted", "preempted", "failed")
 ENDED = frozenset({"landed", "aborted", "preempted", "failed"})
+_DISARM_WAIT_S = 15.0  # PX4's COM_DISARM_LAND is 2 s by default
 _MISSION_MODES = frozenset({"MISSION", "LAND", "TAKEOFF", "READY", "UNKNOWN"})
 
 
@@ -67,6 +72,7 @@ class LiveFlight:
     plan: Plan
     plan_id: str
     mode: str
+    plan_doc: dict[str, Any] = field(default_factory=dict)
     state: str = "created"
     started_s: float = field(default_factory=time.monotonic)
     track: list[dict[str, Any]] = field(default_factory=list)
@@ -93,7 +99,18 @@ class LiveFlight:
             "yaw_deg": math.degrees(snap.yaw_rad) if math.isfinite(snap.yaw_rad) else 0.0,
             "mode": snap.mode,
             "armed": snap.armed,
+            "movers": self.movers(),
         }
+
+    def movers(self) -> dict[str, list[float]]:
+        """The moving obstacles as the ground sees them: each live ADS-B track's last reported position (ENU metres
+        about the plan's home, z up from the home's altitude), by callsign."""
+        link = self.vehicle.link
+        seen: dict[str, list[float]] = {}
+        for track in link.traffic.tracks(time.monotonic()):
+            if math.isfinite(track.lat_deg) and math.isfinite(track.alt_amsl_m):
+                seen[track.callsign] = [round(v, 3) for v in track.pos_enu_m(self.plan.home)]
+        return seen
 
 
 def _stats_json(stats: TransferStats | None) -> dict[str, Any]:
@@ -213,7 +230,7 @@ class FlightManager:
     async def fly(self, vehicle: Vehicle, plan_id: str, plan_doc: dict[str, Any], mode: str) -> LiveFlight:
         assert vehicle.sysid is not None
         plan = plan_from_dict(plan_doc)
-        flight = LiveFlight(id=new_id(), vehicle=vehicle, plan=plan, plan_id=plan_id, mode=mode)
+        flight = LiveFlight(id=new_id(), vehicle=vehicle, plan=plan, plan_id=plan_id, mode=mode, plan_doc=plan_doc)
         row = {
             "id": flight.id,
             "vehicle_sysid": vehicle.sysid,
@@ -248,7 +265,7 @@ class FlightManager:
     async def _run_flight(self, flight: LiveFlight) -> None:
         recorder = self._spawn(self._record(flight))
         try:
-            await self._fly(flight)
+            await (self._fly_offboard(flight) if flight.mode == "offboard-apf" else self._fly(flight))
         except asyncio.CancelledError:
             raise
         except LinkError as error:
@@ -293,6 +310,48 @@ class FlightManager:
                 return
             await asyncio.sleep(0.05)
 
+    async def _fly_offboard(self, flight: LiveFlight) -> None:
+        """Run an :class:`OffboardRun` and turn what it posts into states, events and the summary."""
+        inbox: asyncio.Queue[Any] = asyncio.Queue()
+        run = OffboardRun(flight.vehicle.link, flight.plan_doc, inbox.put_nowait, name=f"flight-{flight.id}")
+        run.start()
+        try:
+            while not isinstance(item := await inbox.get(), OffboardDone):
+                await self._offboard_item(flight, item)
+        except asyncio.CancelledError:  # abort: streaming stops and Hold is commanded before this task ends
+            await asyncio.shield(run.stop())
+            while not inbox.empty():
+                if isinstance(item := inbox.get_nowait(), OffboardDone) and item.summary is not None:
+                    flight.summary.update(item.summary)
+            raise
+        if item.summary is not None:
+            flight.summary.update(item.summary)
+        state = state_of_outcome(item.code)
+        if state == "landed":  # on the ground: wait for the vehicle's auto-disarm, as a mission flight does
+            deadline = time.monotonic() + _DISARM_WAIT_S
+            while flight.vehicle.link.telemetry.armed and time.monotonic() < deadline:
+                await asyncio.sleep(0.05)
+            flight.summary["disarmed"] = not flight.vehicle.link.telemetry.armed
+        else:
+            flight.summary["problem"] = {"type": "/problems/flight-failed", "detail": item.reason, "code": item.code}
+        self._summarise(flight, item.reason)
+        await self._state(flight, state)
+
+    async def _offboard_item(self, flight: LiveFlight, item: Any) -> None:
+        if isinstance(item, OffboardStatus):
+            flight.summary["progress"] = item.status
+            return
+        if not isinstance(item, FlightEvent):
+            return
+        if item.kind == "phase" and (state := state_of_phase(flight.state, item.detail)) is not None:
+            await self._state(flight, state)
+        await self._services.events.publish(
+            "flight.event",
+            {"flight_id": flight.id, "t_s": round(item.t_s, 3), "kind": item.kind, "detail": item.detail},
+            vehicle_sysid=flight.vehicle.sysid,
+            flight_id=flight.id,
+        )
+
     def _summarise(self, flight: LiveFlight, reason: str) -> None:
         points = flight.track
         flown = sum(
@@ -318,7 +377,7 @@ class FlightManager:
                 point = flight.enu()
                 if point is not None and (not flight.track or point["t_ms"] > flight.track[-1]["t_ms"]):
                     flight.track.append(point)
-                    pending.append({"flight_id": flight.id, **point})
+                    pending.append({"flight_id": flight.id, **point, "movers": json.dumps(point["movers"])})
                     flight.track_changed.set()
                     flight.track_changed = asyncio.Event()
                 if pending and time.monotonic() - flushed_s >= 1.0:
@@ -331,12 +390,16 @@ class FlightManager:
                 await asyncio.to_thread(store.add_telemetry, pending)
 
     async def abort(self, flight: LiveFlight) -> None:
-        """Stop following the flight, then command Hold and RTL."""
+        """Stop following the flight, then command Hold and RTL. An offboard flight is put in Hold first, while
+        its setpoints still flow: the vehicle is never left in OFFBOARD without a stream."""
+        link = flight.vehicle.link
+        if flight.mode == "offboard-apf":
+            with contextlib.suppress(LinkError):
+                await link.set_px4_mode("HOLD")
         if flight.task is not None:
             flight.task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await flight.task
-        link = flight.vehicle.link
         try:
             await link.set_px4_mode("HOLD")
             await link.set_px4_mode("RTL")

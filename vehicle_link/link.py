@@ -129,6 +129,7 @@ class VehicleLink:
         self.last_stats: TransferStats | None = None
         self._offboard: _Active | None = None
         self._was_connected = False
+        self._listeners: list[Callable[[Any], None]] = []
 
     async def __aenter__(self) -> VehicleLink:
         self.start()
@@ -321,6 +322,20 @@ class VehicleLink:
         """Send one message as is (for streamers built on top of the link)."""
         self._send_all([msg])
 
+    def add_listener(self, callback: Callable[[Any], None]) -> Callable[[], None]:
+        """Call ``callback(msg)`` for every message the link accepts (its vehicle's, and ADS-B from anyone), from
+        the reader task, before the link's own machines see it; returns the function that removes it.
+
+        The seam for a loop that runs its own sans-I/O machine over this link (the service's offboard flights): it
+        hears what the link hears and sends with :meth:`send`, without a second connection to the vehicle."""
+        self._listeners.append(callback)
+
+        def remove() -> None:
+            with contextlib.suppress(ValueError):
+                self._listeners.remove(callback)
+
+        return remove
+
     # -- machinery ---------------------------------------------------------------------------------------------
 
     async def _run(
@@ -398,6 +413,11 @@ class VehicleLink:
                 return
             if not self._accept(msg):
                 continue
+            for listener in list(self._listeners):
+                try:
+                    listener(msg)
+                except Exception:
+                    _log.exception("link listener failed")
             now = self._clock()
             if msg.get_type() == "ADSB_VEHICLE":
                 self.traffic.on_message(msg, now)

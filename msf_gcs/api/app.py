@@ -91,6 +91,10 @@ async def _startup(services: Services) -> None:
     await services.pool.warm()
     _log.info("planning pool warm: %d workers", services.pool.workers)
     await services.vehicles.start()
+    if settings.vehicles:  # offboard flights: the avoider's kernels loaded now, not when the first flight starts
+        from planners.apf_kernels import warm_up
+
+        await asyncio.to_thread(warm_up)
     if settings.scenario:
         from msf_gcs.api.validation import check_scenario
         from planners import load_scenario, scenario_to_dict

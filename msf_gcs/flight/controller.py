@@ -2,9 +2,10 @@
 
 Phases: CONNECT (the vehicle's HEARTBEAT) -> SETUP (LOCAL_POSITION_NED at ``position_rate_hz`` by
 SET_MESSAGE_INTERVAL; the vehicle's local origin in the plan's ENU frame from one LOCAL_POSITION_NED and one
-GLOBAL_POSITION_INT) -> ARM -> TAKEOFF (to the altitude of the path's first point) -> PRESTREAM (position +
-velocity + yaw setpoints, type mask 2496, for ``prestream_s``: PX4 wants a stream before OFFBOARD) -> OFFBOARD
-(DO_SET_MODE) -> FOLLOW (the avoider, one setpoint per control tick) -> LAND (NAV_LAND at the goal) -> done.
+GLOBAL_POSITION_INT; Hold first when the vehicle sits in LAND or RTL, where PX4 refuses to arm) -> ARM ->
+TAKEOFF (to the altitude of the path's first point) -> PRESTREAM (position + velocity + yaw setpoints, type mask
+2496, for ``prestream_s``: PX4 wants a stream before OFFBOARD) -> OFFBOARD (DO_SET_MODE) -> FOLLOW (the avoider,
+one setpoint per control tick) -> LAND (NAV_LAND at the goal) -> done.
 
 Clock: every timer runs on the **vehicle's** clock (``vehicle_link.ControlClock`` over ``time_boot_ms``), so a
 simulator at ``--speedup 10`` is flown exactly as at speedup 1; ``now_s`` arguments are local times. The own state
@@ -64,6 +65,7 @@ LOCAL_POSITION_NED_ID = 32
 # GPS_RAW_INT, ATTITUDE_QUATERNION, VFR_HUD, POSITION_TARGET_LOCAL_NED, ALTITUDE, BATTERY_STATUS: unused here
 UNUSED_STREAM_IDS = (24, 31, 74, 85, 141, 147)
 ON_GROUND = 1
+_NO_ARMING_MODES = frozenset({"LAND", "RTL"})
 
 OK, FAILED, NOT_EXACT, NO_VEHICLE, REFUSED, OFFBOARD_LOST, HOLD_TIMEOUT, STOPPED = 0, 1, 3, 4, 5, 6, 7, 130
 
@@ -166,6 +168,7 @@ class FlightController:
         self._pending: FlightOutcome | None = None
         self._last_rx_local = math.nan
         self._quieted = 0
+        self._left_landing_mode = False
         self.collisions: list[str] = []
         self.mode = ApfMode.TRACK
         # flight record, for the summary
@@ -408,6 +411,9 @@ class FlightController:
 
     def _setup(self, t: float, now_s: float) -> list[Any]:
         done, error = self._command_done()
+        if done and error is not None and self._command_name == "hold":
+            self._end(REFUSED, f"vehicle refused Hold (to leave {self.telemetry.snapshot.mode} for arming): {error}", t)
+            return []
         if done and error is not None:
             log.warning("SET_MESSAGE_INTERVAL refused (%s): flying with the vehicle's own rate", error)
             self._event("statustext", f"stream rate not set: {error}", t)
@@ -416,6 +422,10 @@ class FlightController:
             self._quieted += 1
             return self._send_command("quiet", MAV_CMD_SET_MESSAGE_INTERVAL, (float(stream), -1.0), t)
         if self._command is None and self._local is not None and self._origin_enu is not None:
+            if self.telemetry.snapshot.mode in _NO_ARMING_MODES and not self._left_landing_mode:
+                # PX4 refuses to arm in LAND or RTL (where the last flight ended): Hold first
+                self._left_landing_mode = True
+                return self._send_command("hold", MAV_CMD_DO_SET_MODE, (1.0, *map(float, PX4_MODES["HOLD"])), t)
             self._set_phase(Phase.ARM, t)
             return self._send_command("arm", MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0.0), t)
         if self._elapsed(t) > self.config.setup_timeout_s:

@@ -83,6 +83,7 @@ telemetry = sa.Table(
     sa.Column("yaw_deg", sa.Float, nullable=False),
     sa.Column("mode", sa.String(32), nullable=False),
     sa.Column("armed", sa.Boolean, nullable=False),
+    sa.Column("movers", sa.Text, nullable=True),  # JSON {callsign: [x, y, z]}: ADS-B tracks, ENU about home
 )
 
 events = sa.Table(

@@ -259,3 +259,37 @@ def test_link_back_to_back_transfers_through_the_lossy_relay() -> None:
                 return sizes
 
     assert asyncio.run(scenario()) == [5 + cycle for cycle in range(20)]
+
+
+@pytest.mark.timeout(30)
+def test_link_listeners_hear_what_the_link_accepts_and_can_be_removed() -> None:
+    def inject(ground: Any, msg: Any, system_id: int) -> None:
+        ground.deliver(bytes(msg.pack(dialect.MAVLink(None, srcSystem=system_id, srcComponent=1))))
+
+    position = dialect.MAVLink_global_position_int_message(0, 473977420, 85455940, 498000, 10000, 0, 0, 0, 0)
+
+    async def scenario() -> None:
+        ground, vehicle_end = memory_pair()
+        heard: list[tuple[str, int]] = []
+
+        def broken(msg: Any) -> None:
+            raise RuntimeError("a listener bug")
+
+        async with FakeVehicle(vehicle_end, heartbeat_s=30.0), VehicleLink(ground) as link:
+            remove = link.add_listener(lambda m: heard.append((m.get_type(), m.get_srcSystem())))
+            link.add_listener(broken)  # logged, and neither the link nor the other listener notice
+            await link.wait_vehicle(timeout_s=5)
+            inject(ground, position, 1)
+            inject(ground, position, 7)  # another system: not accepted, not heard
+            await asyncio.sleep(0.05)
+            assert ("HEARTBEAT", 1) in heard and ("GLOBAL_POSITION_INT", 1) in heard
+            assert all(system == 1 for _, system in heard)
+            assert link.telemetry.lat_deg == pytest.approx(47.397742)
+            remove()
+            remove()  # twice is harmless
+            count = len(heard)
+            inject(ground, position, 1)
+            await asyncio.sleep(0.05)
+            assert len(heard) == count
+
+    asyncio.run(scenario())

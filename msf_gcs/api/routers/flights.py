@@ -1,5 +1,6 @@
-"""``/v1/flights``: fly a plan (mode ``mission``; ``offboard-apf`` is 501 until the avoidance loop lands), its
-state, recorded track (ENU about the plan's home, 5 Hz), events, a live track WebSocket, and abort (Hold, then RTL)."""
+"""``/v1/flights``: fly a plan (mode ``mission``: the uploaded mission; ``offboard-apf``: the APF avoidance loop of
+``msf-gcs fly``), its state, recorded track (ENU about the plan's home, 5 Hz, with the ADS-B movers), events, a live
+track WebSocket, and abort (Hold, then RTL)."""
 
 from __future__ import annotations
 
@@ -22,6 +23,14 @@ __all__ = ["router"]
 router = APIRouter(prefix="/v1/flights", tags=["flights"])
 
 _TRACK_FIELDS = ("t_ms", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "yaw_deg", "mode", "armed")
+
+
+def _point(row: dict[str, Any]) -> dict[str, Any]:
+    """One track point; ``movers`` (the ADS-B tracks then, by callsign) parsed from its stored JSON text."""
+    movers = row.get("movers")
+    if isinstance(movers, str):
+        movers = json.loads(movers)
+    return {**{k: row[k] for k in _TRACK_FIELDS}, "movers": movers or {}}
 
 
 async def _flight_row(services: Services, flight_id: str) -> dict[str, Any]:
@@ -54,17 +63,10 @@ def _flight_out(services: Services, row: dict[str, Any]) -> FlightOut:
     operation_id="createFlight",
     responses={
         202: {"model": FlightOut, "description": "flight started; poll Location"},
-        **problem_responses(404, 409, 422, 501, 503),
+        **problem_responses(404, 409, 422, 503),
     },
 )
 async def create_flight(body: FlightRequest, services: ServicesDep, _: Fly) -> Response:
-    if body.mode == "offboard-apf":
-        raise ApiProblem(
-            501,
-            "not-implemented",
-            "mode 'offboard-apf' (the avoidance flight loop) is not wired in yet",
-            mode=body.mode,
-        )
     vehicle = vehicle_or_404(services, body.vehicle)
     plan_doc = await flyable_plan(services, body.plan_id)
     ensure_idle(vehicle)
@@ -91,10 +93,10 @@ async def get_track(flight_id: str, services: ServicesDep, _: Read) -> TrackOut:
     await _flight_row(services, flight_id)
     rows = await asyncio.to_thread(services.store.get_track, flight_id)
     live = services.flights.flights.get(flight_id)
-    if live is not None and live.state not in ENDED:
+    if live is not None:  # running, or just ended with its last batch not yet committed
         stored = {r["t_ms"] for r in rows}
         rows = rows + [p for p in live.track if p["t_ms"] not in stored]
-    return TrackOut(flight_id=flight_id, frame="ENU", points=[{k: r[k] for k in _TRACK_FIELDS} for r in rows])
+    return TrackOut(flight_id=flight_id, frame="ENU", points=[_point(r) for r in rows])
 
 
 @router.get(

@@ -2,7 +2,7 @@
 
 The server runs in this process with one admin key in its database; ``st run`` gets the key as a header and also
 tries without a key and with a wrong one (auth checks). Excluded checks and why: ``not_a_server_error`` is replaced
-by ``no_unexpected_server_error`` (the hooks module: 501 for ``offboard-apf`` is the documented answer), and
+by ``no_unexpected_server_error`` (the hooks module: no 5xx, and every error a problem+json body), and
 ``positive_data_acceptance`` because JSON Schema cannot state ``load_scenario``'s cross-field rules (start inside
 the bounds and clear of every obstacle), so a schema-valid scenario may rightly be a 422.
 """

@@ -9,9 +9,9 @@ import schemathesis
 
 @schemathesis.check
 def no_unexpected_server_error(ctx: Any, response: Any, case: Any) -> bool | None:
-    """No 5xx, except 501 for the flight mode that is not wired in yet; errors are problem+json, no traceback."""
+    """No 5xx; errors are problem+json, no traceback."""
     status = response.status_code
-    if status >= 500 and not (status == 501 and case.path == "/v1/flights"):
+    if status >= 500:
         raise AssertionError(f"server error {status}: {response.text[:200]}")
     if status >= 400:
         media = response.headers.get("content-type", [""])

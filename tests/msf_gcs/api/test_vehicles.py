@@ -89,9 +89,6 @@ def test_mission_upload_reports_progress_and_outcome(flying: tuple[Any, int]) ->
 def test_flight_in_mission_mode_lands_and_keeps_its_track(flying: tuple[Any, int]) -> None:
     api, sysid = flying
     plan_id = _plan(api)
-    assert (
-        api.post("/v1/flights", json={"vehicle": sysid, "plan_id": plan_id, "mode": "offboard-apf"}).status_code == 501
-    )
     started = api.post("/v1/flights", json={"vehicle": sysid, "plan_id": plan_id, "mode": "mission"})
     assert started.status_code == 202
     location = started.headers["location"]

@@ -1,0 +1,25 @@
+"""telemetry: the moving obstacles as the ground saw them (ADS-B), per sample
+
+Revision ID: 0002
+Revises: 0001
+"""
+
+from __future__ import annotations
+
+import sqlalchemy as sa
+from alembic import op
+
+revision = "0002"
+down_revision = "0001"
+branch_labels = None
+depends_on = None
+
+
+def upgrade() -> None:
+    with op.batch_alter_table("telemetry", schema=None) as batch_op:
+        batch_op.add_column(sa.Column("movers", sa.Text(), nullable=True))
+
+
+def downgrade() -> None:
+    with op.batch_alter_table("telemetry", schema=None) as batch_op:
+        batch_op.drop_column("movers")
