@@ -22,10 +22,18 @@ def free_udp_port() -> int:
 
 
 class EmbeddedSim:
-    """``with EmbeddedSim(scenario_path, speedup) as sim: ... sim.vehicle_url``."""
+    """``with EmbeddedSim(scenario_path, speedup) as sim: ... sim.vehicle_url``. A new simulator on the ``port`` of
+    one that was closed is the same vehicle reset to the scenario's start (``make demo`` flies twice from there)."""
 
-    def __init__(self, scenario_path: str | Path, *, speedup: float = 1.0, log_path: str | Path | None = None) -> None:
-        self.port = free_udp_port()
+    def __init__(
+        self,
+        scenario_path: str | Path,
+        *,
+        speedup: float = 1.0,
+        log_path: str | Path | None = None,
+        port: int | None = None,
+    ) -> None:
+        self.port = free_udp_port() if port is None else port
         self.vehicle_url = f"udpin:127.0.0.1:{self.port}"
         self.simulator = Simulator(
             read_scenario(scenario_path),

@@ -1,4 +1,5 @@
-"""Pictures of plans: the obstacles and the path stages in 3-D (matplotlib, headless Agg backend)."""
+"""Pictures of plans and flights: the obstacles, the path stages, a flown track and the moving obstacles' tracks,
+in 3-D and from above (matplotlib, headless Agg backend)."""
 
 from __future__ import annotations
 
@@ -90,19 +91,37 @@ def _stage_lines(ax: Axes, stages: Mapping[str, npt.NDArray[np.float64]], dims: 
         ax.plot(*coords, linestyle=style, color=color, linewidth=width, label=label, zorder=10)
 
 
+_MOVER_COLORS = ("tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+
+
+def _mover_lines(ax: Axes, movers: Mapping[str, npt.NDArray[np.float64]], dims: int) -> None:
+    """Each moving obstacle's track (dotted) and where it was at the end (a ring)."""
+    for index, (name, points) in enumerate(sorted(movers.items())):
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(pts) == 0:
+            continue
+        color = _MOVER_COLORS[index % len(_MOVER_COLORS)]
+        ax.plot(*[pts[:, k] for k in range(dims)], linestyle=":", color=color, linewidth=1.3,
+                label=f"moving obstacle {name}", zorder=9)  # fmt: skip
+        ax.plot(*[pts[-1:, k] for k in range(dims)], "o", color=color, markerfacecolor="none", zorder=9)
+
+
 def plot_plan(
     scenario: Scenario,
     stages: Mapping[str, npt.NDArray[np.float64]],
     out_path: str | Path,
     *,
     title: str = "",
+    movers: Mapping[str, npt.NDArray[np.float64]] | None = None,
 ) -> None:
     """Draw the obstacles, start, goal and each given stage to a PNG: a 3-D view and a top view (obstacles
-    shaded by height). ``stages`` maps ``search``, ``pruned``, ``smoothed`` (or ``flown``) to (N, 3) ENU points."""
+    shaded by height). ``stages`` maps ``search``, ``pruned``, ``smoothed`` (or ``flown``) to (N, 3) ENU points;
+    ``movers`` maps moving obstacles' ids to their tracks over the same time, (N, 3) ENU points."""
     fig = plt.figure(figsize=(15, 7))
     ax = fig.add_subplot(1, 2, 1, projection="3d", computed_zorder=False)
     _draw_obstacles(ax, scenario)
     _stage_lines(ax, stages, 3)
+    _mover_lines(ax, movers or {}, 3)
     s, g = scenario.start_enu_m, scenario.goal_enu_m
     ax.scatter(*s, color="tab:green", s=60, marker="o", label="start", depthshade=False, zorder=11)
     ax.scatter(*g, color="tab:purple", s=80, marker="*", label="goal", depthshade=False, zorder=11)
@@ -119,6 +138,7 @@ def plot_plan(
     top = fig.add_subplot(1, 2, 2)
     _draw_footprints(top, scenario)
     _stage_lines(top, stages, 2)
+    _mover_lines(top, movers or {}, 2)
     top.plot(s[0], s[1], "o", color="tab:green", zorder=11)
     top.plot(g[0], g[1], "*", color="tab:purple", markersize=12, zorder=11)
     top.set_xlim(low[0], high[0])

@@ -86,15 +86,22 @@ def _problems_everywhere(schema: dict[str, Any]) -> None:
         schema["components"]["schemas"].pop(unused, None)
 
 
+def _warm_flight_kernels() -> None:
+    from msf_gcs.compute.pool import warm_worker
+    from planners.apf_kernels import warm_up
+
+    warm_up()
+    warm_worker()
+
+
 async def _startup(services: Services) -> None:
     settings = services.settings
     await services.pool.warm()
     _log.info("planning pool warm: %d workers", services.pool.workers)
     await services.vehicles.start()
-    if settings.vehicles:  # offboard flights: the avoider's kernels loaded now, not when the first flight starts
-        from planners.apf_kernels import warm_up
-
-        await asyncio.to_thread(warm_up)
+    if settings.vehicles:  # offboard flights: the avoider's kernels, and the planner's for its re-plans (they run
+        # in the flight's thread, in this process), loaded now: not in the middle of a flight, holding the GIL
+        await asyncio.to_thread(_warm_flight_kernels)
     if settings.scenario:
         from msf_gcs.api.validation import check_scenario
         from planners import load_scenario, scenario_to_dict

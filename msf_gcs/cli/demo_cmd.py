@@ -1,6 +1,6 @@
 """``msf-gcs demo``: the main job. By default the service end to end (simulator + service in this process, plan
-``paper-dynamic`` through the REST API, fly it in mission mode, results in ``--out``); ``--maps`` plans the paper's
-six maps with every planner instead (plots, plan files and a summary table)."""
+``paper-dynamic`` through the REST API, fly it in mission mode and in offboard-apf mode, results in ``--out``);
+``--maps`` plans the paper's six maps with every planner instead (plots, plan files and a summary table)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,10 @@ def register(sub: Any) -> None:
     parser.add_argument("--scenarios", default=str(REPO_SCENARIOS), help="folder with paper-map1..6.json")
     parser.add_argument("--maps", action="store_true", help="plan the paper's six maps with every planner instead")
     parser.add_argument("--scenario", default=None, help="scenario to fly (default: paper-dynamic in --scenarios)")
-    parser.add_argument("--speedup", type=float, default=5.0, help="simulator speedup for the flight (default 5)")
+    parser.add_argument("--speedup", type=float, default=5.0, help="simulator speedup for the flights (default 5)")
+    parser.add_argument(
+        "--modes", default="mission,offboard-apf", help="flight modes to fly, in order (default mission,offboard-apf)"
+    )
     parser.add_argument("--out", default="out", help="output folder (default: out)")
     parser.set_defaults(handler=run)
 
@@ -47,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_service(args: argparse.Namespace) -> int:
-    from msf_gcs.service_demo import run_service_demo
+    from msf_gcs.service_demo import MODES, run_service_demo
 
     scenario = Path(args.scenario) if args.scenario else Path(args.scenarios) / "paper-dynamic.json"
     if not scenario.is_file():
@@ -56,9 +59,16 @@ def _run_service(args: argparse.Namespace) -> int:
     if not 0.1 <= args.speedup <= 50:
         fail(f"--speedup: must be in [0.1, 50], got {args.speedup:g}")
         return 2
+    modes = tuple(m.strip() for m in args.modes.split(",") if m.strip())
+    unknown = [m for m in modes if m not in MODES]
+    if not modes or unknown or len(set(modes)) != len(modes):
+        fail(f"--modes: a comma-separated list of distinct modes from {', '.join(MODES)}, got {args.modes!r}")
+        return 2
     out = Path(args.out)
     try:
-        summary = run_service_demo(scenario, out, speedup=args.speedup, progress=lambda line: print(line, flush=True))
+        summary = run_service_demo(
+            scenario, out, speedup=args.speedup, modes=modes, progress=lambda line: print(line, flush=True)
+        )
     except OSError as error:
         fail(f"--out: cannot write into {str(out)!r}: {error.strerror or error}")
         return 2
@@ -66,5 +76,6 @@ def _run_service(args: argparse.Namespace) -> int:
         fail(str(error))
         return 1
     print((out / "summary.md").read_text(encoding="utf-8"))
-    print(f"wrote {out}/plan.json, plan.png, flight.jsonl, track.json, flight.png, summary.md")
-    return 0 if summary["flight_state"] == "landed" else 1
+    files = ", ".join(f"flight-{m}.json|png, sim-{m}.jsonl" for m in modes)
+    print(f"wrote {out}/plan.json, plan.png, {files}, summary.md|json ({summary['demo_wall_s']:.0f} s)")
+    return 0 if all(row["state"] == "landed" for row in summary["flights"]) else 1

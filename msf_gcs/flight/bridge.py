@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -45,6 +46,10 @@ class LinkTransport:
         self._inbox: asyncio.Queue[Any] | None = None
         self._remove: Callable[[], None] | None = None
         self._closed = False
+        self._arrived: deque[Any] = deque()  # appended on the link's loop, drained on the flight's
+        self._arrival_wake = False
+        self._outgoing: deque[Any] = deque()  # appended on the flight's loop, sent on the link's
+        self._send_wake = False
         self.sent = 0
         self.received = 0
 
@@ -62,19 +67,42 @@ class LinkTransport:
         self._link_loop.call_soon_threadsafe(register)
         await registered.wait()
 
+    # Messages cross between the loops in batches: one wake-up (a write to the other loop's self-pipe) per batch,
+    # not per message; at --speedup 10 LOCAL_POSITION_NED alone arrives 500 times a second. The flag is cleared
+    # before a batch is drained, so a message appended meanwhile is either in this batch or schedules the next.
+
     def _on_link_message(self, msg: Any) -> None:
         """On the link's loop: forward one message to the flight's loop."""
-        if self._closed or self._loop is None or self._inbox is None:
+        if self._closed or self._loop is None:
             return
-        with contextlib.suppress(RuntimeError):  # the flight's loop has just closed
-            self._loop.call_soon_threadsafe(self._inbox.put_nowait, msg)
+        self._arrived.append(msg)
+        if not self._arrival_wake:
+            self._arrival_wake = True
+            with contextlib.suppress(RuntimeError):  # the flight's loop has just closed
+                self._loop.call_soon_threadsafe(self._deliver)
+
+    def _deliver(self) -> None:
+        """On the flight's loop."""
+        self._arrival_wake = False
+        assert self._inbox is not None
+        while self._arrived and not self._closed:
+            self._inbox.put_nowait(self._arrived.popleft())
 
     def send(self, msg: Any) -> None:
         if self._closed or msg.get_type() in self._drop:
             return
         self.sent += 1
-        with contextlib.suppress(RuntimeError):  # the service is shutting down
-            self._link_loop.call_soon_threadsafe(self._link.send, msg)
+        self._outgoing.append(msg)
+        if not self._send_wake:
+            self._send_wake = True
+            with contextlib.suppress(RuntimeError):  # the service is shutting down
+                self._link_loop.call_soon_threadsafe(self._transmit)
+
+    def _transmit(self) -> None:
+        """On the link's loop."""
+        self._send_wake = False
+        while self._outgoing:
+            self._link.send(self._outgoing.popleft())
 
     async def recv(self) -> Any:
         if self._inbox is None:
