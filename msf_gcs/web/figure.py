@@ -11,7 +11,7 @@ import numpy as np
 
 from planners import Box, Cylinder, Scenario, Sphere
 
-__all__ = ["STAGE_TRACES", "plan_figure"]
+__all__ = ["STAGE_TRACES", "flight_figure", "plan_figure"]
 
 STAGE_TRACES = (
     ("search_enu_m", "grid search", "#777777", "dot", 3),
@@ -171,10 +171,53 @@ def plan_figure(
     )
     if track is not None:
         data.append(_line("flown", track, "#ff7f0e", "solid", 5))
+    return {"data": data, "layout": _layout(scenario, title)}
+
+
+def flight_figure(
+    scenario: Scenario,
+    plan_doc: dict[str, Any],
+    track: Sequence[Sequence[float]],
+    movers_seen: Sequence[dict[str, Sequence[float]]],
+    *,
+    title: str = "",
+) -> dict[str, Any]:
+    """A plan's figure with a flight on it: each moving obstacle's track as the ground saw it (ADS-B, from the
+    recorded points' ``movers``), the movers now (one marker each: ``movers (ADS-B)``) and the flown track last.
+    ``live`` names the indices of the traces a live page updates (``flown``, ``movers``)."""
+    figure = plan_figure(scenario, plan_doc, None, title=title)
+    data = figure["data"]
+    seen: dict[str, list[Sequence[float]]] = {}
+    for movers in movers_seen:
+        for name, pos in movers.items():
+            seen.setdefault(name, []).append(pos)
+    for name in sorted(seen):
+        data.append(_line(f"moving obstacle {name} (ADS-B)", seen[name], "#9467bd", "solid", 2))
+    last = movers_seen[-1] if movers_seen else {}
+    names = sorted(last)
+    radius = {d.id: d.radius_m for d in scenario.dynamic_obstacles}
+    data.append(
+        {
+            "type": "scatter3d",
+            "mode": "markers+text",
+            "name": "movers (ADS-B)",
+            "x": [last[n][0] for n in names],
+            "y": [last[n][1] for n in names],
+            "z": [last[n][2] for n in names],
+            "text": names,
+            "marker": {"size": [max(6.0, 12.0 * radius.get(n, 0.5)) for n in names], "color": "#9467bd"},
+        }
+    )
+    data.append(_line("flown", track, "#ff7f0e", "solid", 5))
+    figure["live_traces"] = {"movers": len(data) - 2, "flown": len(data) - 1}
+    return figure
+
+
+def _layout(scenario: Scenario, title: str) -> dict[str, Any]:
     low, high = scenario.bounds.min_enu_m, scenario.bounds.max_enu_m
     spans = [h - lo for lo, h in zip(low, high, strict=True)]
     biggest = max(spans)
-    layout = {
+    return {
         "title": {"text": title or scenario.name},
         "margin": {"l": 0, "r": 0, "t": 40, "b": 0},
         "legend": {"x": 0, "y": 1},
@@ -186,4 +229,3 @@ def plan_figure(
             "aspectratio": {"x": spans[0] / biggest, "y": spans[1] / biggest, "z": spans[2] / biggest},
         },
     }
-    return {"data": data, "layout": layout}

@@ -17,7 +17,7 @@ from msf_gcs.api.deps import Read, ServicesDep
 from msf_gcs.api.problems import ApiProblem
 from msf_gcs.api.services import Services
 from msf_gcs.flights import ENDED
-from msf_gcs.web import plan_figure
+from msf_gcs.web import flight_figure, plan_figure
 from planners import load_scenario
 
 __all__ = ["plotly_js", "router"]
@@ -89,6 +89,14 @@ async def plan_figure_json(plan_id: str, services: ServicesDep, _: Read) -> JSON
     return JSONResponse(figure)
 
 
+def _movers(value: Any) -> dict[str, Any]:
+    """A track point's ``movers`` (stored as JSON text, or already a dict in the live track)."""
+    if isinstance(value, str):
+        parsed: dict[str, Any] = json.loads(value)
+        return parsed
+    return value or {}
+
+
 @router.get("/view/flights/{flight_id}/figure.json")
 async def flight_figure_json(flight_id: str, services: ServicesDep, _: Read) -> JSONResponse:
     row = await asyncio.to_thread(services.store.get_flight, flight_id)
@@ -98,11 +106,14 @@ async def flight_figure_json(flight_id: str, services: ServicesDep, _: Read) -> 
     points = await asyncio.to_thread(services.store.get_track, flight_id)
     live = services.flights.flights.get(flight_id)
     state = row["state"] if live is None else live.state
+    if live is not None and not points:
+        points = list(live.track)
     track = [(p["x_m"], p["y_m"], p["z_m"]) for p in points]
-    if live is not None and not track:
-        track = [(p["x_m"], p["y_m"], p["z_m"]) for p in live.track]
+    movers = [_movers(p.get("movers")) for p in points]
+    if live is not None and state not in ENDED:
+        movers.append(live.movers())  # where they are now
     scenario = load_scenario(doc["scenario"])
-    figure = plan_figure(scenario, doc, track, title=f"{scenario.name}: flight {flight_id} ({state})")
+    figure = flight_figure(scenario, doc, track, movers, title=f"{scenario.name}: flight {flight_id} ({state})")
     figure["live"] = live is not None and state not in ENDED
     figure["caption"] = f"flight {flight_id}: {state}, {len(track)} track points"
     return JSONResponse(figure)

@@ -113,3 +113,44 @@ def test_flight_view_follows_the_live_track(service: tuple[str, int], browser: A
     assert _pixel_std(shot) > 10
     assert (errors, outside) == ([], [])
     page.close()
+
+
+@pytest.fixture
+def offboard_service(tmp_path: Path) -> Iterator[tuple[str, int]]:
+    """A vehicle of its own for the offboard flight (real time: the flight outlasts a slow first render)."""
+    with EmbeddedSim(SCENARIOS / "paper-dynamic.json", speedup=1.0) as sim:
+        settings = Settings(db_url=f"sqlite:///{tmp_path / 'offboard.db'}", vehicles=(sim.vehicle_url,),
+                            link_time_scale=1.0)  # fmt: skip
+        with ServiceThread(create_app(settings, executor_factory=thread_executor)) as base:
+            deadline = time.monotonic() + 20
+            while not httpx.get(f"{base}/v1/vehicles").json()["items"] and time.monotonic() < deadline:
+                time.sleep(0.1)
+            yield base, httpx.get(f"{base}/v1/vehicles").json()["items"][0]["sysid"]
+
+
+def test_offboard_flight_view_follows_the_track_and_the_moving_obstacles(
+    offboard_service: tuple[str, int], browser: Any, tmp_path: Path
+) -> None:
+    base, sysid = offboard_service
+    plan = httpx.post(f"{base}/v1/plans", json={"scenario": scenario_doc("paper-dynamic")}, timeout=60).json()
+    flight = httpx.post(
+        f"{base}/v1/flights", json={"vehicle": sysid, "plan_id": plan["id"], "mode": "offboard-apf"}
+    ).json()
+    assert flight["mode"] == "offboard-apf"
+    page, errors, outside = _open(browser, f"{base}/view/flights/{flight['id']}")
+    view = page.evaluate("window.msfView")
+    assert view["traces"][-2:] == ["movers (ADS-B)", "flown"]
+    assert "moving obstacle dyn-1" in view["traces"]  # the scenario's motion, beside what ADS-B shows
+    page.wait_for_function("window.msfView.live >= 3 && window.msfView.movers >= 1", timeout=90_000)
+    shown = page.evaluate(
+        "(() => { const t = document.getElementById('view').data.find(d => d.name === 'movers (ADS-B)');"
+        " return [t.text, t.x.length]; })()"
+    )
+    assert shown == [["dyn-1", "dyn-2"], 2]  # both movers, drawn where their ADS-B reports put them
+    httpx.post(f"{base}/v1/flights/{flight['id']}/abort", timeout=60)
+    page.wait_for_function("document.getElementById('status').textContent === 'flight aborted'", timeout=90_000)
+    shot = tmp_path / "offboard-view.png"
+    page.screenshot(path=str(shot), timeout=90_000)
+    assert _pixel_std(shot) > 10
+    assert (errors, outside) == ([], [])
+    page.close()
