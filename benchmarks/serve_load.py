@@ -5,7 +5,9 @@
 A: 16 concurrent clients x 50 ``POST /v1/plans`` (paper-map4, by id; default queue bound) while a 10 ms ticker runs
 on the service's event loop and a client reads the vehicle telemetry WebSocket at 20 Hz (embedded simulator).
 B: 64 concurrent clients x 10 plans with a queue bound of 4: overload must be 503 + Retry-After, never a timeout or a
-500. The service (with its ticker and the simulator) runs in a process of its own, the clients in this one; both
+500. C: an ``offboard-apf`` flight of paper-dynamic (simulator in real time) while 16 clients plan paper-map4 as in A
+for as long as the vehicle follows the path: the flight's 20 Hz setpoint stream (its rate, longest gap, gaps over
+three periods, on the vehicle's clock), its outcome, and the event-loop lag meanwhile. The service (with its ticker and the simulator) runs in a process of its own, the clients in this one; both
 share the machine's 2 cores with the 2 planning workers. Writes ``serve_load.json`` and ``serve_load.png``.
 """
 
@@ -104,7 +106,9 @@ async def _stream(base: str, sysid: int, stop: asyncio.Event) -> list[float]:
     return arrivals
 
 
-def _serve(folder: str, queue_bound: int, with_sim: bool, ready: Any, stop: Any, results: Any) -> None:
+def _serve(
+    folder: str, queue_bound: int, with_sim: bool, ready: Any, stop: Any, results: Any, scenario: str = "paper-map4"
+) -> None:
     """The service process: simulator (optional) and the service with the loop probe; reports its URL, records
     tick lags while the file ``record`` exists in ``folder``, and sends them back when told to stop."""
     import contextlib
@@ -112,7 +116,7 @@ def _serve(folder: str, queue_bound: int, with_sim: bool, ready: Any, stop: Any,
     with contextlib.ExitStack() as stack:
         vehicles: tuple[str, ...] = ()
         if with_sim:
-            vehicles = (stack.enter_context(EmbeddedSim(REPO / "scenarios" / "paper-map4.json")).vehicle_url,)
+            vehicles = (stack.enter_context(EmbeddedSim(REPO / "scenarios" / f"{scenario}.json")).vehicle_url,)
         settings = Settings(
             db_url=f"sqlite:///{folder}/load-{queue_bound}.db",
             workers=2,
@@ -136,14 +140,14 @@ def _serve(folder: str, queue_bound: int, with_sim: bool, ready: Any, stop: Any,
 class _Service:
     """``with _Service(folder, queue_bound, with_sim) as base``: the service in a spawned process."""
 
-    def __init__(self, folder: str, queue_bound: int, with_sim: bool) -> None:
+    def __init__(self, folder: str, queue_bound: int, with_sim: bool, scenario: str = "paper-map4") -> None:
         import multiprocessing
 
         context = multiprocessing.get_context("spawn")
         self.folder = folder
         self.ready, self.results, self.stop = context.Queue(), context.Queue(), context.Event()
         self.process = context.Process(
-            target=_serve, args=(folder, queue_bound, with_sim, self.ready, self.stop, self.results)
+            target=_serve, args=(folder, queue_bound, with_sim, self.ready, self.stop, self.results, scenario)
         )
 
     def __enter__(self) -> str:
@@ -214,11 +218,69 @@ async def _phase_b(base: str, clients: int, per_client: int) -> dict[str, Any]:
     return await _clients(base, scenario_id, clients, per_client)
 
 
+async def _phase_c(base: str, service: _Service, clients: int, per_client: int) -> dict[str, Any]:
+    async with httpx.AsyncClient(base_url=base, timeout=60) as api:
+        doc = json.loads((REPO / "scenarios" / "paper-map4.json").read_text())
+        scenario_id = (await api.post("/v1/scenarios", json=doc)).json()["id"]
+        for _ in range(4):
+            await api.post("/v1/plans", json={"scenario_id": scenario_id})
+        dynamic = json.loads((REPO / "scenarios" / "paper-dynamic.json").read_text())
+        plan_id = (await api.post("/v1/plans", json={"scenario": dynamic})).json()["id"]
+        while not (await api.get("/v1/vehicles")).json()["items"]:
+            await asyncio.sleep(0.1)
+        sysid = (await api.get("/v1/vehicles")).json()["items"][0]["sysid"]
+        await asyncio.sleep(3.0)  # the vehicle's home position
+        started = await api.post("/v1/flights", json={"vehicle": sysid, "plan_id": plan_id, "mode": "offboard-apf"})
+        location = started.headers["location"]
+
+        async def flight() -> dict[str, Any]:
+            body: dict[str, Any] = (await api.get(location)).json()
+            return body
+
+        while (await flight())["summary"].get("progress", {}).get("phase") != "follow":
+            await asyncio.sleep(0.1)
+        service.record(True)
+        rounds = []
+        while (await flight())["summary"].get("progress", {}).get("phase") == "follow":
+            rounds.append(await _clients(base, scenario_id, clients, per_client))
+        service.record(False)
+        while (body := await flight())["state"] not in ("landed", "failed", "aborted", "preempted"):
+            await asyncio.sleep(0.2)
+    lags = service.lags()
+    summary = body["summary"]
+    return {
+        "flight": {
+            "state": body["state"],
+            "reason": summary.get("reason"),
+            "setpoints": summary.get("setpoints"),
+            "min_dynamic_m": summary.get("min_dynamic_m"),
+            "replans": summary.get("replans"),
+        },
+        "plans_during_follow": sum(r["statuses"].get("201", 0) for r in rounds),
+        "plans_per_s": round(sum(r["statuses"].get("201", 0) for r in rounds) / sum(r["wall_s"] for r in rounds), 1),
+        "statuses": dict(sum((Counter(r["statuses"]) for r in rounds), Counter())),
+        "loop_lag_ms": {
+            "p50": round(float(np.percentile(lags, 50)), 2),
+            "p99": round(float(np.percentile(lags, 99)), 2),
+            "max": round(max(lags), 2),
+            "ticks": len(lags),
+        },
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--out", type=Path, default=Path("out/bench"))
+    parser.add_argument("--only-c", action="store_true", help="only phase C (an offboard flight under load)")
     args = parser.parse_args()
     report: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as folder:
+        service = _Service(folder, 32, True, "paper-dynamic")
+        with service as base:
+            report["c"] = asyncio.run(_phase_c(base, service, 16, 10))
+        print("C", json.dumps(report["c"]), flush=True)
+    if args.only_c:
+        return
     with tempfile.TemporaryDirectory() as folder:
         service = _Service(folder, 32, True)
         with service as base:
