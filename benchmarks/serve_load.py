@@ -7,8 +7,9 @@ on the service's event loop and a client reads the vehicle telemetry WebSocket a
 B: 64 concurrent clients x 10 plans with a queue bound of 4: overload must be 503 + Retry-After, never a timeout or a
 500. C: an ``offboard-apf`` flight of paper-dynamic (simulator in real time) while 16 clients plan paper-map4 as in A
 for as long as the vehicle follows the path: the flight's 20 Hz setpoint stream (its rate, longest gap, gaps over
-three periods, on the vehicle's clock), its outcome, and the event-loop lag meanwhile. The service (with its ticker and the simulator) runs in a process of its own, the clients in this one; both
-share the machine's 2 cores with the 2 planning workers. Writes ``serve_load.json`` and ``serve_load.png``.
+three periods, on the vehicle's clock), its outcome, and the event-loop lag meanwhile (``--only-c``: just C). The
+service (with its ticker and the simulator) runs in a process of its own, the clients in this one; both share the
+machine's 2 cores with the 2 planning workers. Writes ``serve_load.json`` and ``serve_load.png``.
 """
 
 from __future__ import annotations
