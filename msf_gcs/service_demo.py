@@ -48,7 +48,7 @@ def _check(response: httpx.Response, expected: int) -> dict[str, Any]:
     return body
 
 
-def _wait_vehicle(api: httpx.Client, start_enu_m: Any, timeout_s: float = 30.0) -> int:
+def _wait_vehicle(api: httpx.Client, timeout_s: float = 30.0) -> int:
     """The vehicle's system id once it is connected, on the ground, disarmed and at the start (the local origin)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -169,7 +169,7 @@ def run_service_demo(
         settings = Settings(db_url=f"sqlite:///{database}", vehicles=(sim.vehicle_url,), link_time_scale=1 / speedup)
         with ServiceThread(create_app(settings)) as base, httpx.Client(base_url=base, timeout=60) as api:
             progress(f"      service at {base} (API docs {base}/docs); the browser views work while the demo runs")
-            sysid = _wait_vehicle(api, scenario.start_enu_m)
+            sysid = _wait_vehicle(api)
             progress(f"[2/{steps}] POST /v1/plans (msf-mtpo) ...")
             plan, stages, plan_ms = _plan(api, scenario_doc, out_dir, scenario, base, progress)
             for index, mode in enumerate(modes):
@@ -177,7 +177,7 @@ def run_service_demo(
                     sim.close()
                     sim = EmbeddedSim(scenario_path, speedup=speedup, log_path=out_dir / f"sim-{mode}.jsonl", port=port)
                     sim.__enter__()
-                    sysid = _wait_vehicle(api, scenario.start_enu_m)
+                    sysid = _wait_vehicle(api)
                 progress(f"[{3 + index}/{steps}] POST /v1/flights (mode {mode}) ...")
                 records[mode] = _fly(api, base, sysid, plan["id"], mode, progress)
     finally:
