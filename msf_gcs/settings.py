@@ -9,6 +9,8 @@ from typing import Literal
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from planners.admission import LatticeLimits
+
 __all__ = ["Settings", "is_loopback"]
 
 
@@ -34,6 +36,15 @@ class Settings(BaseSettings):
     workers: int = Field(default=2, ge=1, le=64, description="planning worker processes")
     queue_bound: int = Field(default=32, ge=0, le=10_000, description="plans waiting beyond the busy workers")
     plan_timeout_s: float = Field(default=10.0, gt=0.0, le=300.0, description="wall deadline of one plan")
+    plan_budget_s: float = Field(
+        default=8.0, gt=0.0, le=300.0, description="planning budget: a longer plan ends budget_exhausted (422)"
+    )
+    max_lattice_nodes: int = Field(
+        default=2_000_000, ge=1_000, le=1_000_000_000, description="largest planning lattice (nodes) accepted"
+    )
+    max_lattice_bytes: int = Field(
+        default=1024**3, ge=1_048_576, le=64 * 1024**3, description="largest lattice memory estimate accepted"
+    )
     max_body_bytes: int = Field(default=1_048_576, ge=1024, le=64 * 1_048_576, description="request body limit")
     rate_per_s: float = Field(default=50.0, gt=0.0, description="per-key request rate (token bucket refill)")
     rate_burst: int = Field(default=100, ge=1, description="per-key burst (token bucket size)")
@@ -53,6 +64,10 @@ class Settings(BaseSettings):
         if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
             raise ValueError(f"must be HOST:PORT with a port in [0, 65535], got {value!r}")
         return value
+
+    @property
+    def lattice_limits(self) -> LatticeLimits:
+        return LatticeLimits(max_nodes=self.max_lattice_nodes, max_bytes=self.max_lattice_bytes)
 
     @property
     def http_host(self) -> str:

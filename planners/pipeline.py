@@ -28,11 +28,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from planners.admission import LatticeLimits, admit
 from planners.baselines import BASELINES, Baseline
 from planners.inflection import PruneParams, prune_path, slide_vertices
 from planners.metrics import PathMetrics, measure_path
 from planners.scenario import Scenario
-from planners.search import SearchOutcome, SearchParams, grid_search
+from planners.search import SearchOutcome, SearchParams, SearchResult, grid_search
 from planners.tangent_smoothing import SmoothParams, smooth_path
 from planners.world import CollisionChecker, Points3, build_world
 
@@ -72,6 +73,14 @@ class PipelineParams:
         than a cell (a small window) can fall between the nodes of one lattice and hold those of another.
     smooth
         Run tangent-circle smoothing.
+    budget_s
+        Wall-clock budget of the whole plan (s), beside ``max_expansions``; ``None``: none. A plan that would
+        take longer ends as ``budget_exhausted``. The search runs in growing rounds of expansions and the clock is
+        read between rounds and between stages, so the plan ends within about one round of the budget.
+    max_lattice_nodes, max_lattice_bytes
+        Lattice limits (``planners.admission.LatticeLimits``): a scenario whose lattice at its resolution exceeds
+        them is refused with ``ValueError`` naming ``resolution_m``; the refined lattices (``refine_grid``) that
+        exceed them are skipped.
     lam, scale_m, arc_step_deg, max_shrinks
         Smoothing (see ``SmoothParams``); ``arc_step_deg`` is capped by the vehicle's ``max_turn_deg``.
     """
@@ -89,8 +98,17 @@ class PipelineParams:
     scale_m: float = 1.0
     arc_step_deg: float = 10.0
     max_shrinks: int = 4
+    budget_s: float | None = None
+    max_lattice_nodes: int = LatticeLimits().max_nodes
+    max_lattice_bytes: int = LatticeLimits().max_bytes
 
     def __post_init__(self) -> None:
+        budget = self.budget_s
+        if budget is not None and (
+            isinstance(budget, bool) or not isinstance(budget, int | float) or not 0.0 < budget <= 1e6
+        ):
+            raise ValueError(f"budget_s: must be a number of seconds in (0, 1e6] or None, got {budget!r}")
+        self.lattice_limits()
         if self.prune not in ("dp", "greedy", "none"):
             raise ValueError(f"prune: must be 'dp', 'greedy' or 'none', got {self.prune!r}")
         for name in ("bidirectional", "slide", "smooth", "refine_grid"):
@@ -99,6 +117,9 @@ class PipelineParams:
         self.search_params()
         self.prune_params()
         self.smooth_params(180.0)
+
+    def lattice_limits(self) -> LatticeLimits:
+        return LatticeLimits(max_nodes=self.max_lattice_nodes, max_bytes=self.max_lattice_bytes)
 
     def search_params(self) -> SearchParams:
         return SearchParams(
@@ -194,10 +215,15 @@ def _failed(planner: str, status: PlanStatus, timing: dict[str, float], expansio
 
 
 class _Clock:
-    def __init__(self) -> None:
+    def __init__(self, budget_s: float | None = None) -> None:
         self.timing: dict[str, float] = {}
         self._last = time.perf_counter()
         self._first = self._last
+        self._deadline = math.inf if budget_s is None else self._first + budget_s
+
+    def left_s(self) -> float:
+        """Seconds left of the budget (``inf`` without one)."""
+        return self._deadline - time.perf_counter()
 
     def lap(self, name: str) -> None:
         now = time.perf_counter()
@@ -215,18 +241,72 @@ def _lattices(scenario: Scenario, refine: bool) -> list[tuple[float, float]]:
     return [(res, 0.5), (res, 0.0), (res / 2, 0.5), (res / 2, 0.0)] if refine else [(res, 0.5)]
 
 
+_EXHAUSTED = SearchResult(
+    outcome=SearchOutcome.BUDGET_EXHAUSTED, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=0
+)
+_FIRST_ROUND = 1000  # expansions of the first timed search round; each next round is up to 4x longer
+
+
+def _timed_search(
+    checker: CollisionChecker, start: Points3, goal: Points3, params: SearchParams, clock: _Clock
+) -> SearchResult:
+    """``grid_search`` within the clock's budget: rounds of growing expansion budgets, each sized by the rate the
+    last one measured so that it ends before the deadline (numba kernels cannot read the clock cheaply). A search
+    that needs more ends ``BUDGET_EXHAUSTED``; the result is the last round's, the same as one untimed search."""
+    if clock.left_s() == math.inf:
+        return grid_search(checker, start, goal, params)
+    if clock.left_s() <= 0.0:
+        return _EXHAUSTED
+    budget = min(_FIRST_ROUND, params.max_expansions)
+    while True:
+        begun = time.perf_counter()
+        found = grid_search(checker, start, goal, replace(params, max_expansions=budget))
+        if found.outcome is not SearchOutcome.BUDGET_EXHAUSTED or budget >= params.max_expansions:
+            return found
+        rate = found.expansions / max(time.perf_counter() - begun, 1e-6)
+        affordable = int(rate * clock.left_s() * 0.9)
+        if affordable <= budget:
+            return found
+        budget = min(params.max_expansions, 4 * budget, affordable)
+
+
+def _out_of_time(planner: str, clock: _Clock, expansions: int, grid: dict[str, float]) -> PlanResult | None:
+    if clock.left_s() > 0.0:
+        return None
+    return replace(_failed(planner, PlanStatus.BUDGET_EXHAUSTED, clock.total(), expansions), grid=grid)
+
+
+def _fits(scenario: Scenario, limits: LatticeLimits, res: float, offset: float) -> bool:
+    try:
+        admit(scenario, limits, res, offset)
+    except ValueError:
+        return False
+    return True
+
+
 def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanResult:
-    """Plan a flyable path for the scenario with a registered planner; ``params`` override its defaults."""
+    """Plan a flyable path for the scenario with a registered planner; ``params`` override its defaults.
+
+    Raises ``ValueError`` for unknown parameters and for a lattice over the limits (``max_lattice_nodes``,
+    ``max_lattice_bytes``), naming the field and the size asked for.
+    """
     if planner in BASELINES:
         return plan_baseline(scenario, planner, BASELINES[planner], **params)
     settings = _params_for(planner, params)
-    clock = _Clock()
+    limits = settings.lattice_limits()
+    admit(scenario, limits)
+    clock = _Clock(settings.budget_s)
     longest = math.sqrt(3.0) if settings.neighbourhood == 26 else math.sqrt(12.0)
     start = np.asarray(scenario.start_enu_m, dtype=np.float64)
     goal = np.asarray(scenario.goal_enu_m, dtype=np.float64)
     expansions = 0
     attempts = 0
     for res, offset in _lattices(scenario, settings.refine_grid):
+        if attempts > 0 and not _fits(scenario, limits, res, offset):
+            continue  # refine only within the lattice limits
+        if attempts > 0 and clock.left_s() <= 0.0:
+            found = _EXHAUSTED  # no path on the lattices tried, and no time to try the finer ones
+            break
         attempts += 1
         checker = CollisionChecker(
             build_world(scenario, longest_move_cells=longest, node_offset=offset, resolution_m=res)
@@ -236,7 +316,7 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
             return _failed(planner, PlanStatus.INVALID_START, clock.total(), 0)
         if not checker.is_valid(goal):
             return _failed(planner, PlanStatus.INVALID_GOAL, clock.total(), 0)
-        found = grid_search(checker, start, goal, settings.search_params())
+        found = _timed_search(checker, start, goal, settings.search_params(), clock)
         clock.lap("search")
         expansions += found.expansions
         if found.outcome is not SearchOutcome.NO_PATH:
@@ -246,10 +326,16 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
         status = PlanStatus.NO_PATH if found.outcome is SearchOutcome.NO_PATH else PlanStatus.BUDGET_EXHAUSTED
         return replace(_failed(planner, status, clock.total(), expansions), grid=grid)
     raw = found.path_enu_m
+    late = _out_of_time(planner, clock, expansions, grid)
+    if late is not None:
+        return late
     pruned = raw if settings.prune == "none" else prune_path(raw, checker, settings.prune_params())
     if settings.prune == "dp" and settings.slide:
         pruned = slide_vertices(pruned, checker)
     clock.lap("prune")
+    late = _out_of_time(planner, clock, expansions, grid)
+    if late is not None:
+        return late
     smoothed = (
         smooth_path(pruned, checker, settings.smooth_params(scenario.vehicle.max_turn_deg))
         if settings.smooth
@@ -277,6 +363,7 @@ def plan_baseline(scenario: Scenario, planner: str, baseline: Baseline, **params
     """Run a planner outside the pipeline (``BASELINES``, or a peer that wraps another library) on the first
     lattice's collision checker, then measure its path and apply the pipeline's end check to it."""
     baseline.validate(params)
+    admit(scenario, LatticeLimits())
     clock = _Clock()
     checker = CollisionChecker(build_world(scenario))
     clock.lap("world")

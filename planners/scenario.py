@@ -20,6 +20,8 @@ import numpy.typing as npt
 from planners.dynamic import CircleMotion, ErraticMotion, LineMotion, Motion, WaypointsMotion, motion_states
 
 __all__ = [
+    "MAX_COORD_M",
+    "MIN_RESOLUTION_M",
     "Bounds",
     "Box",
     "Cylinder",
@@ -35,6 +37,15 @@ __all__ = [
 ]
 
 FORMAT = "msf-scenario/1"
+
+MAX_COORD_M = 1.0e6
+"""Largest magnitude of any number in a scenario, above all its coordinates and sizes (m): a local ENU frame
+about ``home`` is a tangent plane, useless long before 1000 km, and within it the kernels' arithmetic stays far
+more precise than their 1e-9 m tolerances need. Speeds, rates and times have the same bound."""
+
+MIN_RESOLUTION_M = 1.0e-3
+"""Smallest grid resolution (m). Together with ``MAX_COORD_M`` it keeps every lattice count finite; the
+planner's lattice limits (``planners.admission``) then refuse the large ones with their size."""
 
 Vec3 = tuple[float, float, float]
 
@@ -178,12 +189,21 @@ def _obj(value: object, path: str, required: set[str], optional: set[str]) -> Ma
     return value
 
 
-def _num(value: object, path: str, *, positive: bool = False, non_negative: bool = False) -> float:
+def _num(
+    value: object, path: str, *, positive: bool = False, non_negative: bool = False, limit: float = MAX_COORD_M
+) -> float:
+    if isinstance(value, _NonFinite):
+        raise _fail(path, f"{value.token} is not a finite number")
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _fail(path, f"must be a number, got {type(value).__name__}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:
+        raise _fail(path, f"must be finite, got an integer of {len(str(abs(value)))} digits") from None
     if not math.isfinite(number):
         raise _fail(path, f"must be finite, got {value!r}")
+    if abs(number) > limit:
+        raise _fail(path, f"must be at most {limit:g} in magnitude (the limit of a local ENU frame), got {number:g}")
     if positive and number <= 0.0:
         raise _fail(path, f"must be > 0, got {number:g}")
     if non_negative and number < 0.0:
@@ -474,6 +494,8 @@ def _scenario(raw_value: object) -> Scenario:
         raise _fail("frame", f"must be 'ENU', got {raw['frame']!r}")
     bounds = _bounds(raw["bounds"])
     resolution = _num(raw.get("resolution_m", 1.0), "resolution_m", positive=True)
+    if resolution < MIN_RESOLUTION_M:
+        raise _fail("resolution_m", f"must be at least {MIN_RESOLUTION_M:g} m, got {resolution:g}")
     extent = min(h - lo for lo, h in zip(bounds.min_enu_m, bounds.max_enu_m, strict=True))
     if resolution > extent:
         raise _fail(
@@ -510,8 +532,31 @@ def _scenario(raw_value: object) -> Scenario:
     )
 
 
-def _reject_constant(token: str) -> float:
-    raise ValueError(f"scenario: non-finite number {token} is not valid JSON for this format")
+class _NonFinite:
+    """What the JSON reader makes of ``NaN``, ``Infinity`` and ``-Infinity`` (not JSON, but Python's ``json``
+    accepts them): a marker the field checks report at their path, like any other bad value."""
+
+    def __init__(self, token: str) -> None:
+        self.token = token
+
+    def __repr__(self) -> str:
+        return self.token
+
+
+def _first_non_finite(value: object, path: str) -> tuple[str, str] | None:
+    """The field path and token of the first non-finite number in document order (``start[1]``), or None."""
+    stack: list[tuple[str, object]] = [(path, value)]
+    while stack:
+        where, item = stack.pop()
+        if isinstance(item, _NonFinite):
+            return where, item.token
+        if isinstance(item, float) and not math.isfinite(item):
+            return where, repr(item)
+        if isinstance(item, Mapping):
+            stack.extend((f"{where}.{k}" if where else str(k), v) for k, v in reversed(list(item.items())))
+        elif isinstance(item, list):
+            stack.extend((f"{where}[{i}]", v) for i, v in reversed(list(enumerate(item))))
+    return None
 
 
 def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
@@ -531,9 +576,15 @@ def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
     except OSError as error:
         raise ValueError(f"scenario: cannot read {str(path)!r}: {error.strerror or error}") from None
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
+        data = json.loads(text, parse_constant=_NonFinite)
     except json.JSONDecodeError as error:
         raise ValueError(f"scenario: invalid JSON in {str(path)!r} at line {error.lineno}: {error.msg}") from None
+    except RecursionError:
+        raise ValueError(f"scenario: invalid JSON in {str(path)!r}: nested too deeply") from None
+    bad = _first_non_finite(data, "")
+    if bad is not None:
+        where, token = bad
+        raise _fail(where or "scenario", f"{token} is not a finite number")  # the API edge says the same
     return _scenario(data)
 
 

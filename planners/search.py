@@ -21,6 +21,8 @@ from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
 
+_MAX_LINK_REACH_CELLS = 256  # the reach a max_pitch_deg of 0.34 deg needs; below it the candidates stay bounded
+
 
 class SearchOutcome(Enum):
     FOUND = 0
@@ -70,6 +72,7 @@ def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArr
     tan_pitch = w.tan_pitch
     reach_xy = float(np.max(np.hypot(moves[:, 0], moves[:, 1]))) * res
     reach_xy = max(2.0 * res, reach_xy + res, (1.5 * res / tan_pitch + res) if tan_pitch > 0 else 0.0)
+    reach_xy = min(reach_xy, _MAX_LINK_REACH_CELLS * res)  # a pitch limit near 0 would link the whole layer
     reach_z = 1.5 * res
     local = (point - w.origin_m) / res
     lo = np.maximum(np.floor(local - np.array([reach_xy, reach_xy, reach_z]) / res), 0).astype(np.int64)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from planners.admission import clip_margin_m, clip_obstacles, lattice_shape
 from planners.geometry import pack_obstacles
 from planners.scenario import Scenario
 from planners.world_kernels import (
@@ -92,10 +93,10 @@ def build_world(
     if not (math.isfinite(res) and res > 0):
         raise ValueError(f"resolution_m: must be a finite number > 0, got {res!r}")
     origin = lower + node_offset * res
-    extent = upper - origin
-    shape = np.maximum(np.floor(extent / res + 1e-9) + 1, 1).astype(np.int64)
+    shape = lattice_shape(lower, upper, res, node_offset)
     cells = np.maximum(shape - 1, 1).astype(np.int64)
-    kinds, params, aabbs = pack_obstacles(scenario.obstacles)
+    margin = clip_margin_m(scenario, res)
+    kinds, params, aabbs = pack_obstacles(clip_obstacles(scenario.obstacles, lower - margin, upper + margin))
     r_safe = scenario.vehicle.r_safe_m
     cap = r_safe + 0.5 * longest_move_cells * res + 0.01
     clearance = clearance_field(origin, res, shape, kinds, params, aabbs, cap)

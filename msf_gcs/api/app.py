@@ -96,7 +96,7 @@ async def _startup(services: Services) -> None:
         from planners import load_scenario, scenario_to_dict
 
         document = scenario_to_dict(load_scenario(settings.scenario))
-        check_scenario(document)
+        check_scenario(document, limits=settings.lattice_limits)
         row, _ = await asyncio.to_thread(services.store.put_scenario, document)
         services.extras["default_scenario_id"] = row["id"]
 

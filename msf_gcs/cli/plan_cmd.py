@@ -1,6 +1,7 @@
 """``msf-gcs plan SCENARIO``: plan a path, print a summary, write the plan file and a picture.
 
-Exit 0 on a plan, 2 on invalid input (one line naming the field), 3 when no path exists.
+Exit 0 on an exact plan; 2 on invalid input, including a lattice over ``--max-lattice-nodes`` (one line naming
+the field); 3 when no flyable plan came out (``no_path``, ``budget_exhausted`` after ``--budget-s``, ...).
 """
 
 from __future__ import annotations
@@ -10,7 +11,8 @@ from typing import Any
 
 from msf_gcs.cli.common import fail, read_scenario
 from msf_gcs.plan_file import plan_to_dict, write_plan
-from planners import PLANNERS, PlanResult, PlanStatus, plan
+from planners import PIPELINES, PLANNERS, PlanResult, PlanStatus, plan
+from planners.admission import LatticeLimits
 
 __all__ = ["register"]
 
@@ -22,9 +24,52 @@ def register(sub: Any) -> None:
     parser.add_argument("--neighbourhood", type=int, choices=(26, 98), help="grid moves (default: the planner's)")
     parser.add_argument("--prune", choices=("dp", "greedy", "none"), help="inflection-point correction rule")
     parser.add_argument("--no-smooth", action="store_true", help="skip tangent-circle smoothing")
+    parser.add_argument(
+        "--budget-s",
+        type=_positive,
+        default=DEFAULT_BUDGET_S,
+        metavar="S",
+        help=f"wall-clock budget of the plan; longer ends budget_exhausted (default {DEFAULT_BUDGET_S:g})",
+    )
+    parser.add_argument(
+        "--max-lattice-nodes",
+        type=int,
+        default=LatticeLimits().max_nodes,
+        metavar="N",
+        help="largest planning lattice in nodes (default %(default)s)",
+    )
+    parser.add_argument(
+        "--max-lattice-bytes",
+        type=int,
+        default=LatticeLimits().max_bytes,
+        metavar="B",
+        help="largest estimated lattice memory in bytes (default %(default)s)",
+    )
     parser.add_argument("--out", metavar="PLAN.json", help="write the msf-plan/1 file here")
     parser.add_argument("--plot", metavar="PLAN.png", help="draw the obstacles and the path stages here")
     parser.set_defaults(handler=run)
+
+
+DEFAULT_BUDGET_S = 120.0
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds, got {text!r}") from None
+    if not 0.0 < value <= 1e6:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1e6] seconds, got {text!r}")
+    return value
+
+
+def _limits(args: argparse.Namespace) -> dict[str, Any]:
+    """Budget and lattice limits: how this run plans, not part of the plan (so not in the plan file's params)."""
+    return {
+        "budget_s": args.budget_s,
+        "max_lattice_nodes": args.max_lattice_nodes,
+        "max_lattice_bytes": args.max_lattice_bytes,
+    }
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
@@ -60,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     params = _overrides(args)
     try:
-        result = plan(scenario, args.planner, **params)
+        limits = _limits(args) if args.planner in PIPELINES else {}
+        result = plan(scenario, args.planner, **params, **limits)
     except ValueError as error:
         fail(str(error))
         return 2

@@ -19,7 +19,7 @@ from typing import Any
 
 from msf_gcs.compute.executors import make_executor
 from msf_gcs.plan_file import plan_to_dict
-from planners import Scenario, load_scenario, plan
+from planners import PIPELINES, Scenario, load_scenario, plan
 
 __all__ = [
     "NeedScenario",
@@ -55,6 +55,10 @@ class PlanJob:
     scenario_json: str | None
     planner: str
     params: dict[str, Any] = field(default_factory=dict)
+    budget_s: float | None = None
+    """The plan's wall-clock budget (``PipelineParams.budget_s``): a plan over it ends ``budget_exhausted``."""
+    max_lattice_nodes: int | None = None
+    max_lattice_bytes: int | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -103,7 +107,16 @@ def _scenario(sha256: str, text: str | None) -> Scenario:
 def run_plan_job(job: PlanJob) -> PlanOutcome:
     """Plan in the worker (pure apart from the worker's scenario cache)."""
     scenario = _scenario(job.scenario_sha256, job.scenario_json)
-    result = plan(scenario, job.planner, **job.params)
+    limits = {
+        name: value
+        for name, value in (
+            ("budget_s", job.budget_s),
+            ("max_lattice_nodes", job.max_lattice_nodes),
+            ("max_lattice_bytes", job.max_lattice_bytes),
+        )
+        if value is not None and job.planner in PIPELINES
+    }
+    result = plan(scenario, job.planner, **job.params, **limits)
     document = plan_to_dict(result, scenario, job.params)
     return PlanOutcome(
         document_json=json.dumps(document, separators=(",", ":"), allow_nan=False),

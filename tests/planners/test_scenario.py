@@ -96,11 +96,36 @@ def test_bad_input_names_the_field(map1_dict: dict[str, Any], path: tuple[Any, .
     assert message in str(info.value)
 
 
-def test_non_finite_json_literal_is_rejected(tmp_path: Path, scenario_dir: Path) -> None:
-    text = (scenario_dir / "paper-map1.json").read_text().replace('"resolution_m": 1.0', '"resolution_m": NaN')
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ('"resolution_m": 1.0', '"resolution_m": NaN', "resolution_m: NaN is not a finite number"),
+        ('"start": [', '"start": [Infinity, ', "start[0]: Infinity is not a finite number"),
+        ('"goal": [', '"goal": [1, -Infinity, ', "goal[1]: -Infinity is not a finite number"),
+        ('"name": "paper-map1"', '"name": NaN', "name: NaN is not a finite number"),
+        ('"resolution_m": 1.0', '"resolution_m": 1e999', "resolution_m: inf is not a finite number"),
+    ],
+)
+def test_non_finite_json_literal_names_the_field(
+    tmp_path: Path, scenario_dir: Path, old: str, new: str, message: str
+) -> None:
+    """NaN, Infinity and -Infinity (Python's json reads them; JSON has none) get the one-line error naming the
+    field, as every other bad value does and as the service's JSON edge says."""
+    text = (scenario_dir / "paper-map1.json").read_text()
+    assert old in text
     path = tmp_path / "nan.json"
-    path.write_text(text)
-    with pytest.raises(ValueError, match="non-finite number NaN"):
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(ValueError) as info:
+        load_scenario(path)
+    assert str(info.value) == message
+
+
+def test_non_finite_json_literal_in_an_obstacle(tmp_path: Path, map1_dict: dict[str, Any]) -> None:
+    first_box = next(i for i, o in enumerate(map1_dict["obstacles"]) if o["type"] == "box")
+    map1_dict["obstacles"][first_box]["max"][0] = "@here@"
+    path = tmp_path / "nan.json"
+    path.write_text(json.dumps(map1_dict).replace('"@here@"', "NaN"))
+    with pytest.raises(ValueError, match=rf"^obstacles\[{first_box}\]\.max\[0\]: NaN is not a finite number$"):
         load_scenario(path)
 
 

@@ -52,7 +52,7 @@ async def _scenario_row(services: Services, request: PlanRequestIn) -> dict[str,
                 errors=[{"pointer": "/scenario_id", "detail": detail}],
             )
         return found
-    _scenario, document = check_scenario(request.scenario, ("scenario",))
+    _scenario, document = check_scenario(request.scenario, ("scenario",), limits=services.settings.lattice_limits)
     row, created = await asyncio.to_thread(services.store.put_scenario, document)
     if created:
         await services.events.publish("scenario.stored", {"scenario_id": row["id"], "name": row["name"]})
@@ -73,7 +73,16 @@ def _overrides(request: PlanRequestIn) -> dict[str, Any]:
 
 
 async def _plan(services: Services, row: dict[str, Any], planner: str, overrides: dict[str, Any]) -> Any:
-    job = PlanJob(scenario_sha256=row["sha256"], scenario_json=row["body"], planner=planner, params=overrides)
+    settings = services.settings
+    job = PlanJob(
+        scenario_sha256=row["sha256"],
+        scenario_json=row["body"],
+        planner=planner,
+        params=overrides,
+        budget_s=settings.plan_budget_s,
+        max_lattice_nodes=settings.max_lattice_nodes,
+        max_lattice_bytes=settings.max_lattice_bytes,
+    )
     try:
         return await services.pool.plan(job)
     except PoolBusy as busy:
@@ -84,6 +93,12 @@ async def _plan(services: Services, row: dict[str, Any], planner: str, overrides
             f"{busy.in_flight} plans in flight; retry",
             headers={"Retry-After": retry},
             retry_after_s=busy.retry_after_s,
+        ) from None
+    except ValueError as error:  # a stored scenario over lattice limits lowered since it was stored
+        field, _, detail = str(error).partition(": ")
+        where = field_pointer(field, ("scenario",))
+        raise ApiProblem(
+            422, "scenario-too-large", f"{where}: {detail}", errors=[{"pointer": where, "detail": detail}]
         ) from None
     except PoolTimeout as late:
         raise ApiProblem(503, "planning-timeout", str(late), headers={"Retry-After": "1"}, retry_after_s=1) from None

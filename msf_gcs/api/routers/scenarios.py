@@ -34,7 +34,7 @@ Cursor = Annotated[str | None, Query(max_length=64)]
     },
 )
 async def create_scenario(request: Request, services: ServicesDep, _: Plan) -> Response:
-    _scenario, document = check_scenario(json_body(request))
+    _scenario, document = check_scenario(json_body(request), limits=services.settings.lattice_limits)
     row, created = await asyncio.to_thread(services.store.put_scenario, document)
     summary = ScenarioSummary(id=row["id"], name=row["name"], sha256=row["sha256"], created_at=row["created_at"])
     if created:
