@@ -39,10 +39,11 @@ __all__ = [
 
 Vec3Array = npt.NDArray[np.float64]
 
-BYTES_PER_NODE = 72
-"""Memory of one lattice node in the world and a bidirectional search: the clearance field (8 bytes), the link
-costs (16), two g-values, two parents and two closed flags (34), broad-phase cell offsets (8) and headroom for the
-search's heaps. Measured peak RSS on a 200 x 200 x 100 lattice: see ``tests/planners/test_admission.py``."""
+BYTES_PER_NODE = 110
+"""Memory of one lattice node in the world and a search: the clearance field (8 bytes), the link costs (16), the
+g-values, parents and closed flags of both sides of a bidirectional search (34), the broad-phase cell offsets (8)
+and the heaps. Measured: peak RSS grew by 89 bytes per node for a plain A* that expanded every node of a
+160 x 160 x 80 lattice (2.0e6 nodes, 174 MB); the bidirectional search's second side adds 17."""
 
 BYTES_PER_ITEM = 4
 """One broad-phase list entry (int32 obstacle index)."""
@@ -62,7 +63,7 @@ class LatticeLimits:
     """
 
     max_nodes: int = 20_000_000
-    max_bytes: int = 2 * 1024**3
+    max_bytes: int = 3 * 1024**3
 
     def __post_init__(self) -> None:
         for name in ("max_nodes", "max_bytes"):
@@ -82,7 +83,11 @@ class LatticeSize:
 
     def describe(self) -> str:
         nx, ny, nz = self.shape
-        return f"lattice {nx}x{ny}x{nz} = {float(self.nodes):.1e} nodes ({_bytes(self.bytes)})"
+        return f"lattice {nx}x{ny}x{nz} = {_count(self.nodes)} nodes ({_bytes(self.bytes)})"
+
+
+def _count(n: int) -> str:
+    return str(n) if n < 1_000_000 else f"{float(n):.1e}"
 
 
 def _bytes(n: float) -> str:
@@ -179,12 +184,12 @@ def admit(
     size = lattice_size(scenario, resolution_m, node_offset)
     if size.nodes > limits.max_nodes:
         raise ValueError(
-            f"resolution_m: {size.describe()} exceeds the limit of {float(limits.max_nodes):.1e} nodes "
+            f"resolution_m: {size.describe()} exceeds the limit of {_count(limits.max_nodes)} nodes "
             f"(max_lattice_nodes); coarsen resolution_m or shrink the bounds"
         )
     if size.bytes > limits.max_bytes:
         raise ValueError(
-            f"resolution_m: {size.describe()}, {float(size.items):.1e} broad-phase entries, needs about "
+            f"resolution_m: {size.describe()}, {_count(size.items)} broad-phase entries, needs about "
             f"{_bytes(size.bytes)}, over the limit of {_bytes(limits.max_bytes)} (max_lattice_bytes); coarsen "
             f"resolution_m, shrink the bounds or the obstacles"
         )

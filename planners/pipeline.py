@@ -108,7 +108,10 @@ class PipelineParams:
             isinstance(budget, bool) or not isinstance(budget, int | float) or not 0.0 < budget <= 1e6
         ):
             raise ValueError(f"budget_s: must be a number of seconds in (0, 1e6] or None, got {budget!r}")
-        self.lattice_limits()
+        for name in ("max_lattice_nodes", "max_lattice_bytes"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name}: must be an integer >= 1, got {value!r}")
         if self.prune not in ("dp", "greedy", "none"):
             raise ValueError(f"prune: must be 'dp', 'greedy' or 'none', got {self.prune!r}")
         for name in ("bidirectional", "slide", "smooth", "refine_grid"):
