@@ -57,6 +57,13 @@ BAD = [
     ({"obstacles": [{"type": "pyramid"}]}, "obstacles[0].type: unknown obstacle type 'pyramid'"),
     ({"vehicle": {"max_speed_mps": "fast"}}, "vehicle.max_speed_mps: must be a number"),
     ({"extra": 1}, "unknown field(s) 'extra'"),
+    ({"obstacles": [{"type": "box", "min": [5, 5, 0], "max": [8, 8, 1e308]}]}, "obstacles[0].max[2]: must be at most"),
+    ({"resolution_m": 1e-6}, "resolution_m: must be at least 0.001 m"),
+    ({"bounds": {"min": [0, 0, 0], "max": [1e12, 1e12, 20]}}, "bounds.max[0]: must be at most 1e+06"),
+    (
+        {"bounds": {"min": [0, 0, 0], "max": [100_000, 100_000, 100]}, "obstacles": []},
+        "resolution_m: lattice 100000x100000x100 = 1.0e+12 nodes (110.0 TB) exceeds the limit of 2.0e+07 nodes",
+    ),
 ]
 
 
@@ -91,3 +98,32 @@ def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
 def test_validate(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["validate", MAP1]) == 0
     assert "valid msf-scenario/1 'paper-map1'" in capsys.readouterr().out
+
+
+def test_nan_in_the_text_exits_2_naming_the_field(tmp_path: Path) -> None:
+    text = Path(MAP1).read_text().replace('"start": [', '"start": [2, NaN, ', 1)  # found before the length
+    path = tmp_path / "nan.json"
+    path.write_text(text)
+    for command in ("plan", "validate"):
+        run = subprocess.run(
+            [sys.executable, "-m", "msf_gcs", command, str(path)], capture_output=True, text=True, timeout=120,
+            check=False,
+        )  # fmt: skip
+        assert run.returncode == 2
+        assert run.stderr == "msf-gcs: error: start[1]: NaN is not a finite number\n"
+
+
+def test_max_lattice_nodes_and_budget_flags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", MAP1, "--max-lattice-nodes", "100"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("msf-gcs: error: resolution_m: lattice 20x20x") and "limit of 100 nodes" in err
+    scenario = tmp_path / "enclosed.json"
+    scenario.write_text(json.dumps(worlds.enclosed_goal()))
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(scenario), "--planner", "astar", "--budget-s", "1e-6", "--out", str(out)]) == 3
+    assert "budget_exhausted" in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "budget_exhausted" and doc["params"] == {}
+    with pytest.raises(SystemExit):
+        main(["plan", MAP1, "--budget-s", "0"])
+    assert "--budget-s: must be in (0, 1e6] seconds" in capsys.readouterr().err

@@ -161,3 +161,14 @@ def test_workers_that_lost_a_scenario_ask_for_its_text() -> None:
     assert asyncio.run(scenario()) == ["exact"] * 4
     with pytest.raises(pool_module.NeedScenario):
         run_plan_job(PlanJob(scenario_sha256="unknown", scenario_json=None, planner="astar"))
+
+
+def test_a_plan_over_the_service_budget_is_422_budget_exhausted(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``plan_budget_s`` ends a long plan in the worker as ``budget_exhausted`` instead of leaving it running."""
+    from msf_gcs import worlds
+
+    with client(f"sqlite:///{tmp_path / 'b.db'}", plan_budget_s=1e-6) as api:
+        late = api.post("/v1/plans", json={"scenario": worlds.enclosed_goal(), "planner": "astar"})
+        assert late.status_code == 422, late.text
+        problem = late.json()
+        assert (problem["type"], problem["plan_status"]) == ("/problems/budget-exhausted", "budget_exhausted")

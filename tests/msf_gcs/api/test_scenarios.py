@@ -11,8 +11,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from msf_gcs.api.validation import MAX_GRID_CELLS, MAX_OBSTACLES
+from msf_gcs.api.validation import DEFAULT_LIMITS, MAX_GRID_CELLS, MAX_OBSTACLES
 from planners import load_scenario
+from planners.admission import lattice_size
 from tests.msf_gcs.api.helpers import SCENARIOS, client, scenario_doc
 from tests.planners.test_scenario import BAD_INPUTS, _mutated
 
@@ -58,9 +59,9 @@ def _verdict_api(api: Any, doc: Any) -> tuple[bool, str | None]:
     problem = response.json()
     if problem["type"] == "/problems/scenario-too-large":
         scenario = load_scenario(doc)
-        spans = [h - lo for lo, h in zip(scenario.bounds.min_enu_m, scenario.bounds.max_enu_m, strict=True)]
-        cells = math.prod(max(1.0, s / scenario.resolution_m) for s in spans)
-        assert cells > MAX_GRID_CELLS or len(scenario.obstacles) > MAX_OBSTACLES, problem
+        size = lattice_size(scenario)
+        too_big = size.nodes > MAX_GRID_CELLS or size.bytes > DEFAULT_LIMITS.max_bytes
+        assert too_big or len(scenario.obstacles) > MAX_OBSTACLES, problem
         return True, None
     return False, problem["errors"][0]["pointer"]
 
@@ -115,3 +116,50 @@ _VALUES = st.one_of(
 def test_random_mutations_get_the_same_verdict(api, field: tuple[Any, ...], value: Any) -> None:  # type: ignore[no-untyped-def]
     doc = _mutated(copy.deepcopy(scenario_doc("paper-map1")), field, value)
     assert _verdict_api(api, doc) == _verdict_core(doc)
+
+
+HOSTILE = [
+    (
+        {"obstacles": [{"type": "box", "min": [5, 5, 0], "max": [8, 8, 1e308]}]},
+        "invalid-scenario",
+        "/obstacles/0/max/2",
+    ),
+    ({"resolution_m": 1e-6}, "invalid-scenario", "/resolution_m"),
+    ({"bounds": {"min": [0, 0, 0], "max": [1e12, 1e12, 20]}}, "invalid-scenario", "/bounds/max/0"),
+    ({"bounds": {"min": [0, 0, 0], "max": [100_000, 100_000, 100]}}, "scenario-too-large", "/resolution_m"),
+]
+
+
+@pytest.mark.parametrize(("change", "slug", "where"), HOSTILE)
+def test_hostile_scenarios_are_422_with_the_pointer(api, change: dict[str, Any], slug: str, where: str) -> None:  # type: ignore[no-untyped-def]
+    doc = {**scenario_doc("paper-map1"), **change}
+    for route, body, prefix in (("/v1/scenarios", doc, ""), ("/v1/plans", {"scenario": doc}, "/scenario")):
+        response = api.post(route, json=body)
+        assert response.status_code == 422, response.text
+        problem = response.json()
+        assert problem["type"] == f"/problems/{slug}"
+        assert problem["errors"][0]["pointer"] == prefix + where
+        assert "\n" not in problem["detail"]
+
+
+def test_lattice_limit_is_a_setting(tmp_path: Any) -> None:
+    with client(f"sqlite:///{tmp_path / 'l.db'}", max_lattice_nodes=1000) as small:
+        response = small.post("/v1/scenarios", json=scenario_doc("paper-map1"))
+        assert response.status_code == 422
+        problem = response.json()
+        assert problem["type"] == "/problems/scenario-too-large"
+        assert problem["errors"][0]["pointer"] == "/resolution_m"
+        assert "exceeds the limit of 1000 nodes" in problem["detail"]
+
+
+def test_nan_in_the_text_gets_the_detail_load_scenario_gives(api, tmp_path: Any) -> None:  # type: ignore[no-untyped-def]
+    text = json.dumps(scenario_doc("paper-map1")).replace('"start": [', '"start": [2.0, NaN, ', 1)
+    path = tmp_path / "nan.json"
+    path.write_text(text)
+    with pytest.raises(ValueError) as info:
+        load_scenario(path)
+    field, _, detail = str(info.value).partition(": ")
+    response = api.post("/v1/scenarios", content=text, headers={"content-type": "application/json"})
+    assert response.status_code == 422
+    assert response.json()["errors"] == [{"pointer": "/start/1", "detail": detail}]
+    assert field == "start[1]"
