@@ -23,6 +23,7 @@ import numpy.typing as npt
 __all__ = ["NEIGHBOURHOODS", "move_set"]
 
 NEIGHBOURHOODS = (26, 98)
+_MAX_RUN_CELLS = 2**31
 
 
 def _block(reach: int) -> list[tuple[int, int, int]]:
@@ -41,7 +42,9 @@ def _climb_moves(horizontal: list[tuple[int, int, int]], max_pitch_deg: float) -
     tan_pitch = math.tan(math.radians(max_pitch_deg))
     extra = []
     for dx, dy, _ in horizontal:
-        k = max(1, math.ceil(1.0 / (tan_pitch * math.hypot(dx, dy)) - 1e-12))
+        run = 1.0 / (tan_pitch * math.hypot(dx, dy)) if tan_pitch > 0.0 else math.inf
+        # A run longer than any lattice is never usable; the cap keeps node arithmetic far from int64 overflow.
+        k = _MAX_RUN_CELLS if run > _MAX_RUN_CELLS else max(1, math.ceil(run - 1e-12))
         extra.extend([(k * dx, k * dy, 1), (k * dx, k * dy, -1)])
     return extra
 

@@ -43,6 +43,13 @@ MAX_COORD_M = 1.0e6
 about ``home`` is a tangent plane, useless long before 1000 km, and within it the kernels' arithmetic stays far
 more precise than their 1e-9 m tolerances need. Speeds, rates and times have the same bound."""
 
+MIN_TURN_DEG = 1.0
+"""Smallest ``vehicle.max_turn_deg``: smoothing draws arcs in chords of at most this turn, so a smaller one would
+make millions of points per corner."""
+
+MIN_PITCH_DEG = 0.1
+"""Smallest ``vehicle.max_pitch_deg``: a climb move then runs 573 cells for one up (``planners.neighbourhood``)."""
+
 MIN_RESOLUTION_M = 1.0e-3
 """Smallest grid resolution (m). Together with ``MAX_COORD_M`` it keeps every lattice count finite; the
 planner's lattice limits (``planners.admission``) then refuse the large ones with their size."""
@@ -258,7 +265,7 @@ def _home(value: object) -> Home:
 
 _VEHICLE_DEFAULTS = VehicleLimits()
 _STRICTLY_POSITIVE = {"cruise_speed_mps", "max_speed_mps", "max_accel_mps2", "max_yaw_rate_dps"}
-_ANGLES = {"max_turn_deg": (0.0, 180.0), "max_pitch_deg": (0.0, 90.0)}
+_ANGLES = {"max_turn_deg": (MIN_TURN_DEG, 180.0), "max_pitch_deg": (MIN_PITCH_DEG, 90.0)}
 
 
 def _vehicle(value: object) -> VehicleLimits:
@@ -272,8 +279,8 @@ def _vehicle(value: object) -> VehicleLimits:
             raise _fail(path, f"must be > 0, got {number:g}")
         if name in _ANGLES:
             low, high = _ANGLES[name]
-            if not low < number <= high:
-                raise _fail(path, f"must be in ({low:g}, {high:g}] degrees, got {number:g}")
+            if not low <= number <= high:
+                raise _fail(path, f"must be in [{low:g}, {high:g}] degrees, got {number:g}")
         values[name] = number
     if values["min_speed_mps"] > values["max_speed_mps"]:
         raise _fail("vehicle.min_speed_mps", f"must not exceed vehicle.max_speed_mps ({values['max_speed_mps']:g})")

@@ -169,7 +169,27 @@ def test_refinement_lattices_over_the_limit_are_skipped() -> None:
     assert plan(scenario).grid["attempts"] == 4.0
 
 
-def test_a_pitch_limit_near_zero_keeps_the_links_bounded() -> None:
-    scenario = load_scenario(_doc(vehicle={"max_pitch_deg": 1e-9}, obstacles=[], goal=[19, 19, 1]))
+def test_the_smallest_pitch_limit_keeps_the_links_and_moves_bounded() -> None:
+    scenario = load_scenario(_doc(vehicle={"max_pitch_deg": 0.1}, obstacles=[], goal=[19, 19, 1]))
     result = plan(scenario, "astar")
     assert result.status is PlanStatus.EXACT
+
+
+@pytest.mark.parametrize(
+    ("vehicle", "message"),
+    [
+        ({"max_pitch_deg": 5e-324}, r"^vehicle\.max_pitch_deg: must be in \[0\.1, 90\] degrees, got 4\.94066e-324$"),
+        ({"max_turn_deg": 1e-9}, r"^vehicle\.max_turn_deg: must be in \[1, 180\] degrees, got 1e-09$"),
+    ],
+)
+def test_angle_limits_too_small_to_plan_are_refused(vehicle: dict[str, float], message: str) -> None:
+    """A pitch limit of 5e-324 deg made a division by zero; a turn limit of 1e-9 deg billions of arc chords."""
+    with pytest.raises(ValueError, match=message):
+        load_scenario(_doc(vehicle=vehicle))
+
+
+def test_climb_moves_stay_within_int64_for_any_pitch() -> None:
+    from planners.neighbourhood import move_set
+
+    moves = move_set(26, 1e-300)
+    assert np.abs(moves).max() == 2**31

@@ -39,8 +39,8 @@ class VehicleDoc(_Strict):
     min_speed_mps: float = Field(default=0.0, ge=0)
     max_accel_mps2: float = Field(default=3.0, gt=0)
     max_yaw_rate_dps: float = Field(default=90.0, gt=0)
-    max_turn_deg: float = Field(default=90.0, gt=0, le=180)
-    max_pitch_deg: float = Field(default=45.0, gt=0, le=90)
+    max_turn_deg: float = Field(default=90.0, ge=1, le=180)
+    max_pitch_deg: float = Field(default=45.0, ge=0.1, le=90)
 
 
 class BoxDoc(_Strict):
