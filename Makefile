@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-8)
 OUT ?= out
 
-.PHONY: demo serve test lint typecheck pytest bench bench-avoid compare-smoke clean venv sysdeps
+.PHONY: demo serve test lint typecheck pytest boundscheck bench bench-avoid compare-smoke clean venv sysdeps
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -49,6 +49,12 @@ pytest: $(STAMP) sysdeps
 	$(BIN)/python -m pytest -q
 
 test: lint typecheck pytest
+
+# The planner tests once with numba's bounds checking on (issue 13): every kernel compiled afresh with checks into a
+# throwaway cache (tens of minutes on 2 cores), so an index out of range is an IndexError, not a silent read.
+boundscheck: $(STAMP)
+	cache=$$(mktemp -d) && NUMBA_BOUNDSCHECK=1 NUMBA_CACHE_DIR=$$cache $(BIN)/python -m pytest tests/planners -q \
+		-p no:cacheprovider --timeout 1800; status=$$?; rm -rf $$cache; exit $$status
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -e '.[test,bench,compare]'

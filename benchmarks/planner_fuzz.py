@@ -3,14 +3,17 @@ number, ``tests/planners/test_fuzz.py``).
 
     nice -n 10 .venv/bin/python -m benchmarks.planner_fuzz                 # 10 minutes
     nice -n 10 .venv/bin/python -m benchmarks.planner_fuzz --minutes 1
+    nice -n 10 .venv/bin/python -m benchmarks.planner_fuzz --boundscheck    # the child under NUMBA_BOUNDSCHECK=1
 
 The cases of ``tests/planners/fuzz.py`` (hypothesis: extreme finite floats, huge and tiny extents and
 resolutions, zero-size shapes, obstacles over the start or the goal, thousands of obstacles, extreme vehicle
 limits) go one by one to a long-lived child process that plans them with the planner's default lattice limits and
 a 2 s budget, round after round with new random seeds. A crash (the child dies), a hang (no answer in 60 s), an
 exception other than a ``ValueError``, or a refusal whose message is not one line starting with the field is a
-finding. Prints progress every 30 s and a final JSON line: cases tried, outcomes by status, the slowest case,
-findings (the target is 0) and the first few of them.
+finding. With ``--boundscheck`` the child compiles every kernel afresh with numba's bounds checking (a temporary
+cache; minutes before the first case), so an index out of range is an ``IndexError`` finding. Prints progress
+every 30 s and a final JSON line: cases tried, outcomes by status, the slowest case, findings (the target is 0)
+and the first few of them.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import argparse
 import itertools
 import json
 import random
+import tempfile
 import time
 from collections import Counter
 from typing import Any
@@ -33,13 +37,23 @@ from tests.planners.fuzz import FuzzWorker, hostile_scenarios
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--minutes", type=float, default=10.0)
+    parser.add_argument("--boundscheck", action="store_true", help="run the child with NUMBA_BOUNDSCHECK=1")
     args = parser.parse_args()
-    worker = FuzzWorker(timeout_s=60.0)
+    with tempfile.TemporaryDirectory() as cache:
+        env = {"NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": cache} if args.boundscheck else {}
+        report = fuzz(args.minutes, FuzzWorker(timeout_s=60.0, env=env))
+    report["boundscheck"] = args.boundscheck
+    print(json.dumps(report), flush=True)
+
+
+def fuzz(minutes: float, worker: FuzzWorker) -> dict[str, Any]:
+    """Cases until ``minutes`` have passed; the report of the module docstring."""
     outcomes: Counter[str] = Counter()
     refusals: Counter[str] = Counter()
     findings: list[dict[str, Any]] = []
     slowest = {"seconds": 0.0, "kind": ""}
-    deadline = time.monotonic() + args.minutes * 60
+    worker.run({"format": "msf-scenario/1"})  # start the child (and compile) before the clock runs
+    deadline = time.monotonic() + minutes * 60
     next_report = time.monotonic() + 30
 
     def one(doc: dict[str, Any], planner: str) -> None:
@@ -72,7 +86,7 @@ def main() -> None:
             hypothesis_seed(random.randrange(2**32))(test)()
     finally:
         worker.close()
-    report = {
+    return {
         "minutes": round((time.monotonic() - started) / 60, 2),
         "cases": sum(outcomes.values()),
         "outcomes": dict(outcomes.most_common()),
@@ -82,7 +96,6 @@ def main() -> None:
         "findings": len(findings),
         "examples": findings[:5],
     }
-    print(json.dumps(report), flush=True)
 
 
 if __name__ == "__main__":

@@ -199,7 +199,7 @@ class FuzzWorker:
             cwd=REPO,
             preexec_fn=_cap_memory,
         )
-        ready = self._read(child, 300.0)  # the child loads (or compiles) the kernels first
+        ready = self._read(child, 1800.0)  # the child loads (or compiles, perhaps with bounds checks) the kernels
         if ready != {"ready": True}:
             raise RuntimeError(f"fuzz worker did not start: {ready!r}")
         return child
