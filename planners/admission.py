@@ -189,8 +189,8 @@ def admit(
         )
     if size.bytes > limits.max_bytes:
         raise ValueError(
-            f"resolution_m: {size.describe()}, {_count(size.items)} broad-phase entries, needs about "
-            f"{_bytes(size.bytes)}, over the limit of {_bytes(limits.max_bytes)} (max_lattice_bytes); coarsen "
-            f"resolution_m, shrink the bounds or the obstacles"
+            f"resolution_m: lattice {'x'.join(str(n) for n in size.shape)} = {_count(size.nodes)} nodes with "
+            f"{_count(size.items)} broad-phase entries needs about {_bytes(size.bytes)}, over the limit of "
+            f"{_bytes(limits.max_bytes)} (max_lattice_bytes); coarsen resolution_m, shrink the bounds or the obstacles"
         )
     return size
