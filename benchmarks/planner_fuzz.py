@@ -31,7 +31,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
 
-from tests.planners.fuzz import FuzzWorker, hostile_scenarios
+from tests.planners.fuzz import BUDGET_S, FuzzWorker, hostile_scenarios
 
 
 def main() -> None:
@@ -51,7 +51,8 @@ def fuzz(minutes: float, worker: FuzzWorker) -> dict[str, Any]:
     outcomes: Counter[str] = Counter()
     refusals: Counter[str] = Counter()
     findings: list[dict[str, Any]] = []
-    slowest = {"seconds": 0.0, "kind": ""}
+    slowest: dict[str, Any] = {"seconds": 0.0, "kind": ""}
+    over_budget: list[float] = []
     worker.run({"format": "msf-scenario/1"})  # start the child (and compile) before the clock runs
     deadline = time.monotonic() + minutes * 60
     next_report = time.monotonic() + 30
@@ -65,7 +66,10 @@ def fuzz(minutes: float, worker: FuzzWorker) -> dict[str, Any]:
         if outcome.kind == "refused":
             refusals[outcome.detail.partition(": ")[0].split("[")[0].split(".")[0]] += 1
         if outcome.seconds > slowest["seconds"]:
-            slowest.update(seconds=round(outcome.seconds, 2), kind=outcome.kind)
+            slowest.update(seconds=round(outcome.seconds, 2), kind=outcome.kind, planner=planner,
+                           case=json.dumps(doc)[:1500])  # fmt: skip
+        if outcome.seconds > BUDGET_S + 1.0:
+            over_budget.append(round(outcome.seconds, 2))
         if outcome.failed:
             findings.append({"outcome": outcome.kind, "detail": outcome.detail, "case": json.dumps(doc)[:2000]})
         if time.monotonic() > next_report:
@@ -92,6 +96,8 @@ def fuzz(minutes: float, worker: FuzzWorker) -> dict[str, Any]:
         "outcomes": dict(outcomes.most_common()),
         "refused_by_field": dict(refusals.most_common(12)),
         "slowest_case": slowest,
+        "over_budget_by_1s": len(over_budget),
+        "over_budget_seconds": sorted(over_budget)[-10:],
         "child_restarts": worker.restarts,
         "findings": len(findings),
         "examples": findings[:5],
