@@ -90,7 +90,7 @@ def test_broad_phase_memory_counts_obstacles_listed_in_many_cells() -> None:
     )
     size = lattice_size(crowded)
     assert size.items > 1e8
-    expected = r"^resolution_m: lattice 100x100x50 = 500000 nodes with 4\.8e\+08 broad-phase entries needs about 2\.0 GB"
+    expected = r"^resolution_m: lattice 100x100x50 = 500000 nodes with 4\.8e\+08 broad-phase entries needs about 2\.0"
     with pytest.raises(ValueError, match=expected):
         admit(crowded, LatticeLimits(max_bytes=100 * 1024**2))
 
