@@ -10,10 +10,14 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from planners.scenario import MAX_COORD_M, MIN_RESOLUTION_M
+
 __all__ = ["ScenarioDoc", "ScenarioSummary"]
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+Coord = Annotated[float, Field(ge=-MAX_COORD_M, le=MAX_COORD_M)]  # every number: planners.scenario.MAX_COORD_M
+Size = Annotated[float, Field(ge=0, le=MAX_COORD_M)]
+Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3)]
+Vec2 = Annotated[list[Coord], Field(min_length=2, max_length=2)]
 
 
 class _Strict(BaseModel):
@@ -52,15 +56,15 @@ class BoxDoc(_Strict):
 class CylinderDoc(_Strict):
     type: Literal["cylinder"]
     center: Vec2
-    radius: float = Field(ge=0)
-    z_min: float
-    z_max: float
+    radius: Size
+    z_min: Coord
+    z_max: Coord
 
 
 class SphereDoc(_Strict):
     type: Literal["sphere"]
     center: Vec3
-    radius: float = Field(ge=0)
+    radius: Size
 
 
 class MotionDoc(BaseModel):
@@ -98,7 +102,7 @@ class ScenarioDoc(_Strict):
     note: str = ""
     frame: Literal["ENU"] = "ENU"
     bounds: BoundsDoc
-    resolution_m: float = Field(default=1.0, gt=0)
+    resolution_m: float = Field(default=1.0, ge=MIN_RESOLUTION_M, le=MAX_COORD_M)
     start: Vec3
     goal: Vec3
     home: HomeDoc
