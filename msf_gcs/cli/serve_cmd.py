@@ -29,6 +29,8 @@ def register(sub: Any) -> None:
     parser.add_argument("--scenario", help="scenario file stored at start")
     parser.add_argument("--workers", type=int, help="planning worker processes (default 2)")
     parser.add_argument("--queue-bound", type=int, help="plans waiting beyond the workers before 503 (default 32)")
+    parser.add_argument("--plan-budget-s", type=float, help="planning budget; longer ends budget_exhausted (8)")
+    parser.add_argument("--max-lattice-nodes", type=int, help="largest planning lattice accepted (default 2000000)")
     parser.add_argument("--sim", metavar="SCENARIO", help="embed the simulator on this scenario as a vehicle")
     parser.add_argument("--speedup", type=float, default=1.0, help="embedded simulator speedup (default 1)")
     parser.add_argument(
@@ -60,6 +62,8 @@ def build_settings(args: argparse.Namespace, extra_vehicles: tuple[str, ...] = (
         ("gcs_ack", "gcs_ack"),
         ("gcs_readback", "gcs_readback"),
         ("gcs_fence", "gcs_fence"),
+        ("plan_budget_s", "plan_budget_s"),
+        ("max_lattice_nodes", "max_lattice_nodes"),
     ):
         value = getattr(args, option)
         if value is not None:

@@ -163,3 +163,14 @@ def test_nan_in_the_text_gets_the_detail_load_scenario_gives(api, tmp_path: Any)
     assert response.status_code == 422
     assert response.json()["errors"] == [{"pointer": "/start/1", "detail": detail}]
     assert field == "start[1]"
+
+
+def test_serve_options_set_the_budget_and_the_lattice_limit() -> None:
+    from msf_gcs.cli import build_parser
+    from msf_gcs.cli.serve_cmd import build_settings
+
+    args = build_parser().parse_args(["serve", "--plan-budget-s", "3", "--max-lattice-nodes", "5000"])
+    settings = build_settings(args)
+    assert (settings.plan_budget_s, settings.lattice_limits.max_nodes) == (3.0, 5000)
+    with pytest.raises(ValueError, match=r"^--max-lattice-nodes: Input should be greater than or equal to 1000"):
+        build_settings(build_parser().parse_args(["serve", "--max-lattice-nodes", "5"]))
