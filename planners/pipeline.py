@@ -247,7 +247,8 @@ def _lattices(scenario: Scenario, refine: bool) -> list[tuple[float, float]]:
 _EXHAUSTED = SearchResult(
     outcome=SearchOutcome.BUDGET_EXHAUSTED, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=0
 )
-_FIRST_ROUND = 1000  # expansions of the first timed search round; each next round is up to 4x longer
+_FIRST_ROUND = 1000  # expansions of the first timed search round: safe even at ~1 ms per expansion
+_GROWTH = 8  # each next round up to 8x longer: the rounds before the last cost at most 1/7 of it
 
 
 def _timed_search(
@@ -270,7 +271,7 @@ def _timed_search(
         affordable = int(rate * clock.left_s() * 0.9)
         if affordable <= budget:
             return found
-        budget = min(params.max_expansions, 4 * budget, affordable)
+        budget = min(params.max_expansions, _GROWTH * budget, affordable)
 
 
 def _out_of_time(planner: str, clock: _Clock, expansions: int, grid: dict[str, float]) -> PlanResult | None:

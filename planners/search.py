@@ -21,7 +21,9 @@ from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
 
-_MAX_LINK_REACH_CELLS = 256  # the reach a max_pitch_deg of 0.34 deg needs; below it the candidates stay bounded
+# The reach a max_pitch_deg of 0.34 deg needs. Below it (down to the 0.1 deg the reader accepts) the candidates stay
+# bounded (513 x 513 x 4 nodes), and a start or goal between node layers may find no link where a longer one exists.
+_MAX_LINK_REACH_CELLS = 256
 
 
 class SearchOutcome(Enum):
