@@ -75,8 +75,8 @@ class PipelineParams:
         Run tangent-circle smoothing.
     budget_s
         Wall-clock budget of the whole plan (s), beside ``max_expansions``; ``None``: none. A plan that would
-        take longer ends as ``budget_exhausted``. The search runs in growing rounds of expansions and the clock is
-        read between rounds and between stages, so the plan ends within about one round of the budget.
+        take longer ends as ``budget_exhausted``. The search runs in growing rounds of expansions, each sized to fit
+        in the time left, and the clock is read between rounds and between stages (not while building the world).
     max_lattice_nodes, max_lattice_bytes
         Lattice limits (``planners.admission.LatticeLimits``): a scenario whose lattice at its resolution exceeds
         them is refused with ``ValueError`` naming ``resolution_m``; the refined lattices (``refine_grid``) that
