@@ -62,16 +62,20 @@ def _max_pitch_deg(path: Points3) -> float:
     return float(np.degrees(np.max(np.arctan2(np.abs(d[:, 2]), horizontal))))
 
 
+_MAX_SAMPLES = 100_000  # resampling every 0.1 m, coarser beyond 10 km: a 1000 km path must not take 1e7 points
+
+
 def measure_path(
     path_enu_m: Points3, waypoints_enu_m: Points3, checker: CollisionChecker, *, expansions: int = 0
 ) -> PathMetrics:
     """Metrics of a flyable path and of its waypoint polyline (turning points)."""
     path = np.asarray(path_enu_m, dtype=np.float64)
-    fine = resample_by_arc_length(path, 0.1)
+    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    fine = resample_by_arc_length(path, max(0.1, length / _MAX_SAMPLES))
     turns = vertex_turns_deg(path)
     clearance, _, _ = checker.path_clearance(path)
     return PathMetrics(
-        length_m=float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
+        length_m=length,
         height_std_m=float(np.std(fine[:, 2])),
         total_turn_deg=float(np.sum(vertex_turns_deg(fine))),
         min_clearance_m=clearance,

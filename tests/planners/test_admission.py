@@ -194,3 +194,30 @@ def test_climb_moves_stay_within_int64_for_any_pitch() -> None:
 
     moves = move_set(26, 1e-300)
     assert np.abs(moves).max() == 2**31
+
+
+def test_metrics_of_a_path_of_a_thousand_km_resample_at_most_1e5_points(monkeypatch: pytest.MonkeyPatch) -> None:
+    """At 0.1 m a 1.1e6 m path took 1.1e7 points and 7 s to measure (found by benchmarks/planner_fuzz.py)."""
+    from planners import metrics
+    from planners.world import CollisionChecker
+
+    sizes: list[int] = []
+    resample = metrics.resample_by_arc_length
+
+    def counted(path: Any, step_m: float) -> Any:
+        out = resample(path, step_m)
+        sizes.append(len(out))
+        return out
+
+    monkeypatch.setattr(metrics, "resample_by_arc_length", counted)
+    scenario = load_scenario(
+        _doc(bounds={"min": [0, 0, -1e6], "max": [1000, 1000, 1e6]}, resolution_m=1000.0, obstacles=[])
+    )
+    checker = CollisionChecker(build_world(scenario))
+    path = np.array([[0.0, 0.0, -1e6], [500.0, 500.0, 1e5], [1000.0, 1000.0, 1e6]])
+    measured = metrics.measure_path(path, path, checker)
+    assert sizes == [100_001]
+    assert measured.length_m == pytest.approx(2e6, rel=1e-3)
+    short = np.array([[1.0, 1.0, 1.0], [5.0, 1.0, 1.0]])
+    metrics.measure_path(short, short, checker)
+    assert sizes[-1] == 41  # 0.1 m below 10 km, as before
