@@ -53,6 +53,7 @@ def fuzz(minutes: float, worker: FuzzWorker) -> dict[str, Any]:
     findings: list[dict[str, Any]] = []
     slowest: dict[str, Any] = {"seconds": 0.0, "kind": ""}
     over_budget: list[float] = []
+    over_stage: Counter[str] = Counter()  # the slowest stage of each case over the budget
     worker.run({"format": "msf-scenario/1"})  # start the child (and compile) before the clock runs
     deadline = time.monotonic() + minutes * 60
     next_report = time.monotonic() + 30
@@ -70,6 +71,7 @@ def fuzz(minutes: float, worker: FuzzWorker) -> dict[str, Any]:
                            case=json.dumps(doc)[:1500])  # fmt: skip
         if outcome.seconds > BUDGET_S + 1.0:
             over_budget.append(round(outcome.seconds, 2))
+            over_stage[outcome.detail.split(" ")[0] if outcome.kind != "refused" else "load"] += 1
         if outcome.failed:
             findings.append({"outcome": outcome.kind, "detail": outcome.detail, "case": json.dumps(doc)[:2000]})
         if time.monotonic() > next_report:
@@ -98,6 +100,7 @@ def fuzz(minutes: float, worker: FuzzWorker) -> dict[str, Any]:
         "slowest_case": slowest,
         "over_budget_by_1s": len(over_budget),
         "over_budget_seconds": sorted(over_budget)[-10:],
+        "over_budget_slowest_stage": dict(over_stage),
         "child_restarts": worker.restarts,
         "findings": len(findings),
         "examples": findings[:5],

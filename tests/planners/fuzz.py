@@ -290,7 +290,9 @@ def _serve() -> None:
         try:
             scenario = load_scenario(case["doc"])
             result = plan(scenario, case["planner"], budget_s=BUDGET_S, **case.get("limits", {}))
-            answer = {"kind": result.status.value}
+            stages = {k: v for k, v in result.timing_ms.items() if k != "total"}
+            slowest = max(stages, key=stages.__getitem__) if stages else "none"
+            answer = {"kind": result.status.value, "detail": f"{slowest} {stages.get(slowest, 0.0):.0f} ms"}
         except ValueError as error:
             answer = {"kind": "refused", "detail": str(error)}
         except Exception as error:
