@@ -8,7 +8,8 @@ path is a status value; bad parameters raise ``ValueError`` naming the parameter
 Registered planners (one pipeline, different stages on; see ``PLANNERS``):
 
 - ``msf-mtpo``: bidirectional A* with the adaptive neighbourhood, DP pruning (then corner sliding),
-  tangent-circle smoothing;
+  tangent-circle smoothing; when that path breaks a limit, the limit-aware stage (``planners.turn_search``:
+  a search over (node, incoming move) states within ``max_turn_deg``, turn-limited pruning, smoothing);
 - ``astar``: plain A* (26 moves), the raw grid path;
 - ``bidir-astar``: bidirectional A*, the raw grid path;
 - ``astar-greedy``: plain A* followed by the paper's greedy pruning (the baseline of the acceptance check).
@@ -35,6 +36,7 @@ from planners.metrics import PathMetrics, measure_path
 from planners.scenario import Scenario
 from planners.search import SearchOutcome, SearchParams, SearchResult, grid_search
 from planners.tangent_smoothing import SmoothParams, smooth_path
+from planners.turn_search import turn_prune, turn_search
 from planners.world import CollisionChecker, Points3, build_world
 
 __all__ = ["PIPELINES", "PLANNERS", "PipelineParams", "PlanResult", "PlanStatus", "plan", "plan_baseline"]
@@ -81,6 +83,9 @@ class PipelineParams:
         Lattice limits (``planners.admission.LatticeLimits``): a scenario whose lattice at its resolution exceeds
         them is refused with ``ValueError`` naming ``resolution_m``; the refined lattices (``refine_grid``) that
         exceed them are skipped.
+    limit_search
+        When the path breaks a vehicle limit (turn, pitch) or the clearance, plan again with the limit-aware search
+        and pruning (``planners.turn_search``) before reporting ``infeasible``.
     lam, scale_m, arc_step_deg, max_shrinks
         Smoothing (see ``SmoothParams``); ``arc_step_deg`` is capped by the vehicle's ``max_turn_deg``.
     """
@@ -94,6 +99,7 @@ class PipelineParams:
     slide: bool = True
     smooth: bool = True
     refine_grid: bool = True
+    limit_search: bool = True
     lam: float = 1.0
     scale_m: float = 1.0
     arc_step_deg: float = 10.0
@@ -114,7 +120,7 @@ class PipelineParams:
                 raise ValueError(f"{name}: must be an integer >= 1, got {value!r}")
         if self.prune not in ("dp", "greedy", "none"):
             raise ValueError(f"prune: must be 'dp', 'greedy' or 'none', got {self.prune!r}")
-        for name in ("bidirectional", "slide", "smooth", "refine_grid"):
+        for name in ("bidirectional", "slide", "smooth", "refine_grid", "limit_search"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         self.search_params()
@@ -147,9 +153,9 @@ class PipelineParams:
 
 PIPELINES: dict[str, PipelineParams] = {
     "msf-mtpo": PipelineParams(),
-    "astar": PipelineParams(bidirectional=False, prune="none", smooth=False),
-    "bidir-astar": PipelineParams(bidirectional=True, prune="none", smooth=False),
-    "astar-greedy": PipelineParams(bidirectional=False, prune="greedy", smooth=False),
+    "astar": PipelineParams(bidirectional=False, prune="none", smooth=False, limit_search=False),
+    "bidir-astar": PipelineParams(bidirectional=True, prune="none", smooth=False, limit_search=False),
+    "astar-greedy": PipelineParams(bidirectional=False, prune="greedy", smooth=False, limit_search=False),
 }
 
 PLANNERS: dict[str, PipelineParams | Baseline] = {**PIPELINES, **BASELINES}
@@ -349,6 +355,10 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
     metrics = measure_path(smoothed, pruned, checker, expansions=expansions)
     violations = _violations(smoothed, checker, scenario, metrics)
     clock.lap("verify")
+    if violations and settings.limit_search:
+        within = _plan_within_limits(scenario, planner, settings, clock, expansions)
+        if within is not None:
+            return within
     return PlanResult(
         planner=planner,
         status=PlanStatus.INFEASIBLE if violations else PlanStatus.EXACT,
@@ -360,6 +370,80 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
         expansions=expansions,
         violations=tuple(violations),
         grid=grid,
+    )
+
+
+def _plan_within_limits(
+    scenario: Scenario, planner: str, settings: PipelineParams, clock: _Clock, expansions: int
+) -> PlanResult | None:
+    """The plan of the limit-aware stage (``turn_search``), or ``None`` when no lattice holds a path within the
+    limits (the caller then reports its own result).
+
+    The search runs with the vehicle's turn limit first: its path, pruned within the limit, is flyable by
+    construction. Only where that finds nothing or does not pass the end check, it runs again with a looser limit
+    (45, then 90 deg: the 26 moves cannot turn by less than 35 deg in the horizontal), whose corners only the
+    smoothing's fillets (chords of at most ``max_turn_deg``) can bring within the limit; the end check decides.
+    """
+    first: PlanResult | None = None
+    limit = scenario.vehicle.max_turn_deg
+    for search_turn_deg in [limit] + [t for t in (45.0, 90.0) if t > limit + 1e-9]:
+        if clock.left_s() <= 0.0:
+            break  # out of budget: the caller reports its own result
+        attempt = _limit_attempt(scenario, planner, settings, clock, search_turn_deg)
+        if attempt is None:
+            continue
+        expansions += attempt.expansions
+        if attempt.status is PlanStatus.EXACT:
+            return replace(attempt, expansions=expansions, timing_ms=clock.total())
+        first = first or attempt
+    return None if first is None else replace(first, expansions=expansions, timing_ms=clock.total())
+
+
+def _limit_attempt(
+    scenario: Scenario, planner: str, settings: PipelineParams, clock: _Clock, search_turn_deg: float
+) -> PlanResult | None:
+    """On the first lattice where ``turn_search`` finds a path with corners of at most ``search_turn_deg``: its
+    turn-limited pruning, then smoothing; the first of smoothed, pruned and raw path that passes the end check
+    (its ``expansions`` are this attempt's)."""
+    start = np.asarray(scenario.start_enu_m, dtype=np.float64)
+    goal = np.asarray(scenario.goal_enu_m, dtype=np.float64)
+    attempts = expansions = 0
+    for res, offset in _lattices(scenario, settings.refine_grid):
+        if clock.left_s() <= 0.0 or not _fits(scenario, settings.lattice_limits(), res, offset):
+            continue  # within the budget and the lattice limits only, like the first search
+        attempts += 1
+        checker = CollisionChecker(build_world(scenario, node_offset=offset, resolution_m=res))
+        found = turn_search(checker, start, goal, search_turn_deg, max_expansions=settings.max_expansions)
+        expansions += found.expansions
+        clock.lap("limit_search")
+        if found.outcome is SearchOutcome.FOUND:
+            break
+    else:
+        return None
+    raw = found.path_enu_m
+    pruned = turn_prune(raw, checker, search_turn_deg, settings.prune_params(), slide=settings.slide)
+    clock.lap("prune")
+    max_turn = scenario.vehicle.max_turn_deg
+    smoothed = smooth_path(pruned, checker, settings.smooth_params(max_turn)) if settings.smooth else pruned
+    clock.lap("smooth")
+    for path, waypoints in ((smoothed, pruned), (pruned, pruned), (raw, raw)):
+        metrics = measure_path(path, waypoints, checker, expansions=expansions)
+        violations = _violations(path, checker, scenario, metrics)
+        if not violations:
+            break
+    clock.lap("verify")
+    grid = {"resolution_m": res, "node_offset": offset, "attempts": float(attempts)}
+    return PlanResult(
+        planner=planner,
+        status=PlanStatus.INFEASIBLE if violations else PlanStatus.EXACT,
+        path_enu_m=path,
+        waypoints_enu_m=waypoints,
+        stages={"search": raw, "pruned": waypoints, "smoothed": path},
+        metrics=metrics,
+        timing_ms={},
+        expansions=expansions,
+        violations=tuple(violations),
+        grid={**grid, "limit_search": 1.0, "search_turn_deg": search_turn_deg},
     )
 
 
