@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from planners.admission import LatticeLimits, admit
 from planners.baselines import BASELINES, Baseline
-from planners.inflection import PruneParams, prune_path, slide_vertices
+from planners.inflection import PruneParams, prune_path, slide_vertices, turning_points
 from planners.metrics import PathMetrics, measure_path
 from planners.scenario import Scenario
 from planners.search import SearchOutcome, SearchParams, SearchResult, grid_search
@@ -286,6 +286,19 @@ def _out_of_time(planner: str, clock: _Clock, expansions: int, grid: dict[str, f
     return replace(_failed(planner, PlanStatus.BUDGET_EXHAUSTED, clock.total(), expansions), grid=grid)
 
 
+_MAX_DP_CANDIDATES = 1000
+"""DP pruning takes O(n^2) memory and O(n^3) time in its n candidate points (a serpentine of 400 walls: 1600
+candidates, 6.4 s; 800 walls: 67 s): above this, the greedy rule prunes instead (and the limit-aware stage keeps its
+turn-limited path unpruned)."""
+
+
+def _affordable(raw: Points3, params: PruneParams) -> PruneParams:
+    if params.method != "dp":
+        return params
+    n = len(turning_points(raw, params.turn_threshold_deg)) + 2 if params.candidates == "turns" else len(raw)
+    return params if n <= _MAX_DP_CANDIDATES else replace(params, method="greedy")
+
+
 def _fits(scenario: Scenario, limits: LatticeLimits, res: float, offset: float) -> bool:
     try:
         admit(scenario, limits, res, offset)
@@ -339,7 +352,7 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
     late = _out_of_time(planner, clock, expansions, grid)
     if late is not None:
         return late
-    pruned = raw if settings.prune == "none" else prune_path(raw, checker, settings.prune_params())
+    pruned = raw if settings.prune == "none" else prune_path(raw, checker, _affordable(raw, settings.prune_params()))
     if settings.prune == "dp" and settings.slide:
         pruned = slide_vertices(pruned, checker)
     clock.lap("prune")
@@ -421,7 +434,9 @@ def _limit_attempt(
     else:
         return None
     raw = found.path_enu_m
-    pruned = turn_prune(raw, checker, search_turn_deg, settings.prune_params(), slide=settings.slide)
+    params = settings.prune_params()
+    affordable = _affordable(raw, params) == params
+    pruned = turn_prune(raw, checker, search_turn_deg, params, slide=settings.slide) if affordable else raw
     clock.lap("prune")
     max_turn = scenario.vehicle.max_turn_deg
     smoothed = smooth_path(pruned, checker, settings.smooth_params(max_turn)) if settings.smooth else pruned

@@ -221,3 +221,36 @@ def test_metrics_of_a_path_of_a_thousand_km_resample_at_most_1e5_points(monkeypa
     short = np.array([[1.0, 1.0, 1.0], [5.0, 1.0, 1.0]])
     metrics.measure_path(short, short, checker)
     assert sizes[-1] == 41  # 0.1 m below 10 km, as before
+
+
+def _serpentine(walls: int) -> dict[str, Any]:
+    """A corridor folded by ``walls`` thin walls: the path turns twice at each, so the DP's candidates grow
+    with the walls and its O(n^3) work with their cube."""
+    boxes = []
+    for k in range(walls):
+        x = 2 * k + 1.5
+        low_y, high_y = (-1.0, 18.5) if k % 2 == 0 else (1.5, 21.0)
+        boxes.append({"type": "box", "min": [x, low_y, -1], "max": [x + 0.01, high_y, 3]})
+    return _doc(
+        bounds={"min": [0, 0, 0], "max": [2 * walls + 2, 20, 2]},
+        resolution_m=0.5,
+        start=[0.5, 0.5, 1],
+        goal=[2 * walls + 1.5, 0.5, 1],
+        vehicle={"radius_m": 0.1, "safety_margin_m": 0.1},
+        obstacles=boxes,
+    )
+
+
+def test_a_path_with_thousands_of_corners_is_pruned_greedily_not_by_the_cubic_dp() -> None:
+    """800 walls took the DP 67 s of a 60 s budget; above 1000 candidates the greedy rule prunes instead."""
+    from planners.inflection import PruneParams
+    from planners.pipeline import _MAX_DP_CANDIDATES, _affordable
+
+    scenario = load_scenario(_serpentine(300))
+    result = plan(scenario, budget_s=120.0)
+    assert result.status is PlanStatus.EXACT
+    raw = result.stages["search"]
+    assert _affordable(raw, PruneParams()).method == "greedy"
+    assert len(result.waypoints_enu_m) == 2 * 300 + 1 < _MAX_DP_CANDIDATES
+    short = plan(load_scenario(_serpentine(20)))
+    assert _affordable(short.stages["search"], PruneParams()).method == "dp"
