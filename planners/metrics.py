@@ -78,15 +78,19 @@ def max_vertex_turn_deg(path_enu_m: Points3, min_segment_m: float = 1e-6) -> flo
     return float(np.max(turns)) if len(turns) else 0.0
 
 
+_MAX_SAMPLES = 100_000  # resampling every 0.1 m, coarser beyond 10 km: a 1000 km path must not take 1e7 points
+
+
 def measure_path(
     path_enu_m: Points3, waypoints_enu_m: Points3, checker: CollisionChecker, *, expansions: int = 0
 ) -> PathMetrics:
     """Metrics of a flyable path and of its waypoint polyline (turning points)."""
     path = np.asarray(path_enu_m, dtype=np.float64)
-    fine = resample_by_arc_length(path, 0.1)
+    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    fine = resample_by_arc_length(path, max(0.1, length / _MAX_SAMPLES))
     clearance, _, _ = checker.path_clearance(path)
     return PathMetrics(
-        length_m=float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
+        length_m=length,
         height_std_m=float(np.std(fine[:, 2])),
         total_turn_deg=float(np.sum(vertex_turns_deg(fine))),
         min_clearance_m=clearance,

@@ -22,6 +22,10 @@ from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
 
+# The reach a max_pitch_deg of 0.34 deg needs. Below it (down to the 0.1 deg the reader accepts) the candidates stay
+# bounded (513 x 513 x 4 nodes), and a start or goal between node layers may find no link where a longer one exists.
+_MAX_LINK_REACH_CELLS = 256
+
 
 class SearchOutcome(Enum):
     FOUND = 0
@@ -73,6 +77,7 @@ def _link_box(
     tan_pitch = w.tan_pitch
     reach_xy = float(np.max(np.hypot(moves[:, 0], moves[:, 1]))) * res
     reach_xy = max(2.0 * res, reach_xy + res, (1.5 * res / tan_pitch + res) if tan_pitch > 0 else 0.0)
+    reach_xy = min(reach_xy, _MAX_LINK_REACH_CELLS * res)  # a pitch limit near 0 would link the whole layer
     reach_z = 1.5 * res
     local = (point - w.origin_m) / res
     lo = np.maximum(np.floor(local - np.array([reach_xy, reach_xy, reach_z]) / res), 0).astype(np.int64)
