@@ -25,6 +25,11 @@ __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
 # The reach a max_pitch_deg of 0.34 deg needs. Below it (down to the 0.1 deg the reader accepts) the candidates stay
 # bounded (513 x 513 x 4 nodes), and a start or goal between node layers may find no link where a longer one exists.
 _MAX_LINK_REACH_CELLS = 256
+MAX_MOVE_CELLS = 16
+"""The longest move (cells along any axis) the grid searches use. The searches run on a grid padded by the longest
+move (no bounds tests in the kernels), so the long shallow climb moves of a pitch limit below atan(1/16) = 3.6 deg
+(up to 2**31 cells) would make the padding, not the world, the size of the search; such moves, and moves longer
+than the grid along an axis (they can never join two of its nodes), are left out."""
 
 
 class SearchOutcome(Enum):
@@ -132,6 +137,15 @@ def _links_numpy(
     return np.asarray(flat[free], dtype=np.int64), np.asarray(cost[free], dtype=np.float64)
 
 
+def fitting_moves(
+    moves: npt.NDArray[np.int64], shape: npt.NDArray[np.int64] | tuple[int, ...]
+) -> npt.NDArray[np.int64]:
+    """The moves of at most ``MAX_MOVE_CELLS`` along every axis that fit inside a grid of ``shape``."""
+    extent = np.minimum(np.asarray(shape, dtype=np.int64) - 1, MAX_MOVE_CELLS)
+    keep = np.all(np.abs(moves) <= extent, axis=1)
+    return np.ascontiguousarray(moves[keep])
+
+
 def grid_search(
     checker: CollisionChecker, start_enu_m: Points3, goal_enu_m: Points3, params: SearchParams
 ) -> SearchResult:
@@ -139,14 +153,14 @@ def grid_search(
     w = checker.world
     start = np.asarray(start_enu_m, dtype=np.float64)
     goal = np.asarray(goal_enu_m, dtype=np.float64)
-    moves = move_set(params.neighbourhood, w.max_pitch_deg)
+    moves = fitting_moves(move_set(params.neighbourhood, w.max_pitch_deg), w.shape)
     move_len = np.linalg.norm(moves, axis=1) * w.resolution_m
     start_nodes, start_node_cost = _links(checker, start, moves)
     goal_nodes, goal_node_cost = _links(checker, goal, moves)
     direct = float(np.linalg.norm(goal - start))
     direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
     direct_cost = direct if direct_ok else math.inf
-    pad = int(np.max(np.abs(moves)))
+    pad = max(int(np.max(np.abs(moves))) if len(moves) else 1, 1)
     pshape = w.shape + 2 * pad
     offsets = (moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2]
     clearance = pad_clearance(w.clearance_m, w.shape, pad)
