@@ -79,6 +79,7 @@ class LiveFlight:
     track_changed: asyncio.Event = field(default_factory=asyncio.Event)
     summary: dict[str, Any] = field(default_factory=dict)
     task: asyncio.Task[None] | None = None
+    aborting: bool = False
 
     def enu(self) -> dict[str, Any] | None:
         """The vehicle's position now, ENU metres about the plan's home (z = relative altitude), or None."""
@@ -323,9 +324,13 @@ class FlightManager:
             while not inbox.empty():
                 if isinstance(item := inbox.get_nowait(), OffboardDone) and item.summary is not None:
                     flight.summary.update(item.summary)
+            _operator_stop(flight)
             raise
         if item.summary is not None:
             flight.summary.update(item.summary)
+        if flight.aborting:  # the abort's Hold ended the loop before the abort cancelled it: abort() ends the flight
+            _operator_stop(flight)
+            return
         state = state_of_outcome(item.code)
         if state == "landed":  # on the ground: wait for the vehicle's auto-disarm, as a mission flight does
             deadline = time.monotonic() + _DISARM_WAIT_S
@@ -393,6 +398,7 @@ class FlightManager:
         """Stop following the flight, then command Hold and RTL. An offboard flight is put in Hold first, while
         its setpoints still flow: the vehicle is never left in OFFBOARD without a stream."""
         link = flight.vehicle.link
+        flight.aborting = True  # the Hold below ends offboard: the flight loop's "left OFFBOARD" is this abort
         if flight.mode == "offboard-apf":
             with contextlib.suppress(LinkError):
                 await link.set_px4_mode("HOLD")
@@ -415,3 +421,11 @@ class FlightManager:
         for task in list(self._tasks):
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
+
+
+def _operator_stop(flight: LiveFlight) -> None:
+    """An aborted offboard flight's outcome is the operator's stop (130), also where the loop saw the abort's Hold
+    (the vehicle leaving OFFBOARD, 6) before it was told to stop."""
+    outcome = flight.summary.get("outcome")
+    if not isinstance(outcome, dict) or outcome.get("code") in (None, 6):
+        flight.summary["outcome"] = {"code": 130, "reason": "stopped by the operator (abort: Hold, then RTL)"}
