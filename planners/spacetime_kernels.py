@@ -1,18 +1,20 @@
 """numba kernels of the space-time certifier (``planners.spacetime``): a static distance-to-goal field and a
-weighted A* over the ``(x, y, z, t)`` lattice.
+weighted A* over ``(node, velocity, time step)`` states.
 
-The lattice has nodes ``origin + (i, j, k) * res`` (node ``(i * ny + j) * nz + k``) and time steps of ``dt``;
-a state is ``n * n_cells + node``. Each step applies one move of the move set (zero: hover). Every step is checked
-conservatively over its whole duration, never only at the samples:
+The lattice has nodes ``origin + (i, j, k) * res`` (node ``(i * ny + j) * nz + k``) and time steps of ``dt``; a
+velocity is an integer vector of cells per step; a state is ``(n * n_vel + w) * n_cells + node``. Each step
+moves by its velocity, chosen among the successors of the previous step's velocity (the limits: see
+``planners.spacetime``). Every step is checked conservatively over its whole duration, never only at samples, as
+two half steps through its midpoint:
 
-- static: both nodes keep ``r_safe`` and the capped node clearances prove the segment free
-  (``(c_a + c_b - len) / 2 >= r_safe``: the distance field is 1-Lipschitz), else the exact capsule test of
-  ``world_kernels.segment_free`` decides (cached per node and move);
-- moving obstacle ``k`` (positions ``q_n``, ``q_{n+1}`` at the step's ends, at most ``V_k = v_max dt`` apart):
-  with ``l(s)`` the chord between them, any true position during the step lies within
+- static: both nodes keep ``r_need`` and the capped node clearances prove the segment free
+  (``(c_a + c_b - len) / 2 >= r_need``: the distance field is 1-Lipschitz), else the exact capsule test of
+  ``world_kernels.segment_free`` decides (cached per node and velocity);
+- moving obstacle ``k`` (positions ``q_n``, ``q_{n+1}`` at a half step's ends, at most ``V_k = v_max dt / 2``
+  apart): with ``l(s)`` the chord between them, any true position during the half step lies within
   ``sqrt(s (1 - s) (V_k^2 - |q_{n+1} - q_n|^2)) <= sqrt(V_k^2 - |dq|^2) / 2`` of ``l(s)``; the vehicle moves on
   its straight segment, so the exact closest approach to the chord, less that bound, is a lower bound of the
-  true centre distance, which must be at least ``r_k + r_safe``.
+  true centre distance, which must be at least ``r_k + r_need``.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from numba import njit
 
 from planners.world_kernels import segment_free
 
-__all__ = ["distance_to_goal", "spacetime_astar", "step_distance"]
+__all__ = ["distance_to_goal", "kinodynamic_astar", "step_distance"]
 
 FOUND = 0
 NO_PATH = 1
@@ -102,97 +104,6 @@ def _dynamic_clear(ax, ay, az, bx, by, bz, obs, n, near, count, radius, max_step
     return best
 
 
-@njit(cache=True)
-def _static_ok(a_node, m, b_node, ax, ay, az, bx, by, bz, move_len, clearance, r_safe, cache, geo_args):
-    n_moves = move_len.shape[0]
-    slot = a_node * n_moves + m
-    known = cache[slot]
-    if known != _UNKNOWN:
-        return known == _FREE
-    ok = clearance[a_node] >= r_safe and clearance[b_node] >= r_safe
-    if ok and 0.5 * (clearance[a_node] + clearance[b_node] - move_len[m]) < r_safe:
-        g_origin, g_res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pa, pb = geo_args
-        pa[0], pa[1], pa[2] = ax, ay, az
-        pb[0], pb[1], pb[2] = bx, by, bz
-        ok = segment_free(
-            pa, pb, r_safe, g_origin, g_res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
-        )
-    cache[slot] = _FREE if ok else _BLOCKED
-    return ok
-
-
-@njit(cache=True)
-def spacetime_astar(lattice, obstacles, geo_args, start_node, goal_pt, r_safe, horizon, weight, max_expansions):
-    """Weighted A* from ``(start_node, step 0)`` to ``goal_pt`` within ``horizon`` steps.
-
-    ``lattice = (shape, origin, res, moves, move_len, clearance, dist_goal, goal_node, max_speed_step)``,
-    ``obstacles = (positions (horizon + 2, K, 3), radius (K), max_step (K))``. Returns
-    ``(status, states (n_cells * step + node) from start to the goal node, expansions, final_clear)``; the path's
-    last step from the goal node to ``goal_pt`` is checked and its clearance is ``final_clear``.
-    """
-    shape, origin, res, moves, move_len, clearance, dist_goal, goal_node, max_speed_step = lattice
-    obs, radius, max_step = obstacles
-    nx, ny, nz = shape[0], shape[1], shape[2]
-    n_cells = nx * ny * nz
-    n_moves = moves.shape[0]
-    n_obs = radius.shape[0]
-    longest = 0.0
-    for m in range(n_moves):
-        longest = max(longest, move_len[m])
-    cache = np.zeros(n_cells * n_moves, dtype=np.uint8)
-    near = np.empty(max(n_obs, 1), dtype=np.int64)
-    parent = {np.int64(start_node): np.int64(-1)}
-    start_key = np.int64(start_node)
-    heap = [(weight * _h(start_node, dist_goal, origin, res, ny, nz, goal_pt, max_speed_step), 0.0, start_key)]
-    expansions = 0
-    while len(heap) > 0:
-        _, _, key = heapq.heappop(heap)
-        n = key // n_cells
-        node = key % n_cells
-        ax, ay, az = _node_xyz(node, ny, nz, origin, res)
-        count = 0
-        for k in range(n_obs):
-            dx, dy, dz = ax - obs[n, k, 0], ay - obs[n, k, 1], az - obs[n, k, 2]
-            reach = radius[k] + r_safe + max_step[k] + longest
-            if dx * dx + dy * dy + dz * dz <= reach * reach:
-                near[count] = k
-                count += 1
-        if node == goal_node:
-            gx, gy, gz = goal_pt[0], goal_pt[1], goal_pt[2]
-            clear_goal = _dynamic_clear(ax, ay, az, gx, gy, gz, obs, n, near, count, radius, max_step, r_safe)
-            g_origin, g_res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pa, pb = geo_args
-            pa[0], pa[1], pa[2] = ax, ay, az
-            pb[0], pb[1], pb[2] = gx, gy, gz
-            free = segment_free(
-                pa, pb, r_safe, g_origin, g_res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
-            )
-            if free and clear_goal >= r_safe:
-                return FOUND, _trace(parent, key), expansions, clear_goal
-        if n >= horizon:
-            continue
-        if expansions >= max_expansions:
-            return BUDGET, np.empty(0, dtype=np.int64), expansions, math.inf
-        expansions += 1
-        i, j, kk = node // (ny * nz), (node // nz) % ny, node % nz
-        for m in range(n_moves):
-            a, b, c = i + moves[m, 0], j + moves[m, 1], kk + moves[m, 2]
-            if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz:
-                continue
-            nxt = (a * ny + b) * nz + c
-            key2 = np.int64((n + 1) * n_cells + nxt)
-            if key2 in parent:
-                continue
-            bx, by, bz = origin[0] + a * res, origin[1] + b * res, origin[2] + c * res
-            if not _static_ok(node, m, nxt, ax, ay, az, bx, by, bz, move_len, clearance, r_safe, cache, geo_args):
-                continue
-            if count and _dynamic_clear(ax, ay, az, bx, by, bz, obs, n, near, count, radius, max_step, r_safe) < r_safe:
-                continue
-            parent[key2] = key
-            h = _h(nxt, dist_goal, origin, res, ny, nz, goal_pt, max_speed_step)
-            heapq.heappush(heap, ((n + 1) + weight * h, h, key2))
-    return NO_PATH, np.empty(0, dtype=np.int64), expansions, math.inf
-
-
 @njit(cache=True, inline="always")
 def _h(node, dist_goal, origin, res, ny, nz, goal_pt, max_speed_step):
     """Steps to go at the lattice's top speed along the static distance-to-goal (Euclidean where unreachable)."""
@@ -213,3 +124,125 @@ def _trace(parent, key):
     for q in range(len(out)):
         result[q] = out[len(out) - 1 - q]
     return result
+
+
+@njit(cache=True)
+def _capsule(ax, ay, az, bx, by, bz, r, geo_args):
+    g_origin, g_res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pa, pb = geo_args
+    pa[0], pa[1], pa[2] = ax, ay, az
+    pb[0], pb[1], pb[2] = bx, by, bz
+    return segment_free(
+        pa, pb, r, g_origin, g_res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch
+    )
+
+
+@njit(cache=True)
+def _static_move_ok(a_node, w, b_node, ax, ay, az, bx, by, bz, length, clearance, r_first, r_need, cache, n_vel,
+                    geo_args):  # fmt: skip
+    """Is the segment a -> b (velocity ``w`` from node ``a_node``) clear: its first half by ``r_first`` (``r_safe``
+    after a rest, where the smoothed trajectory stays on the segment), its second half by ``r_need``? Cached per
+    (node, w, first half's radius)."""
+    slot = (np.int64(a_node) * n_vel + w) * 2 + (1 if r_first < r_need else 0)
+    known = cache.get(slot, np.uint8(_UNKNOWN))
+    if known != _UNKNOWN:
+        return known == _FREE
+    ok = clearance[a_node] >= r_first and clearance[b_node] >= r_need
+    if ok and 0.5 * (clearance[a_node] + clearance[b_node] - length) < r_need:
+        mx, my, mz = 0.5 * (ax + bx), 0.5 * (ay + by), 0.5 * (az + bz)
+        ok = _capsule(ax, ay, az, mx, my, mz, r_first, geo_args) and _capsule(mx, my, mz, bx, by, bz, r_need, geo_args)
+    cache[slot] = np.uint8(_FREE) if ok else np.uint8(_BLOCKED)
+    return ok
+
+
+@njit(cache=True)
+def kinodynamic_astar(lattice, velocities, obstacles, geo_args, start_node, goal_pt, r_safe, r_need, horizon,
+                      weight, max_expansions):  # fmt: skip
+    """Weighted A* over states ``(step n, velocity w, node)``: one step of ``dt`` moves by the velocity's cells,
+    and a step's velocity is one of the successors of the previous one (``succ``: within the acceleration and
+    course-rate limits, see ``planners.spacetime``). Starts at rest at ``start_node``; ends at rest on
+    ``goal_node``, then one step to ``goal_pt`` and a hover there.
+
+    ``lattice = (shape, origin, res, clearance, dist_goal, goal_node, top_step_m)``, ``velocities = (vels (V, 3)
+    cells per step, vel_len (V) metres per step, succ (V, S) -1 padded, zero)``, ``obstacles = (positions
+    (2 horizon + 5, K, 3) every half step from the departure, radius (K), max_sub (K) reach per half step)``.
+    Node ``n`` of the path is at half-step sample ``2 n + 1``; each step is checked as two half steps through
+    its midpoint, against the movers by ``r_need`` (``r_safe`` plus the smoothing's deviation), statically by
+    ``r_need`` too except next to a rest (there the smoothed trajectory stays on the segment: ``r_safe``).
+    Returns ``(status, state keys from the start to the goal node, expansions, final_clear)``.
+    """
+    shape, origin, res, clearance, dist_goal, goal_node, top_step_m = lattice
+    vels, vel_len, succ, zero = velocities
+    obs, radius, max_sub = obstacles
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    n_cells = np.int64(nx * ny * nz)
+    n_vel = np.int64(vels.shape[0])
+    n_succ = succ.shape[1]
+    n_obs = radius.shape[0]
+    longest = 0.0
+    for w in range(vels.shape[0]):
+        longest = max(longest, vel_len[w])
+    cache = {np.int64(-1): np.uint8(0)}
+    near = np.empty(max(n_obs, 1), dtype=np.int64)
+    start_key = (np.int64(zero)) * n_cells + np.int64(start_node)
+    parent = {start_key: np.int64(-1)}
+    heap = [(weight * _h(start_node, dist_goal, origin, res, ny, nz, goal_pt, top_step_m), 0.0, start_key)]
+    expansions = 0
+    while len(heap) > 0:
+        _, _, key = heapq.heappop(heap)
+        node = key % n_cells
+        rest = key // n_cells
+        vi = rest % n_vel
+        n = rest // n_vel
+        ax, ay, az = _node_xyz(node, ny, nz, origin, res)
+        j = 2 * n + 1
+        count = 0
+        for k in range(n_obs):
+            dx, dy, dz = ax - obs[j, k, 0], ay - obs[j, k, 1], az - obs[j, k, 2]
+            reach = radius[k] + r_need + 3.0 * max_sub[k] + longest + 0.1
+            if dx * dx + dy * dy + dz * dz <= reach * reach:
+                near[count] = k
+                count += 1
+        if node == goal_node and vi == zero:
+            gx, gy, gz = goal_pt[0], goal_pt[1], goal_pt[2]
+            mx, my, mz = 0.5 * (ax + gx), 0.5 * (ay + gy), 0.5 * (az + gz)
+            clear_goal = min(
+                _dynamic_clear(ax, ay, az, mx, my, mz, obs, j, near, count, radius, max_sub, r_need),
+                _dynamic_clear(mx, my, mz, gx, gy, gz, obs, j + 1, near, count, radius, max_sub, r_need),
+                _dynamic_clear(gx, gy, gz, gx, gy, gz, obs, j + 2, near, count, radius, max_sub, r_need),
+            )
+            # from rest to rest: the smoothed trajectory stays on the segment (r_safe suffices statically)
+            if clear_goal >= r_need and _capsule(ax, ay, az, gx, gy, gz, r_safe, geo_args):
+                return FOUND, _trace(parent, key), expansions, clear_goal
+        if n >= horizon:
+            continue
+        if expansions >= max_expansions:
+            return BUDGET, np.empty(0, dtype=np.int64), expansions, math.inf
+        expansions += 1
+        i, jj, kk = node // (ny * nz), (node // nz) % ny, node % nz
+        for q in range(n_succ):
+            w = succ[vi, q]
+            if w < 0:
+                break
+            a, b, c = i + vels[w, 0], jj + vels[w, 1], kk + vels[w, 2]
+            if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz:
+                continue
+            nxt = (a * ny + b) * nz + c
+            key2 = ((n + 1) * n_vel + w) * n_cells + nxt
+            if key2 in parent:
+                continue
+            bx, by, bz = origin[0] + a * res, origin[1] + b * res, origin[2] + c * res
+            r_first = r_safe if vi == zero else r_need
+            if vel_len[w] > 0.0 and not _static_move_ok(
+                node, w, nxt, ax, ay, az, bx, by, bz, vel_len[w], clearance, r_first, r_need, cache, n_vel, geo_args
+            ):
+                continue
+            if count:
+                mx, my, mz = 0.5 * (ax + bx), 0.5 * (ay + by), 0.5 * (az + bz)
+                if _dynamic_clear(ax, ay, az, mx, my, mz, obs, j, near, count, radius, max_sub, r_need) < r_need:
+                    continue
+                if _dynamic_clear(mx, my, mz, bx, by, bz, obs, j + 1, near, count, radius, max_sub, r_need) < r_need:
+                    continue
+            parent[key2] = key
+            h = _h(nxt, dist_goal, origin, res, ny, nz, goal_pt, top_step_m)
+            heapq.heappush(heap, ((n + 1) + weight * h, h, key2))
+    return NO_PATH, np.empty(0, dtype=np.int64), expansions, math.inf

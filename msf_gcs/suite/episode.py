@@ -7,7 +7,10 @@
 3. The movers are anchored on the nominal trajectory (``movers``, ``placement``); a mover closer than 3 m to the
    start at departure or to the goal at the nominal arrival, within 2 m of the take-off column before departure,
    or within 1 m of the landing column in the 10 s after arrival is drawn again (at most 20 times, then left out).
-4. The certificate (``planners.spacetime.certify``) searches a trajectory to the goal within 3x the nominal time;
+   The columns themselves keep ``r_safe`` from the static obstacles (a world whose take-off or landing column
+   crosses one is drawn again: the vehicle climbs straight up to the start before departure).
+4. The certificate (``planners.spacetime.certify``) searches a trajectory to the goal within 3x the nominal time,
+   flyable within every limit of the vehicle (speed, acceleration, course rate, climb angle);
    the bite check measures how close the nominal trajectory (no avoidance) comes to the movers.
 """
 
@@ -23,8 +26,16 @@ import numpy as np
 from msf_gcs.suite.movers import MOVERS
 from msf_gcs.suite.placement import Nominal
 from msf_gcs.suite.tiers import Tier, tier_of
-from msf_gcs.suite.worlds import WALL_X, corridor_world, dense_world, doors_world, map1_world, open_world
-from planners import PlanStatus, Scenario, load_scenario, plan
+from msf_gcs.suite.worlds import (
+    WALL_X,
+    column_clearance,
+    corridor_world,
+    dense_world,
+    doors_world,
+    map1_world,
+    open_world,
+)
+from planners import PlanStatus, Scenario, VehicleLimits, load_scenario, plan
 from planners.dynamic import positions_enu_m
 from planners.spacetime import Certificate, SpaceTimeParams, certify
 from planners.world import CollisionChecker, build_world
@@ -64,6 +75,12 @@ def _planned(
     for _ in range(50):
         world = builders[int(rng.integers(len(builders)))](maps, rng)
         scenario = load_scenario(world)
+        r_safe = scenario.vehicle.r_safe_m
+        if (
+            min(column_clearance(scenario, scenario.start_enu_m), column_clearance(scenario, scenario.goal_enu_m))
+            < r_safe
+        ):
+            continue  # the take-off or landing column crosses a static obstacle
         result = plan(scenario)
         if result.status is PlanStatus.EXACT:
             return world, scenario, np.asarray(result.path_enu_m, dtype=np.float64)
@@ -149,7 +166,7 @@ def _finite(value: float) -> float | None:
     return round(value, 4) if math.isfinite(value) else None
 
 
-def _certificate_entry(cert: Certificate, params: SpaceTimeParams) -> dict[str, Any]:
+def _certificate_entry(cert: Certificate, params: SpaceTimeParams, vehicle: VehicleLimits) -> dict[str, Any]:
     return {
         "status": cert.status.value,
         "duration_s": _finite(cert.duration_s),
@@ -159,6 +176,14 @@ def _certificate_entry(cert: Certificate, params: SpaceTimeParams) -> dict[str, 
         "expansions": cert.expansions,
         "time_limit_s": round(params.time_limit_s, 3),
         "lattice": {"resolution_m": params.resolution_m, "dt_s": params.dt_s},
+        # the search's model: speed, acceleration, course rate and climb angle all within the vehicle's limits
+        "limits": {
+            "max_speed_mps": vehicle.max_speed_mps,
+            "max_accel_mps2": vehicle.max_accel_mps2,
+            "max_course_rate_dps": vehicle.max_yaw_rate_dps,
+            "max_pitch_deg": vehicle.max_pitch_deg,
+        },
+        "measured": dict(cert.limits),
     }
 
 
@@ -196,7 +221,7 @@ def generate_episode(seed: int, index: int, maps: Mapping[str, Mapping[str, Any]
         "nominal_min_distance_m": _finite(closest),
         "nominal_collides": bool(closest < scenario.vehicle.radius_m),
         "certified": cert.found,
-        "certificate": _certificate_entry(cert, params),
+        "certificate": _certificate_entry(cert, params, scenario.vehicle),
         "traffic": "noisy" if "traffic" in doc else "exact",
         "traffic_registry": {d.id: d.radius_m for d in scenario.dynamic_obstacles},
     }

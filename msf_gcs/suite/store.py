@@ -10,7 +10,9 @@ key, name, description, episodes, certified, nominal collisions), ``traffic_regi
 over all episodes; callsigns are unique per suite), ``default_radius_m`` (for unknown tracks) and ``episodes``
 (per episode: index, file, tier, tier_name, world, movers, static_obstacles, depart_s, nominal_length_m,
 nominal_time_s, nominal_min_distance_m, nominal_collides, certified, certificate {status, duration_s,
-min_clearance_m, min_static_m, min_dynamic_m, expansions, time_limit_s, lattice}, traffic, traffic_registry).
+min_clearance_m, min_static_m, min_dynamic_m, expansions, time_limit_s, lattice, limits {the vehicle's: speed,
+acceleration, course rate, climb angle}, measured {the same maxima measured on the certified trajectory}},
+traffic, traffic_registry).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from msf_gcs.suite.tiers import TIERS
 __all__ = ["FORMAT", "GENERATOR", "SuiteFolder", "SuiteFolderError", "build_manifest", "load_manifest"]
 
 FORMAT = "msf-suite/1"
-GENERATOR = "msf-gcs scenarios generate 1"
+GENERATOR = "msf-gcs scenarios generate 2"  # 2: take-off columns clear, kinodynamic certificates
 DEFAULT_RADIUS_M = 1.0
 _HEADER, _PROGRESS, _MANIFEST = "suite.json", "episodes.jsonl", "manifest.json"
 

@@ -7,7 +7,9 @@
 - ``doors`` (T6): a full-height wall across a 36 x 24 x 6 m box with two 2.4 m square windows 8-14 m apart.
 
 Every builder returns a complete ``msf-scenario/1`` mapping without moving obstacles; its start and goal are
-valid (the loader checks them); planning may still fail, and the caller then draws again.
+valid (the loader checks them) and so are their vertical columns down to the floor (``column_clearance``: the
+vehicle takes off straight up to the start and lands straight down from the goal); planning may still fail, and
+the caller then draws again.
 """
 
 from __future__ import annotations
@@ -19,9 +21,21 @@ from typing import Any
 
 import numpy as np
 
-from planners import load_scenario
+from planners import Scenario, load_scenario
+from planners.geometry import pack_obstacles
+from planners.world_kernels import min_segment_clearance
 
-__all__ = ["DENSE_MAPS", "HOME", "VEHICLE", "corridor_world", "dense_world", "doors_world", "map1_world", "open_world"]
+__all__ = [
+    "DENSE_MAPS",
+    "HOME",
+    "VEHICLE",
+    "column_clearance",
+    "corridor_world",
+    "dense_world",
+    "doors_world",
+    "map1_world",
+    "open_world",
+]
 
 HOME = {"lat_deg": 47.397742, "lon_deg": 8.545594, "alt_amsl_m": 488.0}
 VEHICLE = {
@@ -76,15 +90,28 @@ def open_world(maps: Mapping[str, Mapping[str, Any]], rng: np.random.Generator) 
             return _world("open", (40.0, 40.0, 10.0), start.tolist(), goal.tolist(), [])
 
 
+def column_clearance(scenario: Scenario, point: Any) -> float:
+    """Exact surface distance (m) from the vertical segment between ``point`` and the floor below it (the
+    take-off or landing column) to the static obstacles (``inf`` without any)."""
+    if not scenario.obstacles:
+        return math.inf
+    kinds, params, aabbs = pack_obstacles(scenario.obstacles)
+    top = np.asarray(point, dtype=np.float64)
+    column = np.ascontiguousarray([[top[0], top[1], scenario.bounds.min_enu_m[2]], top], dtype=np.float64)
+    return float(min_segment_clearance(column, kinds, params, aabbs)[0])
+
+
 def _free_point(
     scenario: Mapping[str, Any], rng: np.random.Generator, low: list[float], high: list[float]
 ) -> list[float]:
     while True:
         point = rng.uniform(low, high).round(2).tolist()
         try:
-            load_scenario({**scenario, "start": point, "goal": point})
+            parsed = load_scenario({**scenario, "start": point, "goal": point})
         except ValueError:
             continue
+        if column_clearance(parsed, point) < parsed.vehicle.r_safe_m:
+            continue  # the vehicle could not take off (or land) there straight up (down)
         return [float(v) for v in point]
 
 

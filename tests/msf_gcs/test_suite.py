@@ -20,6 +20,7 @@ from msf_gcs.suite import (
     tier_counts,
     tier_of,
 )
+from msf_gcs.suite.worlds import column_clearance
 from planners import load_scenario
 from planners.dynamic import positions_enu_m
 from sim.scenario import read_scenario
@@ -98,7 +99,39 @@ def test_certificates_are_recorded(episodes: list[Any]) -> None:
         if ep.entry["certified"]:
             assert 0.0 < cert["duration_s"] <= cert["time_limit_s"] + 0.25
             assert cert["min_clearance_m"] >= 0.5 - 1e-9  # r_safe of the vehicle
+            # the certificate is flyable: its measured maxima within the vehicle's limits, which it records
+            assert cert["limits"] == {"max_speed_mps": 5.0, "max_accel_mps2": 3.0, "max_course_rate_dps": 90.0,
+                                      "max_pitch_deg": 45.0}  # fmt: skip
+            for name, limit in cert["limits"].items():
+                assert 0.0 <= cert["measured"][name] <= limit + 1e-6, (name, cert["measured"])
     assert sum(ep.entry["certified"] for ep in episodes) >= 13
+
+
+def test_take_off_and_landing_columns_are_clear(episodes: list[Any]) -> None:
+    """The vehicle climbs straight up to the start before departure (and lands straight down from the goal):
+    both columns keep r_safe from the static obstacles, and no mover comes within 2 m of the take-off column
+    before departure."""
+    for ep in episodes:
+        scenario = load_scenario(ep.scenario)
+        r_safe = scenario.vehicle.r_safe_m
+        assert column_clearance(scenario, scenario.start_enu_m) >= r_safe, ep.entry["file"]
+        assert column_clearance(scenario, scenario.goal_enu_m) >= r_safe, ep.entry["file"]
+        if not scenario.dynamic_obstacles:
+            continue
+        times = np.arange(0.0, DEPART_S + 1e-9, 0.05)
+        centres = positions_enu_m([d.motion for d in scenario.dynamic_obstacles], times)
+        radii = np.array([d.radius_m for d in scenario.dynamic_obstacles])
+        start = np.asarray(scenario.start_enu_m)
+        z = np.clip(centres[..., 2], scenario.bounds.min_enu_m[2], start[2])
+        gap = np.hypot(centres[..., 0] - start[0], centres[..., 1] - start[1])
+        assert float((np.hypot(gap, centres[..., 2] - z) - radii).min()) >= 2.0, ep.entry["file"]
+    stuck = load_scenario(
+        {"format": "msf-scenario/1", "bounds": {"min": [0, 0, 0], "max": [10, 10, 10]}, "start": [5, 5, 6],
+         "goal": [8, 8, 2], "home": {"lat_deg": 47.0, "lon_deg": 8.0},
+         "obstacles": [{"type": "box", "min": [4, 4, 0], "max": [6, 6, 4]}]}
+    )  # fmt: skip
+    assert column_clearance(stuck, stuck.start_enu_m) == 0.0  # a box under the start
+    assert column_clearance(stuck, stuck.goal_enu_m) == pytest.approx(2.0 * 2**0.5)
 
 
 def test_generate_writes_resumes_and_refuses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

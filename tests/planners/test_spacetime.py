@@ -1,5 +1,6 @@
-"""The space-time certifier: lattice moves within the limits, conservative swept checks, solvable cases found
-(and their trajectories re-checked independently by dense sampling), unsolvable cases refused."""
+"""The space-time certifier: lattice velocities and their successors within every limit, the smoothed
+trajectory, conservative swept checks, solvable cases found (and their trajectories re-checked independently by
+dense sampling, limits included), unsolvable cases refused."""
 
 from __future__ import annotations
 
@@ -9,9 +10,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from planners import Scenario, load_scenario
+from planners import Scenario, VehicleLimits, load_scenario
 from planners.dynamic import positions_enu_m
-from planners.spacetime import CertificateStatus, SpaceTimeParams, certify, lattice_moves
+from planners.spacetime import CertificateStatus, SpaceTimeParams, certify, smoothed_states, velocity_set
 from planners.spacetime_kernels import step_distance
 from planners.world import CollisionChecker, build_world
 
@@ -29,35 +30,76 @@ def _world(size: tuple[float, float, float], start: list[float], goal: list[floa
     )
 
 
-def _recheck(scenario: Scenario, path: np.ndarray, times: np.ndarray) -> None:
-    """Independent check of a certificate: 1 ms samples of the piecewise-linear trajectory against the true
-    motions, exact static clearance of every segment, speed and climb angle of every step."""
+def _recheck(scenario: Scenario, cert: Any) -> None:
+    """Independent check of a certificate: the smoothed trajectory sampled every 1 ms against the true motions,
+    exact static clearance, and every limit of the vehicle (speed, acceleration, course rate, climb angle)."""
     v = scenario.vehicle
-    steps = np.diff(path, axis=0)
-    durations = np.diff(times)
-    assert np.all(durations > 0)
-    speeds = np.linalg.norm(steps, axis=1) / durations
-    assert speeds.max() <= v.max_speed_mps + 1e-9
-    horizontal = np.hypot(steps[:, 0], steps[:, 1])
-    assert np.all(np.abs(steps[:, 2]) <= math.tan(math.radians(v.max_pitch_deg)) * horizontal + 1e-9)
+    t = np.arange(max(cert.depart_s - 0.2, 0.0), cert.arrival_s + 0.2, 0.001)
+    pos, vel = cert.states(t)
+    waiting, arrived = t <= cert.depart_s, t >= cert.arrival_s
+    np.testing.assert_allclose(pos[waiting], np.broadcast_to(scenario.start_enu_m, pos[waiting].shape))
+    np.testing.assert_allclose(pos[arrived], np.broadcast_to(scenario.goal_enu_m, pos[arrived].shape), atol=1e-9)
+    assert np.all(np.linalg.norm(vel[arrived], axis=1) < 1e-9)
+    assert np.linalg.norm(vel, axis=1).max() <= v.max_speed_mps + 1e-9
+    accel = np.linalg.norm(np.diff(vel, axis=0), axis=1) / 0.001
+    assert accel.max() <= v.max_accel_mps2 + 1e-6
+    horizontal = np.hypot(vel[:, 0], vel[:, 1])
+    assert np.all(np.abs(vel[:, 2]) <= math.tan(math.radians(v.max_pitch_deg)) * horizontal + 1e-9)
+    moving = (horizontal[1:] > 1e-3) & (horizontal[:-1] > 1e-3)
+    course = np.arctan2(vel[:, 1], vel[:, 0])
+    turn = np.abs((np.diff(course) + math.pi) % (2 * math.pi) - math.pi)[moving] / 0.001
+    assert turn.max(initial=0.0) <= math.radians(v.max_yaw_rate_dps) * (1 + 1e-6)
     checker = CollisionChecker(build_world(scenario))
-    assert checker.path_clearance(path)[0] >= v.r_safe_m - 1e-9
+    assert checker.path_clearance(pos[::10])[0] >= v.r_safe_m - 1e-9
     if scenario.dynamic_obstacles:
-        t = np.arange(times[0], times[-1], 0.001)
-        own = np.stack([np.interp(t, times, path[:, a]) for a in range(3)], axis=1)
         centres = positions_enu_m([d.motion for d in scenario.dynamic_obstacles], t)
         radii = np.array([d.radius_m for d in scenario.dynamic_obstacles])
-        gaps = np.linalg.norm(centres - own[:, None, :], axis=2) - radii
+        gaps = np.linalg.norm(centres - pos[:, None, :], axis=2) - radii
         assert gaps.min() >= v.r_safe_m - 1e-9
+        assert cert.min_dynamic_m >= v.r_safe_m
+    limits = {
+        "max_speed_mps": v.max_speed_mps,
+        "max_accel_mps2": v.max_accel_mps2,
+        "max_course_rate_dps": v.max_yaw_rate_dps,
+        "max_pitch_deg": v.max_pitch_deg,
+    }
+    for name, limit in limits.items():
+        assert cert.limits[name] <= limit + 1e-6, name
 
 
-def test_lattice_moves_respect_speed_and_pitch() -> None:
-    moves = lattice_moves(0.5, 0.25, 5.0, 45.0)
-    lengths = 0.5 * np.linalg.norm(moves, axis=1)
-    assert lengths.max() <= 5.0 * 0.25 + 1e-9 and (0, 0, 0) in {tuple(m) for m in moves}
-    assert np.all(np.abs(moves[:, 2]) <= np.hypot(moves[:, 0], moves[:, 1]) + 1e-9)
-    assert len(moves) == 61  # the 81 vectors with |d|^2 <= 6, less 20 that climb steeper than 45 deg
-    assert len(lattice_moves(0.5, 0.25, 2.0, 90.0)) == 7  # hover and the six axis moves at 2 m/s
+def test_velocity_set_respects_every_limit() -> None:
+    vehicle = VehicleLimits()  # 5 m/s, 3 m/s^2, 90 deg/s, 45 deg
+    vs = velocity_set(vehicle, 0.5, 0.5)  # 1 m/s per cell and step
+    speeds = np.linalg.norm(vs.cells, axis=1)
+    assert speeds.max() <= 5.0 + 1e-9 and tuple(vs.cells[vs.zero]) == (0, 0, 0)
+    assert np.all(np.abs(vs.cells[:, 2]) <= np.hypot(vs.cells[:, 0], vs.cells[:, 1]) + 1e-9)
+    u = np.linspace(0.0, 1.0, 201)[:, None]
+    for i, row in enumerate(vs.successors):
+        for j in row[row >= 0]:
+            assert np.linalg.norm(vs.cells[j] - vs.cells[i]) <= 3.0 * 0.5 + 1e-9  # |dv| <= a_max dt
+            h1, h2 = vs.cells[i, :2].astype(float), vs.cells[j, :2].astype(float)
+            ramp = h1 + u * (h2 - h1)
+            if np.all(np.linalg.norm(ramp, axis=1) > 1e-9):
+                course = np.unwrap(np.arctan2(ramp[:, 1], ramp[:, 0]))
+                assert np.abs(np.diff(course)).max() * 200 / 0.5 <= math.radians(90.0) * 1.01
+    start = vs.successors[vs.zero]
+    assert len(start[start >= 0]) == 19 - 2  # |dv| <= 1.5 cells: 19 changes, less straight up and down (pitch)
+    slow = velocity_set(VehicleLimits(max_yaw_rate_dps=10.0), 0.5, 0.5)
+    east = int(np.flatnonzero((slow.cells == [2, 0, 0]).all(axis=1))[0])
+    assert not any(tuple(slow.cells[j]) == (2, 1, 0) for j in slow.successors[east] if j >= 0)  # 26.6 deg > 5
+    assert any(tuple(vs.cells[j]) == (2, 1, 0) for j in vs.successors[east] if j >= 0)  # at 90 deg/s it may
+    with pytest.raises(ValueError, match="dt_s"):
+        velocity_set(vehicle, 0.5, 0.25)  # a 0.25 s step cannot change the velocity by one cell per step
+
+
+def test_smoothed_trajectory_of_a_corner() -> None:
+    path = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    times = np.array([0.0, 1.0, 2.0])
+    pos, vel = smoothed_states(path, times, np.array([-1.0, 1.0, 3.0]), 1.0)
+    np.testing.assert_allclose(pos[0], [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(pos[1], [1.0 - 1.0 / 8.0, 1.0 / 8.0, 0.0])  # the corner cut by |dv| dt / 8
+    np.testing.assert_allclose(pos[2], [1.0, 1.0, 0.0])
+    np.testing.assert_allclose(vel[1], [0.5, 0.5, 0.0])
 
 
 def test_swept_step_check_catches_what_samples_miss() -> None:
@@ -82,12 +124,11 @@ def test_crossers_on_the_straight_line_are_avoided() -> None:
     assert cert.status is CertificateStatus.FOUND
     np.testing.assert_allclose(cert.path_enu_m[[0, -1]], [[1, 5, 2], [19, 5, 2]])
     assert cert.min_dynamic_m >= scenario.vehicle.r_safe_m and cert.duration_s <= 30.0
-    _recheck(scenario, cert.path_enu_m, cert.times_s)
+    _recheck(scenario, cert)
     slow = certify(scenario, depart_s=0.0, params=SpaceTimeParams(time_limit_s=30.0, max_speed_mps=3.0))
     assert slow.found and slow.duration_s >= cert.duration_s
-    speeds = np.linalg.norm(np.diff(slow.path_enu_m, axis=0), axis=1) / np.diff(slow.times_s)
-    assert speeds.max() <= 3.0 + 1e-9
-    _recheck(scenario, slow.path_enu_m, slow.times_s)
+    assert slow.limits["max_speed_mps"] <= 3.0 + 1e-9
+    _recheck(scenario, slow)
 
 
 def test_waiting_for_a_blocker_in_a_narrow_corridor() -> None:
@@ -107,7 +148,7 @@ def test_waiting_for_a_blocker_in_a_narrow_corridor() -> None:
     assert cert.status is CertificateStatus.FOUND
     passed = float(np.interp(8.0, cert.path_enu_m[:, 0], cert.times_s))
     assert passed >= 6.0  # not before the blocker has left
-    _recheck(scenario, cert.path_enu_m, cert.times_s)
+    _recheck(scenario, cert)
     short = certify(scenario, depart_s=0.0, params=SpaceTimeParams(time_limit_s=5.0))
     assert short.status is CertificateStatus.NO_PATH and not short.found and math.isinf(short.duration_s)
 
@@ -115,8 +156,8 @@ def test_waiting_for_a_blocker_in_a_narrow_corridor() -> None:
 def test_a_goal_occupied_for_ever_is_not_certified() -> None:
     sitter = {"id": "s", "radius_m": 1.0, "motion": {"type": "waypoints", "points": [[9, 5, 2]], "speed_mps": 1.0}}
     scenario = _world((10, 10, 4), [1, 5, 2], [9, 5, 2], dynamic_obstacles=[sitter])
-    cert = certify(scenario, depart_s=0.0, params=SpaceTimeParams(time_limit_s=10.0))
-    assert cert.status is CertificateStatus.NO_PATH
+    cert = certify(scenario, depart_s=0.0, params=SpaceTimeParams(time_limit_s=10.0, max_speed_mps=1.0))
+    assert cert.status is CertificateStatus.NO_PATH  # (1 m/s: few velocities, the search space is exhausted)
     budget = certify(scenario, depart_s=0.0, params=SpaceTimeParams(time_limit_s=10.0, max_expansions=50))
     assert budget.status is CertificateStatus.BUDGET
     at_start = {"id": "a", "radius_m": 1.0, "motion": {"type": "waypoints", "points": [[1, 5, 2]], "speed_mps": 1.0}}
@@ -128,10 +169,10 @@ def test_static_walls_and_goal_off_the_lattice() -> None:
     wall = [{"type": "box", "min": [6, 0, 0], "max": [7, 7.3, 4]}]  # the way round is a 2.7 m gap at y > 7.3
     scenario = _world((14, 10, 4), [1.13, 2.07, 1.9], [12.71, 2.33, 2.2], obstacles=wall)
     cert = certify(scenario, depart_s=3.0, params=SpaceTimeParams(time_limit_s=30.0))
-    assert cert.found and cert.times_s[0] == 3.0
+    assert cert.found and cert.depart_s == 3.0 and cert.times_s[0] == 3.25
     np.testing.assert_allclose(cert.path_enu_m[-1], [12.71, 2.33, 2.2])
     assert cert.path_enu_m[:, 1].max() > 7.3 + 0.5  # through the gap
-    _recheck(scenario, cert.path_enu_m, cert.times_s)
+    _recheck(scenario, cert)
     with pytest.raises(ValueError, match="depart_s"):
         certify(scenario, depart_s=-1.0, params=SpaceTimeParams(time_limit_s=1.0))
     with pytest.raises(ValueError, match="weight"):
