@@ -45,7 +45,7 @@ from planners.apf_field import (
     repulsion_velocity,
     row_norms,
 )
-from planners.apf_kernels import band_force, shape
+from planners.apf_kernels import band_force, nearest_static, shape
 from planners.apf_shield import ShieldLimits, shield
 from planners.geometry import pack_obstacles
 from planners.scenario import Scenario, VehicleLimits
@@ -132,6 +132,8 @@ class ApfParams:
     blocked_window_s: float = 1.0
     blocked_period_s: float = 0.25
     blocking_max_speed_mps: float = 0.6
+    overtake_cos: float = 0.7  # a track heading within 45 deg of the path ...
+    overtake_frac: float = 0.8  # ... slower than this fraction of cruise along it blocks (we would follow it)
     slow_mps: float = 0.3
     replan_interval_s: float = 1.0
     replan_per_minute: int = 5
@@ -157,7 +159,7 @@ class ApfParams:
             "corner_tolerance_m", "stale_after_s", "goal_accept_m", "done_speed_mps", "goal_gain", "shield_dt_s",
             "shield_horizon_s", "stuck_window_s", "stuck_progress_m", "osc_window_s", "osc_swing_m",
             "blocked_ahead_m", "blocked_ahead_s", "blocked_window_s", "blocked_period_s", "slow_mps",
-            "blocking_max_speed_mps",
+            "blocking_max_speed_mps", "overtake_cos", "overtake_frac",
             "replan_interval_s",
             "replan_inflate_cap_m", "replan_near_m", "hold_retry_s", "carrot_time_s", "shield_hold_s", "calm_offset_m",
             "tangent_time_s",
@@ -483,15 +485,18 @@ def _request(
     for j in np.nonzero(near & (speed < p.slow_mps))[0].tolist():
         chosen.setdefault(j, seen.pos[j])
     r_safe = world.vehicle.r_safe_m
+    core: list[Vec] = []
     for i, centre in sorted(chosen.items()):
         radius = seen.radius[i] + min(speed[i] * p.replan_inflate_s, p.replan_inflate_cap_m) + seen.sigma[i]
         room = norm3(start - centre) - r_safe - 0.05
         spheres.append(np.array([*centre, max(min(radius, room), 0.05)]))
+        core.append(np.array([*centre, max(min(seen.radius[i] + seen.sigma[i], room), 0.05)]))
     return ReplanRequest(
         start_enu_m=start,
         goal_enu_m=state.guide.goal_enu_m.copy(),
         spheres=np.array(spheres).reshape(-1, 4),
         reason=reason,
+        core_spheres=np.array(core).reshape(-1, 4),
     )
 
 
@@ -648,6 +653,8 @@ def _fly(
     # roll-out of a vehicle on a bending path that hugs r_safe would "see" the obstacles it bends around.
     calm = st.mode == ApfMode.TRACK and not (rho.size and float(np.min(rho)) < p.d0_m)
     calm = calm and norm3(pos - foot) < p.calm_offset_m
+    if calm and kinds.size:  # inside r_safe (a rounded corner, a drift): the static rollouts decide again
+        calm = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0] >= vehicle.r_safe_m
     choice = shield(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
@@ -706,7 +713,12 @@ def _detect(
         need = seen.radius + world.vehicle.r_safe_m + seen.sigma
         ahead = max(p.blocked_ahead_m, p.blocked_ahead_s * lim.cruise_mps)
         horizon = ahead / lim.cruise_mps + p.blocked_window_s
-        slow = row_norms(seen.vel) < p.blocking_max_speed_mps  # fast tracks pass: the field handles them
+        speed = row_norms(seen.vel)
+        slow = speed < p.blocking_max_speed_mps  # fast tracks pass: the field handles them
+        # ... except one that goes our way slower than we do: it stays on the path ahead (we would only follow it)
+        tangent = _unit(st.guide.point_at(st.s_m + 1.0) - st.guide.point_at(st.s_m))
+        along = seen.vel @ tangent if seen.vel.size else np.zeros(0)
+        slow |= (along > p.overtake_cos * speed) & (along < p.overtake_frac * lim.cruise_mps)
         near = (row_norms(seen.pos - pos) - need - row_norms(seen.vel) * horizon < ahead + 1.0) & slow
         found_idx, at = blocking_tracks(
             st.guide, st.s_m, seen.pos[near], seen.vel[near], need[near], lim.cruise_mps, ahead, p.blocked_window_s

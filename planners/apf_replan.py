@@ -39,15 +39,37 @@ def _problem(
     )
 
 
+def _clearance(kinds: Any, params: Any, point: npt.NDArray[np.float64]) -> tuple[float, npt.NDArray[np.float64]]:
+    d, qx, qy, qz = nearest_static(float(point[0]), float(point[1]), float(point[2]), kinds, params)
+    return d, np.array([qx, qy, qz])
+
+
 def _clear_start(scenario: Scenario, start: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """Move a start that lies a little inside ``r_safe`` of a static obstacle (the avoider may fly at
-    ``r_safe - static_tolerance``) straight out to ``r_safe`` + 2 cm."""
+    """Move a start that lies a little inside ``r_safe`` of the static obstacles (the avoider may fly at
+    ``r_safe - static_tolerance``) out to ``r_safe`` + 5 mm: pushed straight out of the nearest obstacle, again
+    while another is then too close (a narrow gap: the pushes settle in its middle), else the nearest such point
+    of a 1 cm grid within 0.3 m."""
     kinds, params, _ = pack_obstacles(scenario.obstacles)
-    d, qx, qy, qz = nearest_static(float(start[0]), float(start[1]), float(start[2]), kinds, params)
-    need = scenario.vehicle.r_safe_m + 0.02
+    need = scenario.vehicle.r_safe_m + 0.005
+    point = np.asarray(start, dtype=np.float64)
+    d, _ = _clearance(kinds, params, point)
     if not (0.0 < d < need):
-        return start
-    return np.asarray(start + (start - np.array([qx, qy, qz])) / d * (need - d), dtype=np.float64)
+        return point
+    for _ in range(30):
+        d, q = _clearance(kinds, params, point)
+        if d >= need or d <= 0.0:
+            break
+        point = point + (point - q) / d * (need - d + 1e-4)
+    if _clearance(kinds, params, point)[0] >= need and float(np.linalg.norm(point - start)) <= 0.3:
+        return point
+    axis = np.arange(-0.3, 0.3001, 0.01)
+    offsets = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    offsets = offsets[np.argsort(np.linalg.norm(offsets, axis=1), kind="stable")]
+    for offset in offsets:
+        candidate = start + offset
+        if _clearance(kinds, params, candidate)[0] >= need:
+            return np.asarray(candidate, dtype=np.float64)
+    return np.asarray(start, dtype=np.float64)
 
 
 def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo") -> npt.NDArray[np.float64] | None:
@@ -55,11 +77,14 @@ def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo"
 
     The blocking tracks are first avoided as the request's inflated spheres; when that leaves no way (an
     inflated sphere can close a corridor), as spheres of their own radius plus uncertainty only
-    (``request.core_spheres``). A start a little inside ``r_safe`` of a static obstacle is moved out first; the
-    path then begins with the short segment from the vehicle to that point."""
+    (``request.core_spheres``); when that fails too, the path is planned in the static world alone. A start a
+    little inside ``r_safe`` of a static obstacle is moved out first; the path then begins with the short
+    segment from the vehicle to that point."""
     start = _clear_start(scenario, np.asarray(request.start_enu_m, dtype=np.float64))
     goal = np.asarray(request.goal_enu_m, dtype=np.float64)
-    for spheres in (request.spheres, request.core_spheres):
+    # the inflated spheres, then the tracks' own size, then the static world alone (the field avoids the tracks
+    # on that path, which is better than holding while they move)
+    for spheres in (request.spheres, request.core_spheres, np.zeros((0, 4))):
         result = plan(_problem(scenario, start, goal, spheres), planner)
         # A corner sharper than max_turn_deg is flyable for the avoider (its speed schedule slows for it); a
         # clearance, bounds or climb violation is not.
@@ -69,6 +94,6 @@ def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo"
             if float(np.linalg.norm(start - request.start_enu_m)) > 1e-9:
                 path = np.vstack([request.start_enu_m, path])
             return path
-        if result.status in (PlanStatus.INVALID_GOAL, PlanStatus.INVALID_START) and not len(request.core_spheres):
+        if result.status is PlanStatus.INVALID_GOAL or (result.status is PlanStatus.INVALID_START and not len(spheres)):
             break
     return None

@@ -108,16 +108,28 @@ class OffboardStreamer:
     """Stream the latest setpoint to ``peer`` at ``rate_hz``."""
 
     def __init__(
-        self, *, peer: Peer, rate_hz: float = 20.0, stall_factor: float = 3.0, send_on_change: bool = True
+        self,
+        *,
+        peer: Peer,
+        rate_hz: float = 20.0,
+        stall_factor: float = 3.0,
+        send_on_change: bool = True,
+        catch_up_periods: float = 0.0,
     ) -> None:
         """``send_on_change``: a changed setpoint goes out at once (else only on the rate grid, for a control loop
-        that computes a new setpoint every period and wants exactly ``rate_hz``)."""
+        that computes a new setpoint every period and wants exactly ``rate_hz``). ``catch_up_periods``: a tick
+        that comes less than that many periods late keeps the grid (the next due time is already past: the next
+        tick sends again, so a late wake-up does not lower the rate); later than that the grid restarts (no
+        burst after a stall). 0: the grid restarts after any tick more than a period late."""
         if not (math.isfinite(rate_hz) and 20.0 <= rate_hz <= 50.0):
             raise ValueError(f"rate_hz must be in [20, 50], got {rate_hz}")
         if not stall_factor > 1.0:
             raise ValueError(f"stall_factor must be > 1, got {stall_factor}")
         self._peer = peer
         self._send_on_change = send_on_change
+        if not (math.isfinite(catch_up_periods) and catch_up_periods >= 0.0):
+            raise ValueError(f"catch_up_periods must be >= 0, got {catch_up_periods}")
+        self._catch_up_s = catch_up_periods / rate_hz
         self.period_s = 1.0 / rate_hz
         self._stall_after_s = stall_factor * self.period_s
         self._setpoint: Setpoint | None = None
@@ -170,8 +182,15 @@ class OffboardStreamer:
         if not self._streaming or now_s < self._next_due_s - 1e-9:
             return []
         due = self._next_due_s + self.period_s
-        self._next_due_s = due if due > now_s else now_s + self.period_s  # after a stall: no burst to catch up
+        if due <= now_s and now_s - self._next_due_s >= self._catch_up_s:
+            due = now_s + self.period_s  # after a stall: no burst to catch up
+        self._next_due_s = due
         return [self._send(now_s)]
+
+    @property
+    def next_due_s(self) -> float:
+        """When the next setpoint is due (``inf`` when not streaming; in the past while catching up)."""
+        return self._next_due_s
 
     def on_message(self, msg: Any, now_s: float) -> list[Any]:
         """Keep the vehicle's POSITION_TARGET_LOCAL_NED echo (what it is actually tracking)."""

@@ -61,6 +61,9 @@ __all__ = ["FlightConfig", "FlightController", "FlightEvent", "FlightOutcome", "
 log = logging.getLogger(__name__)
 
 LOCAL_POSITION_NED_ID = 32
+# the setpoint stream keeps its grid after a wake-up up to this many periods late (a loaded machine, a simulator
+# at --speedup 10: 5 ms of wall time per period); the missed setpoints go out on the next ticks
+CATCH_UP_PERIODS = 3.0
 # GPS_RAW_INT, ATTITUDE_QUATERNION, VFR_HUD, POSITION_TARGET_LOCAL_NED, ALTITUDE, BATTERY_STATUS: unused here
 UNUSED_STREAM_IDS = (24, 31, 74, 85, 141, 147)
 ON_GROUND = 1
@@ -196,7 +199,10 @@ class FlightController:
 
     def next_wakeup(self, now_s: float) -> float:
         """The local time of the next control tick."""
-        return self.clock.local_at(self._next_tick, now_s) if math.isfinite(self._next_tick) else now_s
+        due = self._next_tick
+        if self.streamer is not None and self.streamer.streaming:
+            due = min(due, self.streamer.next_due_s)
+        return self.clock.local_at(due, now_s) if math.isfinite(due) else now_s
 
     def on_message(self, msg: Any, now_s: float) -> list[Any]:
         kind = msg.get_type()
@@ -453,7 +459,9 @@ class FlightController:
         assert self.peer is not None and self._local is not None
         _, pos, _ = self._local
         self._set_phase(Phase.PRESTREAM, t)
-        self.streamer = OffboardStreamer(peer=self.peer, rate_hz=self.config.rate_hz, send_on_change=False)
+        self.streamer = OffboardStreamer(
+            peer=self.peer, rate_hz=self.config.rate_hz, send_on_change=False, catch_up_periods=CATCH_UP_PERIODS
+        )
         hold = ApfCommand(pos_enu_m=pos.copy(), vel_enu_mps=np.zeros(3), heading_rad=self._yaw())
         self.streamer.set_setpoint(self._setpoint(hold), t)
         self.setpoint_times.append(t)
