@@ -20,6 +20,7 @@ from planners.apf import (
     ApfState,
     ApfWorld,
     OwnState,
+    ReplanRequest,
     StepResult,
     Tracks,
     initial_state,
@@ -397,6 +398,58 @@ def test_a_hovering_track_on_the_path_blocks_it_and_the_replan_goes_around() -> 
     assert gap.min() >= scenario.vehicle.r_safe_m - 1e-6
     state, events = replanned(result.state, path, 0.0, params)
     assert state.mode == ApfMode.TRACK and state.path_version == 1 and events[0].kind == "replan_ok"
+
+
+def test_a_track_we_would_only_follow_blocks_the_path() -> None:
+    """A track ahead going our way at 0.7 m/s (cruise 2): the field alone would follow it to the goal."""
+    scenario = free_scenario()
+    world, params = ApfWorld.from_scenario(scenario), ApfParams()
+    state = initial_state(STRAIGHT, scenario.vehicle, params)
+    ahead = tracks(((8.0, 10.0, 3.0), (0.7, 0.0, 0.0), 0.5))
+    result = step(state, own(STRAIGHT[0], np.array([2.0, 0.0, 0.0]), 0.0), ahead, world, params, 0.0)
+    assert result.replan is not None and result.replan.reason == "blocked"
+    for fast_or_across in (((8.0, 10.0, 3.0), (1.8, 0.0, 0.0), 0.5), ((8.0, 10.0, 3.0), (0.0, 0.7, 0.0), 0.5)):
+        other = step(
+            state, own(STRAIGHT[0], np.array([2.0, 0.0, 0.0]), 0.0), tracks(fast_or_across), world, params, 0.0
+        )
+        assert other.replan is None  # as fast as we are, or a crosser: the field handles it
+
+
+def test_replan_falls_back_to_the_core_spheres_then_to_the_static_world() -> None:
+    corridor = load_scenario(
+        {"format": "msf-scenario/1", "bounds": {"min": [0, 0, 0], "max": [30, 4, 4]}, "start": [2, 2, 2],
+         "goal": [28, 2, 2], "home": {"lat_deg": 47.0, "lon_deg": 8.0, "alt_amsl_m": 400.0}}
+    )  # fmt: skip
+    line = np.array([[2.0, 2.0, 2.0], [28.0, 2.0, 2.0]])
+    start, goal = np.array([2.0, 2.0, 2.0]), np.array([28.0, 2.0, 2.0])
+    request = ReplanRequest(start_enu_m=start, goal_enu_m=goal, spheres=np.array([[15.0, 2.0, 2.0, 3.0]]),
+                            reason="blocked", core_spheres=np.array([[15.0, 0.8, 2.0, 0.6]]))  # fmt: skip
+    around = replan(corridor, request)  # the 3 m sphere closes the 4 m corridor; its 0.6 m core does not
+    assert around is not None
+    samples = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(around)])
+    assert (np.linalg.norm(samples - [15.0, 0.8, 2.0], axis=1) - 0.6).min() >= 0.5 - 1e-6
+    closed = replace(request, core_spheres=np.array([[15.0, 2.0, 2.0, 2.5]]))
+    straight = replan(corridor, closed)  # neither leaves a way: the static world alone (the field avoids it)
+    assert straight is not None
+    np.testing.assert_allclose(straight[[0, -1]], line)
+
+
+def test_replan_from_a_start_wedged_in_a_narrow_gap() -> None:
+    """The vehicle 0.49 m from one wall of a 1.02 m gap (r_safe 0.5): the start is pushed to where the plan is
+    valid (the gap's middle), and the path begins at the vehicle."""
+    walls = [{"type": "box", "min": [10, 0, 0], "max": [11, 4.49, 6]},
+             {"type": "box", "min": [10, 5.51, 0], "max": [11, 10, 6]}]  # fmt: skip
+    scenario = load_scenario(
+        {"format": "msf-scenario/1", "bounds": {"min": [0, 0, 0], "max": [20, 10, 6]}, "start": [2, 5, 3],
+         "goal": [18, 5, 3], "home": {"lat_deg": 47.0, "lon_deg": 8.0, "alt_amsl_m": 400.0}, "obstacles": walls}
+    )  # fmt: skip
+    wedged = np.array([10.5, 4.98, 3.0])
+    request = ReplanRequest(start_enu_m=wedged, goal_enu_m=np.array([18.0, 5.0, 3.0]), spheres=np.zeros((0, 4)),
+                            reason="stuck")  # fmt: skip
+    path = replan(scenario, request)
+    assert path is not None
+    np.testing.assert_allclose(path[0], wedged)
+    assert abs(path[1][1] - 5.0) < 0.01 and path[1][0] == pytest.approx(10.5, abs=0.01)
 
 
 def test_replans_are_rate_limited() -> None:

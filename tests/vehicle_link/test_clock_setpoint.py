@@ -57,3 +57,29 @@ def test_position_velocity_setpoint_uses_mask_2496() -> None:
     assert (sent.vx, sent.vy, sent.vz) == pytest.approx((0.5, -0.5, 0.1))
     with pytest.raises(ValueError, match="PositionVelocityTargetNed"):
         PositionVelocityTargetNed(north_m=math.nan, east_m=0.0, down_m=0.0, north_mps=0.0, east_mps=0.0, down_mps=0.0)
+
+
+def test_streamer_catches_up_after_late_wake_ups_but_not_after_a_stall() -> None:
+    """A loop woken late (a loaded machine, a simulator at --speedup 10: 5 ms of wall time per period) keeps the
+    rate: the next due time is already past, so the next tick sends again; after a stall the grid restarts."""
+    target = PositionVelocityTargetNed(north_m=0.0, east_m=0.0, down_m=-3.0, north_mps=0.0, east_mps=0.0, down_mps=0.0)
+
+    def sends(streamer: OffboardStreamer, wakes: list[float]) -> list[float]:
+        streamer.set_setpoint(target, 0.0)
+        streamer.start(0.0)
+        out = []
+        for now in wakes:
+            while streamer.on_tick(now):  # the loop ticks again at once while a setpoint is due
+                out.append(now)
+        return out
+
+    late = [0.05 * k + 0.07 for k in range(0, 200, 2)]  # every other period, 0.07 s late: 1.4 periods
+    caught = sends(OffboardStreamer(peer=PEER, rate_hz=20.0, send_on_change=False, catch_up_periods=3.0), late)
+    assert len(caught) == pytest.approx(200, abs=2)  # 20 Hz over the 10 s
+    dropped = sends(OffboardStreamer(peer=PEER, rate_hz=20.0, send_on_change=False), late)
+    assert len(dropped) < 0.7 * len(caught)  # without catching up (the old behaviour) the grid slips
+    stalled = OffboardStreamer(peer=PEER, rate_hz=20.0, send_on_change=False, catch_up_periods=3.0)
+    assert len(sends(stalled, [0.05, 1.0])) == 2  # 0.95 s late (19 periods): one send, no burst
+    assert stalled.next_due_s == pytest.approx(1.05)
+    with pytest.raises(ValueError, match="catch_up_periods"):
+        OffboardStreamer(peer=PEER, catch_up_periods=-1.0)
