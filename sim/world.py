@@ -11,6 +11,7 @@ Moving obstacles follow ``scenarios/README.md`` (circle, line, waypoints, errati
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +30,13 @@ class DynamicTrack:
     def __init__(self, spec: SimDynamic) -> None:
         self.spec = spec
         self.model = MotionModel(spec.motion)
+        self._last: tuple[float, tuple[Any, Any]] | None = None  # the state at the last time asked (a tick asks often)
+
+    def _state(self, t_s: float) -> tuple[Any, Any]:
+        last = self._last
+        if last is None or last[0] != t_s:
+            last = self._last = (t_s, self.model.state(t_s))
+        return last[1]
 
     def arc_m(self, t_s: float) -> float:
         """Arc length travelled at time ``t_s`` (circle motions only)."""
@@ -36,15 +44,15 @@ class DynamicTrack:
 
     def position_enu_m(self, t_s: float) -> FloatArray:
         """Centre of the moving sphere at ``t_s``, ENU metres."""
-        return np.array(self.model.state(t_s)[0])
+        return np.array(self._state(t_s)[0])
 
     def velocity_enu_mps(self, t_s: float) -> FloatArray:
         """Velocity of the centre at ``t_s``, ENU m/s (right-continuous at bounces and corners)."""
-        return np.array(self.model.state(t_s)[1])
+        return np.array(self._state(t_s)[1])
 
     def state(self, t_s: float) -> tuple[FloatArray, FloatArray]:
         """Position (ENU m) and velocity (ENU m/s) at ``t_s``."""
-        pos, vel = self.model.state(t_s)
+        pos, vel = self._state(t_s)
         return np.array(pos), np.array(vel)
 
 
@@ -86,11 +94,13 @@ class World:
 
     def dynamic_distances_m(self, pos_enu_m: FloatArray, t_s: float) -> dict[str, float]:
         """Distance from a point to each moving sphere's surface at time ``t_s``, by obstacle id."""
-        p = np.asarray(pos_enu_m, dtype=np.float64)
-        return {
-            track.spec.id: max(float(np.linalg.norm(track.position_enu_m(t_s) - p)) - track.spec.radius_m, 0.0)
-            for track in self.tracks
-        }
+        x, y, z = (float(v) for v in pos_enu_m)
+        out = {}
+        for track in self.tracks:
+            c = track._state(t_s)[0]
+            gap = math.sqrt((c[0] - x) ** 2 + (c[1] - y) ** 2 + (c[2] - z) ** 2) - track.spec.radius_m
+            out[track.spec.id] = max(gap, 0.0)
+        return out
 
     def inside_bounds(self, pos_enu_m: FloatArray, tolerance_m: float = 1e-6) -> bool:
         """Whether a point lies inside the scenario bounds (the geofence)."""
