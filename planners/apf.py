@@ -261,6 +261,7 @@ class ReplanRequest:
     spheres: Vec
     reason: str
     core_spheres: Vec = field(default_factory=lambda: np.zeros((0, 4)))  # the same tracks, not inflated
+    resume_enu_m: Vec = field(default_factory=lambda: np.zeros((0, 3)))  # the rest of the current path, from here
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -497,7 +498,14 @@ def _request(
         spheres=np.array(spheres).reshape(-1, 4),
         reason=reason,
         core_spheres=np.array(core).reshape(-1, 4),
+        resume_enu_m=_rest_of_path(state.guide, state.s_m),
     )
+
+
+def _rest_of_path(guide: Guide, s_m: float) -> Vec:
+    """The guide from arc length ``s_m`` (its point there first) to the goal."""
+    rest = guide.points_enu_m[guide.s_m > s_m + 1e-6]
+    return np.vstack([guide.point_at(s_m), rest]) if len(rest) else np.zeros((0, 3))
 
 
 # -- the step -----------------------------------------------------------------------------------------------------

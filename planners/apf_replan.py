@@ -20,6 +20,7 @@ from planners.apf_kernels import nearest_static
 from planners.geometry import pack_obstacles
 from planners.pipeline import PlanStatus, plan
 from planners.scenario import Scenario, Sphere
+from planners.world_kernels import min_segment_clearance
 
 __all__ = ["replan"]
 
@@ -77,7 +78,8 @@ def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo"
 
     The blocking tracks are first avoided as the request's inflated spheres; when that leaves no way (an
     inflated sphere can close a corridor), as spheres of their own radius plus uncertainty only
-    (``request.core_spheres``); when that fails too, the path is planned in the static world alone. A start a
+    (``request.core_spheres``); when that fails too, the path is planned in the static world alone; when even
+    that fails (a pocket the planner's lattice cannot leave), the rest of the current path. A start a
     little inside ``r_safe`` of a static obstacle is moved out first; the path then begins with the short
     segment from the vehicle to that point."""
     start = _clear_start(scenario, np.asarray(request.start_enu_m, dtype=np.float64))
@@ -96,4 +98,19 @@ def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo"
             return path
         if result.status is PlanStatus.INVALID_GOAL or (result.status is PlanStatus.INVALID_START and not len(spheres)):
             break
-    return None
+    return _resume(scenario, request)
+
+
+def _resume(scenario: Scenario, request: ReplanRequest) -> npt.NDArray[np.float64] | None:
+    """The last resort: back to the rest of the current path (it was flown to here), when the way back to it
+    keeps ``r_safe`` less 5 cm (the avoider's static tolerance) from the static obstacles."""
+    rest = np.asarray(request.resume_enu_m, dtype=np.float64)
+    if len(rest) < 2:
+        return None
+    start = np.asarray(request.start_enu_m, dtype=np.float64)
+    kinds, params, aabbs = pack_obstacles(scenario.obstacles)
+    if kinds.size:
+        back = np.ascontiguousarray([start, rest[0]], dtype=np.float64)
+        if min_segment_clearance(back, kinds, params, aabbs)[0] < scenario.vehicle.r_safe_m - 0.05:
+            return None
+    return np.vstack([start, rest]) if float(np.linalg.norm(rest[0] - start)) > 1e-6 else rest
