@@ -434,6 +434,31 @@ def test_replan_falls_back_to_the_core_spheres_then_to_the_static_world() -> Non
     np.testing.assert_allclose(straight[[0, -1]], line)
 
 
+def test_replan_resumes_the_current_path_when_the_planner_finds_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    import planners.apf_replan as apf_replan
+    from planners.pipeline import PlanStatus
+
+    scenario = free_scenario()
+    world, params = ApfWorld.from_scenario(scenario), ApfParams()
+    state = initial_state(STRAIGHT, scenario.vehicle, params)
+    blocker = tracks(((9.0, 10.0, 3.0), (0.0, 0.0, 0.0), 1.0))
+    result = step(state, own(np.array([4.0, 10.3, 3.0]), np.zeros(3), 0.0), blocker, world, params, 0.0)
+    assert result.replan is not None
+    np.testing.assert_allclose(result.replan.resume_enu_m[-1], STRAIGHT[-1])
+    assert result.replan.resume_enu_m[0][0] == pytest.approx(4.0, abs=0.1)  # from the vehicle's arc on
+
+    class Failed:
+        status, violations = PlanStatus.NO_PATH, ()
+
+    monkeypatch.setattr(apf_replan, "plan", lambda *_args: Failed())  # a pocket the lattice cannot leave
+    path = replan(scenario, result.replan)
+    assert path is not None
+    np.testing.assert_allclose(path[0], result.replan.start_enu_m)
+    np.testing.assert_allclose(path[1:], result.replan.resume_enu_m)
+    walled = replace(scenario, obstacles=(Box(min_enu_m=(3.0, 10.1, 0.0), max_enu_m=(5.0, 10.2, 10.0)),))
+    assert replan(walled, result.replan) is None  # the way back to the path crosses a wall: HOLD
+
+
 def test_replan_from_a_start_wedged_in_a_narrow_gap() -> None:
     """The vehicle 0.49 m from one wall of a 1.02 m gap (r_safe 0.5): the start is pushed to where the plan is
     valid (the gap's middle), and the path begins at the vehicle."""
