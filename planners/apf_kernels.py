@@ -64,12 +64,6 @@ def shape_velocity(
     if hp >= _MIN_COURSE_SPEED and hw >= _MIN_COURSE_SPEED:
         course_p = math.atan2(py, px)
         turn = _wrap(math.atan2(wy, wx) - course_p)
-        if abs(turn) > turn_rad and (hp + hw) < abs(turn) / turn_rad * dv_mps + max(hw - hp, 0.0):
-            # slow and turning far: stopping (the course is free at rest) and speeding up the new way is quicker
-            # than turning at the rate (ticks: (hp + hw) / dv against turn / rate + (hw - hp) / dv)
-            speed_p = math.sqrt(px * px + py * py + pz * pz)
-            g = max(0.0, 1.0 - dv_mps / speed_p)
-            return px * g, py * g, _clip_pitch(px * g, py * g, pz * g, slope)
         if abs(turn) > turn_rad:
             # turning at the limit: along the reachable course, and no faster than now (speeding up along the old
             # course would carry the vehicle further the way it no longer wants to go)
