@@ -73,14 +73,6 @@ _SIN = np.sin(np.radians(_ANGLES_DEG))
 _ROTATION_COSTS = np.abs(np.radians(_ANGLES_DEG))
 _ROTATION_SIDES = np.where(np.abs(_ANGLES_DEG) < 180.0, np.sign(_ANGLES_DEG), 0.0).astype(np.int64)
 _EXTRA_COSTS = np.array([0.4, 0.3, 0.6, 0.6, 2.5])
-# escapes: 8 level directions at a brisk speed whatever the wanted speed (a slow vehicle's fan is all slow: a fast
-# track that comes at it needs the vehicle to get out of the way), preferred last
-_ESCAPE_DEG = (45.0, -45.0, 90.0, -90.0, 135.0, -135.0, 0.0, 180.0)
-_ESCAPE_COS = np.cos(np.radians(_ESCAPE_DEG))
-_ESCAPE_SIN = np.sin(np.radians(_ESCAPE_DEG))
-_ESCAPE_COSTS = 3.0 + np.abs(np.radians(_ESCAPE_DEG))
-_ESCAPE_SIDES = np.where(np.abs(np.array(_ESCAPE_DEG)) < 180.0, np.sign(_ESCAPE_DEG), 0.0).astype(np.int64)
-ESCAPE_SPEED_FRAC = 0.5  # of the speed limit
 
 
 def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
@@ -100,15 +92,9 @@ def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[V
     rows[n + 2] = (hx, hy, climb)
     rows[n + 3] = (hx, hy, -climb)
     rows[n + 4] = 0.0
-    heading = math.atan2(hy, hx) if math.hypot(hx, hy) > 1e-6 else 0.0
-    fast = ESCAPE_SPEED_FRAC * max_speed_mps
-    c, s_ = math.cos(heading), math.sin(heading)
-    escapes = np.zeros((len(_ESCAPE_DEG), 3))
-    escapes[:, 0] = fast * (_ESCAPE_COS * c - _ESCAPE_SIN * s_)
-    escapes[:, 1] = fast * (_ESCAPE_SIN * c + _ESCAPE_COS * s_)
-    costs = np.concatenate((_ROTATION_COSTS, _EXTRA_COSTS, _ESCAPE_COSTS))
-    sides = np.concatenate((_ROTATION_SIDES, np.zeros(5, dtype=np.int64), _ESCAPE_SIDES))
-    return np.vstack([rows, escapes]), costs, sides
+    costs = np.concatenate((_ROTATION_COSTS, _EXTRA_COSTS))
+    sides = np.concatenate((_ROTATION_SIDES, np.zeros(5, dtype=np.int64)))
+    return rows, costs, sides
 
 
 def shield(
