@@ -2,7 +2,7 @@
 scenarios generate --seed 2027 --count 100``, every tier in the suite's proportions), and its folder handling.
 
 The assertions are the issue's targets that the avoider meets on this subset today (the rest, and the figures,
-are reported by the benchmark itself: ``summary.md``)."""
+are reported by the benchmark itself: ``summary.md``; the dense and fast erratic tiers do not meet theirs yet)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import pytest
 
 from msf_gcs.avoidbench import BenchFolderError, run_bench, total_steering_deg
 from msf_gcs.cli import main as msf_gcs
+from msf_gcs.suite import load_manifest
 
 SUITE = Path(__file__).resolve().parents[1] / "fixtures" / "avoid-suite-100"
 
@@ -43,6 +44,14 @@ def test_ci_subset_no_collision_where_movers_are_not_fast(subset: tuple[Path, di
     for tier in ("T0", "T1", "T2", "T6"):
         stats = summary["by_tier"][tier]["apf"]
         assert stats["collisions_certified"] == 0, (tier, stats)
+        assert stats["success"] >= stats["certified"], (tier, stats)  # every certified episode at the goal
+
+
+def test_ci_subset_blocking_tier_recovers_by_replanning(subset: tuple[Path, dict[str, Any]]) -> None:
+    _, summary = subset
+    stats = summary["by_tier"]["T6"]["apf"]
+    assert stats["episodes_replanned"] == stats["episodes"] == stats["recovered_after_replan"], stats
+    assert stats["detections_within_3s"] == stats["episodes_detected"] == stats["episodes"], stats
 
 
 def test_ci_subset_static_clearance_on_the_paper_map_and_the_doors(subset: tuple[Path, dict[str, Any]]) -> None:
@@ -52,9 +61,14 @@ def test_ci_subset_static_clearance_on_the_paper_map_and_the_doors(subset: tuple
 
 
 def test_bite_pure_pursuit_collides(tmp_path: Path) -> None:
-    summary = run_bench(SUITE, tmp_path, {"avoiders": ["none"], "episodes": list(range(14))}, workers=2)
+    """The suite bites: the generator's own check (the nominal trajectory, no avoidance, meets a mover) on every
+    episode, and pure pursuit flown on the first seven (one of each tier; the full figure, 39 of 40 on the first
+    40 with ORCA and the position-only APF beside it, is in benchmarks/results/avoid-bench-100)."""
+    entries = load_manifest(SUITE / "manifest.json")["episodes"]
+    assert sum(e["nominal_collides"] for e in entries) >= 0.95 * len(entries)
+    summary = run_bench(SUITE, tmp_path, {"avoiders": ["none"], "episodes": list(range(7))}, workers=2)
     stats = summary["all"]["none"]
-    assert stats["collisions"] >= 0.95 * stats["episodes"]
+    assert stats["episodes"] == 7 and stats["collisions"] == 7
 
 
 def test_resume_and_refusal(subset: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
