@@ -47,11 +47,11 @@ def _clearance(kinds: Any, params: Any, point: npt.NDArray[np.float64]) -> tuple
 
 def _clear_start(scenario: Scenario, start: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Move a start that lies a little inside ``r_safe`` of the static obstacles (the avoider may fly at
-    ``r_safe - static_tolerance``) out to ``r_safe`` + 1 mm: pushed straight out of the nearest obstacle, again
+    ``r_safe - static_tolerance``) out to ``r_safe`` + 5 mm: pushed straight out of the nearest obstacle, again
     while another is then too close (a narrow gap: the pushes settle in its middle), else the nearest such point
     of a 1 cm grid within 0.3 m."""
     kinds, params, _ = pack_obstacles(scenario.obstacles)
-    need = scenario.vehicle.r_safe_m + 0.001
+    need = scenario.vehicle.r_safe_m + 0.005
     point = np.asarray(start, dtype=np.float64)
     d, _ = _clearance(kinds, params, point)
     if not (0.0 < d < need):
