@@ -15,6 +15,7 @@ added for every horizontal direction of the set, so that the search can still ch
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from itertools import product
 
 import numpy as np
@@ -23,6 +24,7 @@ import numpy.typing as npt
 __all__ = ["NEIGHBOURHOODS", "move_set"]
 
 NEIGHBOURHOODS = (26, 98)
+_MAX_RUN_CELLS = 2**31
 
 
 def _block(reach: int) -> list[tuple[int, int, int]]:
@@ -41,7 +43,9 @@ def _climb_moves(horizontal: list[tuple[int, int, int]], max_pitch_deg: float) -
     tan_pitch = math.tan(math.radians(max_pitch_deg))
     extra = []
     for dx, dy, _ in horizontal:
-        k = max(1, math.ceil(1.0 / (tan_pitch * math.hypot(dx, dy)) - 1e-12))
+        run = 1.0 / (tan_pitch * math.hypot(dx, dy)) if tan_pitch > 0.0 else math.inf
+        # A run longer than any lattice is never usable; the cap keeps node arithmetic far from int64 overflow.
+        k = _MAX_RUN_CELLS if run > _MAX_RUN_CELLS else max(1, math.ceil(run - 1e-12))
         extra.extend([(k * dx, k * dy, 1), (k * dx, k * dy, -1)])
     return extra
 
@@ -60,6 +64,12 @@ def move_set(neighbourhood: int, max_pitch_deg: float) -> npt.NDArray[np.int64]:
         raise ValueError(f"neighbourhood: must be one of {NEIGHBOURHOODS}, got {neighbourhood!r}")
     if not 0.0 < max_pitch_deg <= 90.0:
         raise ValueError(f"max_pitch_deg: must be in (0, 90], got {max_pitch_deg!r}")
+    return _move_set(neighbourhood, float(max_pitch_deg)).copy()  # a copy: callers may write to it
+
+
+@lru_cache(maxsize=64)
+def _move_set(neighbourhood: int, max_pitch_deg: float) -> npt.NDArray[np.int64]:
+    """``move_set`` without the checks, memoised (building it took about 0.2 ms per search)."""
     base = _block(1 if neighbourhood == 26 else 2)
     allowed = [d for d in base if _pitch_deg(d) <= max_pitch_deg + 1e-9]
     if not any(d[2] != 0 for d in allowed):

@@ -14,7 +14,7 @@ __all__ = ["dp_prune_kernel", "greedy_prune_kernel", "visible"]
 _EPS = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def visible(a, b, r, tan_pitch, origin, res, geo):
     """The straight segment is flyable: climb angle within the limit and the capsule free (exact)."""
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
@@ -24,7 +24,7 @@ def visible(a, b, r, tan_pitch, origin, res, geo):
     return segment_free(a, b, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def greedy_prune_kernel(points, r, tan_pitch, origin, res, geo):
     """Indices kept by the paper's rule (Sec. 3): extend from the current point while the segment is
     flyable; on the first failure the previous point becomes the current one and is kept."""
@@ -45,10 +45,12 @@ def greedy_prune_kernel(points, r, tan_pitch, origin, res, geo):
     return keep[: count + 1]
 
 
-@njit(cache=True)
-def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
+@njit(cache=True, nogil=True)
+def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack, max_segments):
     """Indices of the flyable sub-polyline with the fewest segments among those at most ``1 + length_slack``
-    times as long as the shortest one, shortest among equals (``length_slack = inf``: fewest, then shortest).
+    times as long as the shortest one, shortest among equals (``length_slack = inf``: fewest, then shortest),
+    but never more than ``max_segments`` segments when a path of that many exists (the greedy rule's count, so
+    the DP never leaves more turning points than the paper's rule on the same path).
 
     A dynamic programme over the vertex-visibility graph in path order (NOTES.md, Sec. 3): ``best[k, j]`` is
     the shortest length reaching vertex j with exactly k segments. Consecutive vertices are always visible
@@ -80,7 +82,9 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
                     prev[k, j] = i
     shortest = np.min(best[:, n - 1])
     k = 1
-    while not (best[k, n - 1] < math.inf and best[k, n - 1] <= shortest * (1.0 + length_slack) + 1e-9):
+    while not (
+        best[k, n - 1] < math.inf and (best[k, n - 1] <= shortest * (1.0 + length_slack) + 1e-9 or k >= max_segments)
+    ):
         k += 1
     out = np.empty(k + 1, dtype=np.int64)
     v = n - 1
@@ -90,7 +94,7 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, check_prev, check_next):
     """Move vertex i towards ``target`` by the largest bisected fraction that keeps the checked segments to its
     neighbours flyable; return the distance moved."""
@@ -116,7 +120,7 @@ def _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, che
     return lo * math.sqrt(np.sum((target - v) ** 2))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _chord_point(a, b, v):
     """The point of segment a-b closest to v."""
     d = b - a
@@ -125,7 +129,7 @@ def _chord_point(a, b, v):
     return a + t * d
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def slide_kernel(points, r, tan_pitch, origin, res, geo, passes, iterations):
     """Shorten a flyable polyline in place by moving interior vertices (keeps the count and the end points).
 
@@ -136,13 +140,15 @@ def slide_kernel(points, r, tan_pitch, origin, res, geo, passes, iterations):
     more than 1 mm.
     """
     n = points.shape[0]
+    yes, no = n > 0, n < 0
     for _ in range(passes):
         moved = 0.0
         for i in range(1, n - 1):
             target = _chord_point(points[i - 1], points[i + 1], points[i])
-            moved += _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, True, True)
-            moved += _try_move(points, i, points[i - 1].copy(), r, tan_pitch, origin, res, geo, iterations, False, True)
-            moved += _try_move(points, i, points[i + 1].copy(), r, tan_pitch, origin, res, geo, iterations, True, False)
+            # the flags are variables, not literals: literal flags compile _try_move once per combination
+            moved += _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, yes, yes)
+            moved += _try_move(points, i, points[i - 1].copy(), r, tan_pitch, origin, res, geo, iterations, no, yes)
+            moved += _try_move(points, i, points[i + 1].copy(), r, tan_pitch, origin, res, geo, iterations, yes, no)
         if moved < 1e-3:
             break
     return points

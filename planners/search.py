@@ -17,9 +17,19 @@ import numpy.typing as npt
 from planners.astar_kernel import astar_kernel
 from planners.bidirectional_kernel import bidirectional_kernel
 from planners.neighbourhood import NEIGHBOURHOODS, move_set
+from planners.search_kernels import link_nodes, pad_clearance
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
+
+# The reach a max_pitch_deg of 0.34 deg needs. Below it (down to the 0.1 deg the reader accepts) the candidates stay
+# bounded (513 x 513 x 4 nodes), and a start or goal between node layers may find no link where a longer one exists.
+_MAX_LINK_REACH_CELLS = 256
+MAX_MOVE_CELLS = 16
+"""The longest move (cells along any axis) the grid searches use. The searches run on a grid padded by the longest
+move (no bounds tests in the kernels), so the long shallow climb moves of a pitch limit below atan(1/16) = 3.6 deg
+(up to 2**31 cells) would make the padding, not the world, the size of the search; such moves, and moves longer
+than the grid along an axis (they can never join two of its nodes), are left out."""
 
 
 class SearchOutcome(Enum):
@@ -63,17 +73,28 @@ class SearchResult:
     expansions: int
 
 
-def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
-    """Flat ids of the grid nodes near ``point`` that are free and within the linking radius."""
+def _link_box(
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], float]:
+    """The index box ``[lo, hi]`` of the grid nodes that may link to ``point``, and the horizontal reach (m)."""
     w = checker.world
     res = w.resolution_m
     tan_pitch = w.tan_pitch
     reach_xy = float(np.max(np.hypot(moves[:, 0], moves[:, 1]))) * res
     reach_xy = max(2.0 * res, reach_xy + res, (1.5 * res / tan_pitch + res) if tan_pitch > 0 else 0.0)
+    reach_xy = min(reach_xy, _MAX_LINK_REACH_CELLS * res)  # a pitch limit near 0 would link the whole layer
     reach_z = 1.5 * res
     local = (point - w.origin_m) / res
     lo = np.maximum(np.floor(local - np.array([reach_xy, reach_xy, reach_z]) / res), 0).astype(np.int64)
     hi = np.minimum(np.ceil(local + np.array([reach_xy, reach_xy, reach_z]) / res), w.shape - 1).astype(np.int64)
+    return lo, hi, reach_xy
+
+
+def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    """Flat ids of the grid nodes near ``point`` that are free and within the linking radius."""
+    w = checker.world
+    tan_pitch = w.tan_pitch
+    lo, hi, reach_xy = _link_box(checker, point, moves)
     axes = [np.arange(lo[k], hi[k] + 1) for k in range(3)]
     idx = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     flat = (idx[:, 0] * w.shape[1] + idx[:, 1]) * w.shape[2] + idx[:, 2]
@@ -91,6 +112,21 @@ def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArr
 def _links(
     checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """Flat ids and lengths of the checked segments joining ``point`` to the grid (one kernel call; the numpy
+    version, ``_links_numpy``, cost about 0.4 ms per end point in array set-up)."""
+    w = checker.world
+    lo, hi, reach_xy = _link_box(checker, point, moves)
+    p = np.ascontiguousarray(point, dtype=np.float64)
+    flat, cost = link_nodes(
+        p, lo, hi, reach_xy, w.tan_pitch, w.shape, w.origin_m, w.resolution_m, w.clearance_m, w.r_safe_m, *checker.geo()
+    )
+    return np.asarray(flat), np.asarray(cost)
+
+
+def _links_numpy(
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """``_links`` in numpy (the reference its kernel is tested against)."""
     flat = _link_candidates(checker, point, moves)
     w = checker.world
     shape = w.shape
@@ -101,6 +137,15 @@ def _links(
     return np.asarray(flat[free], dtype=np.int64), np.asarray(cost[free], dtype=np.float64)
 
 
+def fitting_moves(
+    moves: npt.NDArray[np.int64], shape: npt.NDArray[np.int64] | tuple[int, ...]
+) -> npt.NDArray[np.int64]:
+    """The moves of at most ``MAX_MOVE_CELLS`` along every axis that fit inside a grid of ``shape``."""
+    extent = np.minimum(np.asarray(shape, dtype=np.int64) - 1, MAX_MOVE_CELLS)
+    keep = np.all(np.abs(moves) <= extent, axis=1)
+    return np.ascontiguousarray(moves[keep])
+
+
 def grid_search(
     checker: CollisionChecker, start_enu_m: Points3, goal_enu_m: Points3, params: SearchParams
 ) -> SearchResult:
@@ -108,20 +153,25 @@ def grid_search(
     w = checker.world
     start = np.asarray(start_enu_m, dtype=np.float64)
     goal = np.asarray(goal_enu_m, dtype=np.float64)
-    moves = move_set(params.neighbourhood, w.max_pitch_deg)
+    moves = fitting_moves(move_set(params.neighbourhood, w.max_pitch_deg), w.shape)
     move_len = np.linalg.norm(moves, axis=1) * w.resolution_m
-    n_grid = int(np.prod(w.shape))
     start_nodes, start_node_cost = _links(checker, start, moves)
     goal_nodes, goal_node_cost = _links(checker, goal, moves)
-    start_cost = np.full(n_grid, math.inf)
-    start_cost[start_nodes] = start_node_cost
-    goal_cost = np.full(n_grid, math.inf)
-    goal_cost[goal_nodes] = goal_node_cost
     direct = float(np.linalg.norm(goal - start))
     direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
     direct_cost = direct if direct_ok else math.inf
-    grid = (w.shape, moves, move_len, w.origin_m, w.resolution_m, w.clearance_m)
-    links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)
+    pad = max(int(np.max(np.abs(moves))) if len(moves) else 1, 1)
+    pshape = w.shape + 2 * pad
+    offsets = (moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2]
+    clearance = pad_clearance(w.clearance_m, w.shape, pad)
+    n_padded = clearance.shape[0]
+    start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
+    start_cost = np.full(n_padded, math.inf)
+    start_cost[start_padded] = start_node_cost
+    goal_cost = np.full(n_padded, math.inf)
+    goal_cost[goal_padded] = goal_node_cost
+    grid = (pshape, pad, moves, offsets, move_len, w.origin_m, w.resolution_m, clearance)
+    links = (start_cost, goal_cost, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)
     unit = bool(np.all(np.abs(moves) <= 1))
     delta_start = _octile_slack(w, start, start_nodes) if unit else -1.0
     delta_goal = _octile_slack(w, goal, goal_nodes) if unit else -1.0
@@ -132,7 +182,8 @@ def grid_search(
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
         return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
-    path = _node_positions(checker, nodes, start, goal)
+    inner = w.node_position(_from_padded(nodes[1:-1], w.shape, pad)).reshape(-1, 3)
+    path = np.vstack([start[None, :], inner, goal[None, :]])
     cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
     return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
 
@@ -151,9 +202,22 @@ def _octile_slack(world: World, point: Points3, nodes: npt.NDArray[np.int64]) ->
     return float(max(np.max(octile - np.linalg.norm(d, axis=1)), 0.0))
 
 
+def _to_padded(flat: npt.NDArray[np.int64], shape: npt.NDArray[np.int64], pad: int) -> npt.NDArray[np.int64]:
+    """Ids of the padded grid (``search_kernels.pad_clearance``) of the grid nodes ``flat``."""
+    py, pz = shape[1] + 2 * pad, shape[2] + 2 * pad
+    i, j, k = flat // (shape[1] * shape[2]) + pad, (flat // shape[2]) % shape[1] + pad, flat % shape[2] + pad
+    return np.asarray((i * py + j) * pz + k, dtype=np.int64)
+
+
+def _from_padded(nodes: npt.NDArray[np.int64], shape: npt.NDArray[np.int64], pad: int) -> npt.NDArray[np.int64]:
+    """Grid indices ``(n, 3)`` of ids of the padded grid."""
+    py, pz = shape[1] + 2 * pad, shape[2] + 2 * pad
+    return np.stack([nodes // (py * pz) - pad, (nodes // pz) % py - pad, nodes % pz - pad], axis=-1)
+
+
 def _node_positions(checker: CollisionChecker, nodes: npt.NDArray[np.int64], start: Points3, goal: Points3) -> Points3:
+    """The path of flat grid ids ``S, ..., G`` (the unpadded ids of the baselines' kernels)."""
     w = checker.world
-    int(np.prod(w.shape))
     inner = nodes[1:-1]
     idx = np.stack(
         [inner // (w.shape[1] * w.shape[2]), (inner // w.shape[2]) % w.shape[1], inner % w.shape[2]], axis=-1

@@ -10,10 +10,14 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from planners.scenario import MAX_COORD_M, MIN_RESOLUTION_M
+
 __all__ = ["ScenarioDoc", "ScenarioSummary"]
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+Coord = Annotated[float, Field(ge=-MAX_COORD_M, le=MAX_COORD_M)]  # every number: planners.scenario.MAX_COORD_M
+Size = Annotated[float, Field(ge=0, le=MAX_COORD_M)]
+Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3)]
+Vec2 = Annotated[list[Coord], Field(min_length=2, max_length=2)]
 
 
 class _Strict(BaseModel):
@@ -39,8 +43,8 @@ class VehicleDoc(_Strict):
     min_speed_mps: float = Field(default=0.0, ge=0)
     max_accel_mps2: float = Field(default=3.0, gt=0)
     max_yaw_rate_dps: float = Field(default=90.0, gt=0)
-    max_turn_deg: float = Field(default=90.0, gt=0, le=180)
-    max_pitch_deg: float = Field(default=45.0, gt=0, le=90)
+    max_turn_deg: float = Field(default=90.0, ge=1, le=180)
+    max_pitch_deg: float = Field(default=45.0, ge=0.1, le=90)
 
 
 class BoxDoc(_Strict):
@@ -52,15 +56,15 @@ class BoxDoc(_Strict):
 class CylinderDoc(_Strict):
     type: Literal["cylinder"]
     center: Vec2
-    radius: float = Field(ge=0)
-    z_min: float
-    z_max: float
+    radius: Size
+    z_min: Coord
+    z_max: Coord
 
 
 class SphereDoc(_Strict):
     type: Literal["sphere"]
     center: Vec3
-    radius: float = Field(ge=0)
+    radius: Size
 
 
 class MotionDoc(BaseModel):
@@ -98,7 +102,7 @@ class ScenarioDoc(_Strict):
     note: str = ""
     frame: Literal["ENU"] = "ENU"
     bounds: BoundsDoc
-    resolution_m: float = Field(default=1.0, gt=0)
+    resolution_m: float = Field(default=1.0, ge=MIN_RESOLUTION_M, le=MAX_COORD_M)
     start: Vec3
     goal: Vec3
     home: HomeDoc
