@@ -253,7 +253,10 @@ def _lattices(scenario: Scenario, refine: bool) -> list[tuple[float, float]]:
 _EXHAUSTED = SearchResult(
     outcome=SearchOutcome.BUDGET_EXHAUSTED, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=0
 )
-_FIRST_ROUND = 1000  # expansions of the first timed search round: safe even at ~1 ms per expansion
+_FIRST_ROUND = 1000  # expansions of the first timed search round at least: safe even at ~1 ms per expansion
+_FIRST_SHARE, _SLOW_EXPANSION_S = 0.1, 20e-6
+"""The first round may also spend a tenth of the budget at 20 us per expansion (about 13x the measured cost), so
+that the searches of ordinary maps finish in one round (a failed round of 1000 cost the paper maps 2.7 ms)."""
 _GROWTH = 8  # each next round up to 8x longer: the rounds before the last cost at most 1/7 of it
 
 
@@ -267,7 +270,8 @@ def _timed_search(
         return grid_search(checker, start, goal, params)
     if clock.left_s() <= 0.0:
         return _EXHAUSTED
-    budget = min(_FIRST_ROUND, params.max_expansions)
+    first = max(_FIRST_ROUND, int(clock.left_s() * _FIRST_SHARE / _SLOW_EXPANSION_S))
+    budget = min(first, params.max_expansions)
     while True:
         begun = time.perf_counter()
         found = grid_search(checker, start, goal, replace(params, max_expansions=budget))
