@@ -43,7 +43,8 @@ HOME = (47.0, 8.0, 400.0)
 
 
 def _collect(data: dict[str, Any], sim_seconds: float) -> list[tuple[float, Any]]:
-    """(send time from the latest time_boot_ms, ADSB_VEHICLE) pairs received by a pymavlink client."""
+    """(send time from the latest time_boot_ms, ADSB_VEHICLE) pairs received by a pymavlink client; the first pair
+    is (the vehicle time of the first message heard, None): the vehicle streams to a peer once it has heard it."""
     with RunningSim(read_scenario(data), ["udpin:127.0.0.1:0"], 10.0) as sim:
         port = int(sim.addresses[0].rsplit(":", 1)[1])
         conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=245, source_component=190)
@@ -57,6 +58,8 @@ def _collect(data: dict[str, Any], sim_seconds: float) -> list[tuple[float, Any]
                 if msg is None:
                     continue
                 if hasattr(msg, "time_boot_ms"):
+                    if not reports:
+                        reports.append((int(msg.time_boot_ms) / 1000.0, None))
                     boot_ms = max(boot_ms, int(msg.time_boot_ms))
                 if msg.get_type() == "ADSB_VEHICLE":
                     reports.append((boot_ms / 1000.0, msg))
@@ -76,7 +79,7 @@ def _enu(msg: Any) -> tuple[np.ndarray, np.ndarray]:
 def test_reports_over_udp_follow_the_traffic_block() -> None:
     data = base(MOVERS, traffic=TRAFFIC)
     truth = {d.id: d for d in load_scenario(data).dynamic_obstacles}
-    reports = _collect(data, sim_seconds=30.0)
+    (heard_s, _), *reports = _collect(data, sim_seconds=30.0)
     by_id: dict[str, list[tuple[float, Any]]] = defaultdict(list)
     for sent_s, msg in reports:
         by_id[msg.callsign].append((sent_s, msg))
@@ -87,7 +90,8 @@ def test_reports_over_udp_follow_the_traffic_block() -> None:
         assert msg.emitter_type == 14 and msg.tslc == 1 and msg.altitude_type == 1
         assert msg.flags & 0b11111 == 0b11111 and msg.flags & 128  # vertical velocity valid
     first = min(sent for sent, _ in reports)
-    assert 1.25 <= first <= 1.25 + 0.2 + 0.011  # nothing before the latency has elapsed
+    # nothing before the latency has elapsed; then the first send tick (5 Hz), once the vehicle hears this client
+    assert 1.25 <= first <= max(1.25, heard_s) + 0.2 + 0.011, (first, heard_s)
     pos_err, vel_err, undated = [], [], []
     for callsign, items in by_id.items():
         for sent_s, msg in items:
