@@ -15,7 +15,7 @@ from typing import Any
 
 from vehicle_link.errors import PlanFileError
 
-__all__ = ["PLAN_FORMAT", "Home", "Plan", "VehicleLimits", "load_plan", "plan_from_dict"]
+__all__ = ["PLAN_FORMAT", "Home", "Plan", "VehicleLimits", "load_plan", "plan_from_dict", "read_plan_document"]
 
 PLAN_FORMAT = "msf-plan/1"
 
@@ -105,17 +105,21 @@ class Plan:
         return None
 
 
-def load_plan(path: str | Path) -> Plan:
-    """Read and validate a plan file; raises :class:`PlanFileError` with a one-line message."""
+def read_plan_document(path: str | Path) -> Any:
+    """The JSON document of a plan file, not yet validated; :class:`PlanFileError` when it cannot be read or parsed."""
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as error:
         raise PlanFileError(f"{path}: cannot read: {error.strerror or error}") from None
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as error:
         raise PlanFileError(f"{path}: not JSON: {error.msg} at line {error.lineno}") from None
-    return plan_from_dict(data)
+
+
+def load_plan(path: str | Path) -> Plan:
+    """Read and validate a plan file; raises :class:`PlanFileError` with a one-line message."""
+    return plan_from_dict(read_plan_document(path))
 
 
 def plan_from_dict(data: Any) -> Plan:

@@ -9,7 +9,6 @@ Every problem is a ``ValueError`` with one line naming the field.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ import numpy.typing as npt
 
 from planners import Scenario, load_scenario
 from vehicle_link import Home, PlanFileError, RadiusRegistry, plan_from_dict
+from vehicle_link.plan_file import read_plan_document
 
 __all__ = ["FlightPlan"]
 
@@ -45,15 +45,7 @@ class FlightPlan:
 
     @classmethod
     def from_file(cls, path: str | Path, *, default_radius_m: float = 1.0) -> FlightPlan:
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as error:
-            raise ValueError(f"{path}: cannot read: {error.strerror or error}") from None
-        try:
-            doc = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise ValueError(f"{path}: not JSON: {error.msg} at line {error.lineno}") from None
-        return cls.from_document(doc, default_radius_m=default_radius_m)
+        return cls.from_document(read_plan_document(path), default_radius_m=default_radius_m)
 
     @classmethod
     def from_document(cls, doc: Any, *, default_radius_m: float = 1.0) -> FlightPlan:
