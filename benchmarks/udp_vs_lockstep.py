@@ -1,12 +1,19 @@
 """The same episodes in the lockstep harness and over UDP against ``msf-gcs sim --speedup 10`` (run manually).
 
-    nice -n 10 .venv/bin/python -m benchmarks.udp_vs_lockstep --scenarios suite --episodes 50
+    nice -n 10 .venv/bin/python -m benchmarks.udp_vs_lockstep --scenarios tests/fixtures/avoid-suite-100 \
+        --episodes 50 --out udp.jsonl
 
-For each episode: the lockstep run (``msf_gcs.avoidbench.run_episode``), then the same ground loop
-(``FlightLoop``, same configuration: hold until departure, end at the goal) over loopback UDP against the
-simulator in a subprocess at ``--speedup``; the UDP outcome is read from the simulator's own log (collision,
-failsafe, limit_clamp events) and the ground's outcome. Prints per episode both outcomes and the setpoint-stream
-statistics in vehicle time (rate, longest gap, gaps over 3 periods), and a tally of agreements.
+``--episodes N`` picks N episodes spread evenly over the suite (its tiers interleave, so every tier appears in the
+suite's proportions). For each episode: the lockstep run (``msf_gcs.avoidbench.run_episode``: re-plans applied
+synchronously, ``--lockstep-replan-latency`` to delay them), then the same ground loop (``FlightLoop``, same
+configuration: hold until departure, end at the goal) over loopback UDP against the simulator in a subprocess at
+``--speedup``, its re-plans in a worker (``--replans thread``, the ``msf-gcs fly`` default) so that the
+setpoint stream never waits for one. The UDP outcome is read from the simulator's own log (collision, failsafe,
+limit_clamp events) and the ground's outcome. Per episode (one JSON line, also to ``--out``): both outcomes,
+whether they agree, the UDP setpoint stream in vehicle time (rate, longest gap, gaps over 3 periods), the
+vehicle's failsafes and clamps, the re-plans and how long each took from request to applied result (vehicle
+seconds: at ``--speedup 10`` a re-plan of 50 ms of wall time is 0.5 s of flight). Then the tally against the
+issue's target: same outcomes, rate within +-5 %, no gap over 3 periods, no failsafe.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -36,7 +44,7 @@ def _start_sim(scenario_file: Path, log: Path, speedup: float) -> tuple[subproce
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     assert process.stdout is not None
-    deadline = time.monotonic() + 30.0
+    deadline = time.monotonic() + 60.0
     while time.monotonic() < deadline:
         line = process.stdout.readline()
         if "udpin:127.0.0.1:" in line:
@@ -45,36 +53,42 @@ def _start_sim(scenario_file: Path, log: Path, speedup: float) -> tuple[subproce
     raise RuntimeError("the simulator did not start")
 
 
-async def _fly(flight_plan: FlightPlan, config: FlightConfig, port: int) -> FlightController:
-    controller = FlightController(flight_plan, make_avoider("apf", flight_plan), config)
+async def _fly(flight_plan: FlightPlan, config: FlightConfig, port: int, replans: str) -> FlightController:
+    controller = FlightController(flight_plan, make_avoider("apf", flight_plan, replans=replans), config)
     ids = {"system_id": config.system_id, "component_id": config.component_id}
     loop = FlightLoop(MavutilTransport(f"udpout:127.0.0.1:{port}", **ids), controller)
     await loop.start()
     try:
-        await loop.wait(timeout_s=300.0)
+        await loop.wait(timeout_s=600.0)
     except TimeoutError:
         await loop.close()
     return controller
 
 
-def udp_episode(suite: Path, entry: dict[str, Any], manifest: dict[str, Any], speedup: float) -> dict[str, Any]:
+def udp_episode(
+    suite: Path, entry: dict[str, Any], manifest: dict[str, Any], speedup: float, replans: str
+) -> dict[str, Any]:
     path = suite / entry["file"]
     scenario = load_scenario(path)
-    flight_plan = FlightPlan.from_document(plan_to_dict(plan(scenario), scenario, {}))
+    default_radius = float(manifest.get("default_radius_m", 1.0))
+    flight_plan = FlightPlan.from_document(plan_to_dict(plan(scenario), scenario, {}), default_radius_m=default_radius)
     limit = float((entry.get("certificate") or {}).get("time_limit_s") or 3.0 * entry["nominal_time_s"])
-    config = FlightConfig(depart_s=float(manifest["depart_s"]), land=False, flight_timeout_s=limit,
-                          hold_timeout_s=min(30.0, limit), quiet_streams=True, connect_timeout_s=30.0)  # fmt: skip
+    depart = float(entry.get("depart_s", manifest.get("depart_s", 8.0)))
+    config = FlightConfig(depart_s=depart, land=False, flight_timeout_s=limit,
+                          hold_timeout_s=min(30.0, limit), quiet_streams=True, connect_timeout_s=60.0)  # fmt: skip
     with tempfile.TemporaryDirectory() as folder:
         log = Path(folder) / "sim.jsonl"
         process, port = _start_sim(path, log, speedup)
         try:
-            controller = asyncio.run(_fly(flight_plan, config, port))
+            controller = asyncio.run(_fly(flight_plan, config, port, replans))
         finally:
             process.terminate()
             process.wait(timeout=10)
         events = [json.loads(line) for line in log.read_text().splitlines() if '"event"' in line]
     kinds = [e["event"] for e in events]
     start, end = controller.follow_start_s, controller.follow_end_s
+    if end != end:  # not at the goal: the stream up to the end of the flight
+        end = controller.setpoint_times[-1] if controller.setpoint_times else start
     outcome = controller.outcome
     if "collision" in kinds:
         kind = "collision"
@@ -85,35 +99,92 @@ def udp_episode(suite: Path, entry: dict[str, Any], manifest: dict[str, Any], sp
     else:
         kind = "timeout" if outcome is None or "time out" in outcome.reason else "failed"
     stream = setpoint_stats([t for t in controller.setpoint_times if start <= t <= end], 1.0 / config.rate_hz)
-    return {"outcome": kind, "reason": outcome.reason if outcome else None, "failsafes": kinds.count("failsafe"),
-            "limit_clamps": kinds.count("limit_clamp"), "setpoints": stream}  # fmt: skip
+    stats = controller.avoider.stats
+    return {
+        "outcome": kind,
+        "reason": outcome.reason if outcome else None,
+        "failsafes": kinds.count("failsafe"),
+        "limit_clamps": kinds.count("limit_clamp"),
+        "setpoints": stream,
+        "replans": stats.replans,
+        "replans_failed": stats.replans_failed,
+        "replans_dropped": stats.replans_dropped,
+        "replan_wait_s": [round(w, 3) for w in stats.replan_wait_s],
+        "replan_ms": [round(m, 1) for m in stats.replan_ms],
+        "follow_s": round(end - start, 2) if end == end and start == start else None,
+    }
+
+
+def spread(entries: list[dict[str, Any]], count: int) -> list[dict[str, Any]]:
+    """``count`` entries evenly spaced over ``entries`` (all of them when there are fewer)."""
+    if count >= len(entries):
+        return list(entries)
+    return [entries[(k * len(entries)) // count] for k in range(count)]
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--scenarios", required=True)
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--speedup", type=float, default=10.0)
+    parser.add_argument("--replans", choices=["thread", "process", "sync"], default="thread")
+    parser.add_argument("--lockstep-replan-latency", type=float, default=0.0)
+    parser.add_argument("--out", help="append one JSON line per episode here")
+    parser.add_argument("--skip", type=int, default=0, help="skip the first K chosen episodes (resume)")
     args = parser.parse_args()
     suite = Path(args.scenarios)
     manifest = load_manifest(suite / "manifest.json")
-    same = 0
+    chosen = spread(manifest["episodes"], args.episodes)[args.skip :]
+    sink = Path(args.out).open("a", encoding="utf-8") if args.out else None  # noqa: SIM115
     rows = []
-    for entry in manifest["episodes"][: args.episodes]:
-        lock = run_episode(suite, entry, manifest, "apf", stop_on_collision=False).row
-        udp = udp_episode(suite, entry, manifest, args.speedup)
-        same += lock["outcome"] == udp["outcome"]
-        row = {"index": entry["index"], "tier": entry["tier"], "lockstep": lock["outcome"], "udp": udp["outcome"],
-               "udp_failsafes": udp["failsafes"], "udp_clamps": udp["limit_clamps"], "udp_setpoints": udp["setpoints"],
-               "lockstep_setpoints": lock["setpoints"]}  # fmt: skip
+    rate = 20.0
+    for entry in chosen:
+        lock = run_episode(
+            suite, entry, manifest, "apf", stop_on_collision=False, replan_latency_s=args.lockstep_replan_latency
+        ).row
+        started = time.perf_counter()
+        udp = udp_episode(suite, entry, manifest, args.speedup, args.replans)
+        row = {
+            "index": entry["index"],
+            "tier": entry["tier"],
+            "lockstep": lock["outcome"],
+            "udp": udp["outcome"],
+            "same": lock["outcome"] == udp["outcome"],
+            "udp_reason": udp["reason"],
+            "udp_failsafes": udp["failsafes"],
+            "udp_clamps": udp["limit_clamps"],
+            "udp_setpoints": udp["setpoints"],
+            "udp_replans": udp["replans"],
+            "udp_replans_failed": udp["replans_failed"],
+            "udp_replans_dropped": udp["replans_dropped"],
+            "udp_replan_wait_s": udp["replan_wait_s"],
+            "udp_replan_ms": udp["replan_ms"],
+            "lockstep_replans": lock["replans"],
+            "lockstep_setpoints": lock["setpoints"],
+            "udp_wall_s": round(time.perf_counter() - started, 1),
+        }
         rows.append(row)
-        print(json.dumps(row), flush=True)
+        line = json.dumps(row)
+        print(line, flush=True)
+        if sink is not None:
+            sink.write(line + "\n")
+            sink.flush()
+    if sink is not None:
+        sink.close()
     rates = [r["udp_setpoints"]["rate_hz"] for r in rows if r["udp_setpoints"]["rate_hz"]]
+    in_band = sum(abs(x - rate) <= 0.05 * rate for x in rates)
     gaps = sum(r["udp_setpoints"]["gaps_over_3_periods"] for r in rows)
+    longest = max((r["udp_setpoints"]["longest_gap_s"] or 0.0 for r in rows), default=0.0)
     failsafes = sum(r["udp_failsafes"] for r in rows)
+    waits = [w for r in rows for w in r["udp_replan_wait_s"]]
+    differ = [(r["index"], r["tier"], r["lockstep"], r["udp"]) for r in rows if not r["same"]]
     print(
-        f"{same}/{len(rows)} same outcome; UDP setpoint rate {min(rates, default=0):.2f}-{max(rates, default=0):.2f} "
-        f"Hz, gaps over 3 periods {gaps}, offboard-loss failsafes {failsafes}"
+        f"{len(rows) - len(differ)}/{len(rows)} same outcome (differ: {differ}); UDP setpoint rate "
+        f"{min(rates, default=0):.2f}-{max(rates, default=0):.2f} Hz (median "
+        f"{statistics.median(rates) if rates else 0:.2f}; {in_band}/{len(rates)} within +-5 %), longest gap "
+        f"{longest:.3f} s, gaps over 3 periods {gaps}, offboard-loss failsafes {failsafes}; re-plans {len(waits)}, "
+        f"request to result median {statistics.median(waits) if waits else 0:.3f} s, max {max(waits, default=0):.3f} s "
+        "(vehicle time)"
     )
 
 

@@ -126,8 +126,14 @@ def run_episode(
     stop_on_collision: bool = True,
     keep: bool = False,
     params: ApfParams | None = None,
+    replan_latency_s: float = 0.0,
+    adsb_latency_s: float | None = None,
 ) -> EpisodeRun:
-    """Fly one episode with one avoider; ``keep`` returns the truth and controller too (for pictures)."""
+    """Fly one episode with one avoider; ``keep`` returns the truth and controller too (for pictures).
+
+    ``replan_latency_s``: a re-plan's result is applied this much simulated time after the request (computed at
+    once: deterministic; 0, the default, applies it in the same tick). ``adsb_latency_s``: the simulator's ADS-B
+    reports describe the movers this long ago (the scenario's ``traffic.latency_s`` replaced)."""
     started = time.perf_counter()
     path = suite_dir / entry["file"]
     scenario = load_scenario(path)
@@ -143,10 +149,14 @@ def run_episode(
     config = FlightConfig(
         depart_s=depart, land=False, flight_timeout_s=limit, hold_timeout_s=min(30.0, limit), quiet_streams=True
     )
-    controller = FlightController(flight_plan, make_avoider(avoider_name, flight_plan, params), config)
+    avoider = make_avoider(avoider_name, flight_plan, params, replan_latency_s=replan_latency_s)
+    controller = FlightController(flight_plan, avoider, config)
     truth = Truth(scenario, depart + limit + 15.0)
+    sim_scenario = read_scenario(path)
+    if adsb_latency_s is not None:
+        sim_scenario = replace(sim_scenario, traffic=replace(sim_scenario.traffic, latency_s=adsb_latency_s))
     run = fly_lockstep(
-        read_scenario(path),
+        sim_scenario,
         controller,
         max_sim_s=depart + limit + 10.0,
         loss=loss,
@@ -165,6 +175,10 @@ def run_episode(
     )
     row["loss"] = loss
     row["registry"] = registry
+    if replan_latency_s:
+        row["replan_latency_s"] = replan_latency_s
+    if adsb_latency_s is not None:
+        row["adsb_latency_s"] = adsb_latency_s
     row["sim_s"] = _r(run.sim_s, 2)
     row["wall_s"] = _r(time.perf_counter() - started, 2)
     kept = EpisodeRun(row=row, path_enu_m=flight_plan.path_enu_m)

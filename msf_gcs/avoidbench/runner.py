@@ -28,17 +28,29 @@ class BenchFolderError(ValueError):
     """The output folder belongs to another benchmark (one line naming ``--out``)."""
 
 
-BenchOptions = dict[str, Any]  # avoiders, loss, registry, limit (episodes), every (stride)
+BenchOptions = dict[str, Any]  # avoiders, loss, registry, episodes, replan_latency_s, adsb_latency_s
 
 _manifest_cache: dict[str, dict[str, Any]] = {}
 
 
-def _worker(suite: str, index: int, avoider: str, loss: float, registry: bool) -> dict[str, Any]:
+def _worker(
+    suite: str, index: int, avoider: str, loss: float, registry: bool, extra: dict[str, Any] | None = None
+) -> dict[str, Any]:
     manifest = _manifest_cache.get(suite)
     if manifest is None:
         manifest = _manifest_cache[suite] = load_manifest(Path(suite) / "manifest.json")
     entry = next(e for e in manifest["episodes"] if e["index"] == index)
-    return run_episode(Path(suite), entry, manifest, avoider, loss=loss, registry=registry).row
+    return run_episode(Path(suite), entry, manifest, avoider, loss=loss, registry=registry, **(extra or {})).row
+
+
+def _extra(options: BenchOptions) -> dict[str, Any]:
+    """The optional episode settings (``replan_latency_s``, ``adsb_latency_s``) that are set."""
+    extra: dict[str, Any] = {}
+    if options.get("replan_latency_s"):
+        extra["replan_latency_s"] = float(options["replan_latency_s"])
+    if options.get("adsb_latency_s") is not None:
+        extra["adsb_latency_s"] = float(options["adsb_latency_s"])
+    return extra
 
 
 def _identity(manifest: dict[str, Any], options: BenchOptions) -> dict[str, Any]:
@@ -49,6 +61,7 @@ def _identity(manifest: dict[str, Any], options: BenchOptions) -> dict[str, Any]
         "loss": options.get("loss", 0.0),
         "registry": options.get("registry", True),
         "episodes": options.get("episodes"),
+        **_extra(options),  # only when set: a folder of an older run still resumes
     }
 
 
@@ -103,6 +116,7 @@ def run_bench(
     if progress is not None:
         progress(len(done), total, None)
     loss, registry = float(options.get("loss", 0.0)), bool(options.get("registry", True))
+    extra = _extra(options)
     with (out / "runs.jsonl").open("a", encoding="utf-8") as sink:
 
         def record(row: dict[str, Any]) -> None:
@@ -114,7 +128,7 @@ def run_bench(
 
         if workers <= 1:
             for index, avoider in todo:
-                record(_worker(str(suite_dir), index, avoider, loss, registry))
+                record(_worker(str(suite_dir), index, avoider, loss, registry, extra))
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 pending: set[Future[dict[str, Any]]] = set()
@@ -122,7 +136,7 @@ def run_bench(
                 while queue or pending:
                     while queue and len(pending) < 2 * workers:
                         index, avoider = queue.pop(0)
-                        pending.add(pool.submit(_worker, str(suite_dir), index, avoider, loss, registry))
+                        pending.add(pool.submit(_worker, str(suite_dir), index, avoider, loss, registry, extra))
                     finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                     for future in finished:
                         record(future.result())

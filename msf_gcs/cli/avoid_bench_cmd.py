@@ -34,6 +34,17 @@ def register(sub: Any) -> None:
     parser.add_argument("--episodes", metavar="N", type=int, help="only the first N episodes")
     parser.add_argument("--loss", type=float, default=0.0, help="MAVLink loss each way, 0-0.5 (0)")
     parser.add_argument("--no-registry", action="store_true", help="every track gets the default radius (1.0 m)")
+    parser.add_argument("--tiers", metavar="T0,T1,...", help="only the episodes of these tiers (default: all)")
+    parser.add_argument(
+        "--replan-latency",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="apply each re-plan S simulated seconds after its request (0: in the same tick); deterministic",
+    )
+    parser.add_argument(
+        "--adsb-latency", type=float, metavar="S", help="ADS-B reports S seconds old (replaces traffic.latency_s)"
+    )
     parser.add_argument("--no-pictures", action="store_true", help="skip the pictures")
     parser.set_defaults(handler=run)
 
@@ -73,7 +84,28 @@ def run(args: argparse.Namespace) -> int:
             fail(f"--episodes: must be >= 1, got {args.episodes}")
             return 2
         indices = indices[: args.episodes]
-    options = {"avoiders": avoiders, "loss": args.loss, "registry": not args.no_registry, "episodes": indices}
+    if args.tiers:
+        tiers = {t.strip().upper() for t in args.tiers.split(",") if t.strip()}
+        known_tiers = {e["tier"] for e in manifest["episodes"]}
+        if not tiers or not tiers <= known_tiers:
+            unknown_tiers = sorted(tiers - known_tiers) or args.tiers
+            fail(f"--tiers: unknown {unknown_tiers!r} (known: {', '.join(sorted(known_tiers))})")
+            return 2
+        indices = [e["index"] for e in manifest["episodes"] if e["index"] in indices and e["tier"] in tiers]
+        if not indices:
+            fail(f"--tiers: no episode of {args.tiers} among the episodes chosen")
+            return 2
+    if not 0.0 <= args.replan_latency <= 10.0 or not 0.0 <= (args.adsb_latency or 0.0) <= 10.0:
+        fail("--replan-latency/--adsb-latency: must be in [0, 10] s")
+        return 2
+    options = {
+        "avoiders": avoiders,
+        "loss": args.loss,
+        "registry": not args.no_registry,
+        "episodes": indices,
+        "replan_latency_s": args.replan_latency,
+        "adsb_latency_s": args.adsb_latency,
+    }
     started = time.monotonic()
     command = "msf-gcs " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "msf-gcs avoid-bench"
     try:
@@ -86,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     sys.stderr.write("\n")
     if not args.no_pictures:
-        _pictures(suite, manifest, indices, avoiders, Path(args.out), args.loss, not args.no_registry)
+        extra = {"replan_latency_s": args.replan_latency, "adsb_latency_s": args.adsb_latency}
+        _pictures(suite, manifest, indices, avoiders, Path(args.out), args.loss, not args.no_registry, extra)
     for name, stats in summary["all"].items():
         print(
             f"{name:<9} episodes {stats['episodes']:4d}  success {stats['success']:4d}  collisions "
@@ -106,6 +139,7 @@ def _pictures(
     out: Path,
     loss: float,
     registry: bool,
+    extra: dict[str, Any],
 ) -> None:
     seen: set[str] = set()
     for entry in manifest["episodes"]:
@@ -115,7 +149,10 @@ def _pictures(
         target = out / "pictures" / f"ep{entry['index']:04d}-{entry['tier']}.png"
         if target.exists():
             continue
-        runs = {a: run_episode(suite, entry, manifest, a, loss=loss, registry=registry, keep=True) for a in avoiders}
+        runs = {
+            a: run_episode(suite, entry, manifest, a, loss=loss, registry=registry, keep=True, **extra)
+            for a in avoiders
+        }
         plot_runs(
             suite / entry["file"], runs, target, f"episode {entry['index']} ({entry['tier']} {entry['tier_name']})"
         )

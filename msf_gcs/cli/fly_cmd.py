@@ -2,7 +2,8 @@
 
 Connects, arms, takes off to the first point of ``path_enu_m``, switches to OFFBOARD and streams position +
 velocity feed-forward + yaw setpoints (type mask 2496) at ``--rate-hz`` on the vehicle's clock, follows the path
-with the avoider (moving obstacles from ADSB_VEHICLE only), lands at the goal. Ctrl-C stops streaming and
+with the avoider (moving obstacles from ADSB_VEHICLE only; its re-plans in a worker thread, ``--replans``, so
+the stream keeps its rate while one runs), lands at the goal. Ctrl-C stops streaming and
 commands Hold. Exit codes: 0 landed within 1 m of the goal without a collision report; 1 other failures
 (collision, off the goal, link lost, time out); 2 invalid input; 3 plan not ``exact``; 4 no vehicle; 5 the
 vehicle refused arming, take-off or OFFBOARD; 6 offboard lost (the vehicle's failsafe); 7 a HOLD that did not
@@ -48,6 +49,13 @@ def register(sub: Any) -> None:
     parser.add_argument("--timeout-s", type=float, default=10.0, help="how long to wait for the vehicle (10 s)")
     parser.add_argument("--hold-timeout-s", type=float, default=30.0, help="give up a HOLD after this long (30 s)")
     parser.add_argument("--default-radius-m", type=float, default=1.0, help="radius of unknown ADS-B tracks (1.0)")
+    parser.add_argument(
+        "--replans",
+        choices=["thread", "process", "sync"],
+        default="thread",
+        help="where re-plans run: a worker thread (default) or process, the setpoints streaming meanwhile; or "
+        "sync, inside the control tick (the stream pauses for each)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -102,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         config = FlightConfig(
             rate_hz=args.rate_hz, connect_timeout_s=args.timeout_s, hold_timeout_s=args.hold_timeout_s
         )
-        avoider = make_avoider(args.avoider, plan)
+        avoider = make_avoider(args.avoider, plan, replans=args.replans)
     except ValueError as error:
         fail(str(error))
         return _INVALID

@@ -9,8 +9,12 @@ shield against movers or re-planning), ``none`` (pure pursuit of the global path
 
 from __future__ import annotations
 
+import logging
+import math
+import multiprocessing
 import time
 from collections.abc import Callable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -19,11 +23,13 @@ import numpy.typing as npt
 
 from msf_gcs.flight.plan import FlightPlan
 from planners import ApfCommand, ApfEvent, ApfMode, ApfParams, ApfWorld, OwnState, Tracks, replan
-from planners.apf import initial_state, replanned, step
+from planners.apf import ReplanRequest, initial_state, replanned, step
 from planners.apf_kernels import warm_up
+from planners.scenario import Scenario
 
 __all__ = [
     "AVOIDERS",
+    "REPLAN_MODES",
     "ApfAvoider",
     "Avoider",
     "AvoiderStats",
@@ -32,6 +38,9 @@ __all__ = [
     "count_events",
     "make_avoider",
 ]
+
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -45,7 +54,9 @@ class AvoiderStep:
 class AvoiderStats:
     replans: int = 0
     replans_failed: int = 0
-    replan_ms: list[float] = field(default_factory=list)
+    replan_ms: list[float] = field(default_factory=list)  # compute time of each re-plan (wall clock)
+    replan_wait_s: list[float] = field(default_factory=list)  # request to applied result (vehicle time)
+    replans_dropped: int = 0  # results not applied (superseded, or the avoider had moved on)
     stuck: int = 0
     oscillations: int = 0
     blocked: int = 0
@@ -61,36 +72,166 @@ class Avoider(Protocol):
     def step(self, own: OwnState, tracks: Tracks, t_s: float) -> AvoiderStep: ...
 
 
-class ApfAvoider:
-    """``planners.apf`` with its re-plans run at once (synchronously: deterministic in the lockstep harness; a
-    re-plan takes milliseconds, within one control period)."""
+REPLAN_MODES = ("sync", "thread", "process")
 
-    def __init__(self, plan: FlightPlan, params: ApfParams, name: str = "apf") -> None:
+
+def _timed_replan(scenario: Scenario, request: ReplanRequest) -> tuple[npt.NDArray[np.float64] | None, float]:
+    """``planners.replan`` and its duration in milliseconds (run in the worker)."""
+    started = time.perf_counter()
+    path = replan(scenario, request)
+    return path, (time.perf_counter() - started) * 1e3
+
+
+def _warm_worker() -> None:
+    warm_up()
+
+
+@dataclass
+class _Pending:
+    seq: int
+    requested_s: float
+    future: Future[tuple[npt.NDArray[np.float64] | None, float]] | None = None  # thread/process
+    path: npt.NDArray[np.float64] | None = None  # sync: computed at once, applied at ``due_s``
+    ms: float = 0.0
+    due_s: float = 0.0
+
+
+class ApfAvoider:
+    """``planners.apf`` and its re-plans, run one of three ways (``replans``):
+
+    * ``"sync"`` (default; the lockstep harness): the re-plan is computed at once in the control tick that asked
+      for it, and applied ``replan_latency_s`` of **simulated** time later (the first tick at or after it; 0:
+      in the same tick, as before). Deterministic: the same flight, run to run, whatever the machine's load.
+    * ``"thread"`` / ``"process"`` (real-time flight over UDP: ``msf-gcs fly``, the service's offboard flights):
+      the request goes to a worker (one thread, or one process) and the control tick returns at once; the
+      avoider keeps stepping (it brakes in REPLAN while it waits, or HOLDs, or keeps flying) and the result is
+      applied in the first tick after it arrives.
+
+    Applying a result keeps the state machine's semantics: only the latest request's result is applied (an older
+    one is dropped: ``replan_dropped``), and only while the avoider still waits for it (STUCK, REPLAN, or HOLD
+    after a failed re-plan); a result arriving after the avoider moved on (own state stale, DONE) is dropped too
+    and its detectors ask again if they must. A re-plan that raises, or that has not answered after
+    ``replan_timeout_s`` of vehicle time, is a failed re-plan (``replanned(state, None)``: HOLD, retried).
+    """
+
+    def __init__(
+        self,
+        plan: FlightPlan,
+        params: ApfParams,
+        name: str = "apf",
+        *,
+        replans: str = "sync",
+        replan_latency_s: float = 0.0,
+        replan_timeout_s: float = 5.0,
+    ) -> None:
+        if replans not in REPLAN_MODES:
+            raise ValueError(f"replans: must be one of {', '.join(REPLAN_MODES)}, got {replans!r}")
+        if not (math.isfinite(replan_latency_s) and 0.0 <= replan_latency_s <= 10.0):
+            raise ValueError(f"--replan-latency: must be in [0, 10] s, got {replan_latency_s:g}")
+        if not replan_timeout_s > 0.0:
+            raise ValueError(f"replan_timeout_s: must be > 0, got {replan_timeout_s!r}")
         self.name = name
         self.plan = plan
         self.params = params
         self.world = ApfWorld.from_scenario(plan.scenario)
         self.state = initial_state(plan.path_enu_m, plan.scenario.vehicle, params)
         self.stats = AvoiderStats()
+        self.replans = replans
+        self.replan_latency_s = replan_latency_s
+        self.replan_timeout_s = replan_timeout_s
+        self._seq = 0
+        self._pending: _Pending | None = None
+        self._executor: Executor | None = None
         warm_up()  # numba kernels loaded now, not in the first control tick
+        if replans != "sync" and params.replan:
+            self._executor = self._make_executor(replans)
+
+    @staticmethod
+    def _make_executor(kind: str) -> Executor:
+        if kind == "thread":
+            return ThreadPoolExecutor(max_workers=1, thread_name_prefix="replan")
+        executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        executor.submit(_warm_worker).result()  # the worker's numba kernels loaded now, not at the first re-plan
+        return executor
 
     @property
     def path_enu_m(self) -> npt.NDArray[np.float64]:
         """The path being followed (the plan's, or the last re-plan's)."""
         return np.asarray(self.state.guide.points_enu_m)
 
+    @property
+    def replan_pending(self) -> bool:
+        return self._pending is not None
+
     def step(self, own: OwnState, tracks: Tracks, t_s: float) -> AvoiderStep:
+        events: list[ApfEvent] = []
+        self._collect(t_s, events)  # a re-plan that finished since the last tick: this tick follows it
         result = step(self.state, own, tracks, self.world, self.params, t_s)
         self.state = result.state
-        events = list(result.events)
+        events.extend(result.events)
         if result.replan is not None:
-            started = time.perf_counter()
-            path = replan(self.plan.scenario, result.replan)
-            self.stats.replan_ms.append((time.perf_counter() - started) * 1e3)
-            self.state, more = replanned(self.state, path, t_s, self.params)
-            events.extend(more)
+            self._submit(result.replan, t_s)
+            self._collect(t_s, events)  # sync without latency: applied in this tick, as always
         self._count(events, t_s)
         return AvoiderStep(command=result.command, mode=self.state.mode, events=tuple(events))
+
+    def close(self) -> None:
+        """Stop the worker (a running re-plan is abandoned)."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
+        self._pending = None
+
+    # -- re-plans ---------------------------------------------------------------------------------------------
+
+    def _submit(self, request: ReplanRequest, t_s: float) -> None:
+        self._seq += 1
+        if self._pending is not None and self._pending.future is not None:
+            self._pending.future.cancel()  # superseded: its result would be dropped anyway
+            self.stats.replans_dropped += 1
+        pending = _Pending(seq=self._seq, requested_s=t_s)
+        if self._executor is None:
+            pending.path, pending.ms = _timed_replan(self.plan.scenario, request)
+            pending.due_s = t_s + self.replan_latency_s
+        else:
+            pending.future = self._executor.submit(_timed_replan, self.plan.scenario, request)
+        self._pending = pending
+
+    def _collect(self, t_s: float, events: list[ApfEvent]) -> None:
+        pending = self._pending
+        if pending is None:
+            return
+        path: npt.NDArray[np.float64] | None
+        if pending.future is None:
+            if t_s + 1e-9 < pending.due_s:
+                return
+            path = pending.path
+        elif pending.future.done():
+            try:
+                path, pending.ms = pending.future.result()
+            except Exception as error:  # a planner bug is a failed re-plan (HOLD, retried), not a dead flight
+                log.warning("re-plan failed: %s", error, exc_info=True)
+                path = None
+                events.append(ApfEvent(t_s=t_s, kind="replan_error", detail=str(error)[:200]))
+        elif t_s - pending.requested_s > self.replan_timeout_s:
+            pending.future.cancel()
+            path = None
+            events.append(ApfEvent(t_s=t_s, kind="replan_timeout", detail=f"{t_s - pending.requested_s:.1f} s"))
+        else:
+            return
+        self._pending = None
+        self.stats.replan_ms.append(pending.ms)
+        st = self.state
+        waiting = st.mode in (ApfMode.STUCK, ApfMode.REPLAN) or (
+            st.mode == ApfMode.HOLD and st.hold_reason == "replan failed"
+        )
+        if not waiting:
+            self.stats.replans_dropped += 1
+            events.append(ApfEvent(t_s=t_s, kind="replan_dropped", detail=f"mode {st.mode.value}"))
+            return
+        self.stats.replan_wait_s.append(t_s - pending.requested_s)
+        self.state, more = replanned(st, path, t_s, self.params)
+        events.extend(more)
 
     def _count(self, events: list[ApfEvent], t_s: float) -> None:
         count_events(self.stats, events, t_s)
@@ -137,10 +278,19 @@ def available_avoiders() -> list[str]:
     return [*AVOIDERS, *(["orca"] if _orca_factory() is not None else [])]
 
 
-def make_avoider(name: str, plan: FlightPlan, params: ApfParams | None = None) -> Avoider:
-    """An avoider by name; ``params`` overrides the APF variants' parameters. Raises ``ValueError`` naming it."""
+def make_avoider(
+    name: str,
+    plan: FlightPlan,
+    params: ApfParams | None = None,
+    *,
+    replans: str = "sync",
+    replan_latency_s: float = 0.0,
+) -> Avoider:
+    """An avoider by name; ``params`` overrides the APF variants' parameters; ``replans`` and
+    ``replan_latency_s`` as ``ApfAvoider`` (``"thread"`` for real-time flight, ``"sync"`` in the lockstep
+    harness). Raises ``ValueError`` naming it."""
     if name in AVOIDERS:
-        return ApfAvoider(plan, params or AVOIDERS[name], name)
+        return ApfAvoider(plan, params or AVOIDERS[name], name, replans=replans, replan_latency_s=replan_latency_s)
     if name == "orca":
         factory = _orca_factory()
         if factory is None:
