@@ -55,8 +55,10 @@ def _start_sim(scenario_file: Path, log: Path, speedup: float) -> tuple[subproce
 
 async def _fly(flight_plan: FlightPlan, config: FlightConfig, port: int, replans: str) -> FlightController:
     controller = FlightController(flight_plan, make_avoider("apf", flight_plan, replans=replans), config)
-    ids = {"system_id": config.system_id, "component_id": config.component_id}
-    loop = FlightLoop(MavutilTransport(f"udpout:127.0.0.1:{port}", **ids), controller)
+    transport = MavutilTransport(
+        f"udpout:127.0.0.1:{port}", system_id=config.system_id, component_id=config.component_id
+    )
+    loop = FlightLoop(transport, controller)
     await loop.start()
     try:
         await loop.wait(timeout_s=600.0)
