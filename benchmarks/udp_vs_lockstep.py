@@ -30,7 +30,15 @@ from pathlib import Path
 from typing import Any
 
 from msf_gcs.avoidbench import run_episode
-from msf_gcs.flight import FlightConfig, FlightController, FlightLoop, FlightPlan, make_avoider, setpoint_stats
+from msf_gcs.flight import (
+    FlightConfig,
+    FlightController,
+    FlightEvent,
+    FlightLoop,
+    FlightPlan,
+    make_avoider,
+    setpoint_stats,
+)
 from msf_gcs.plan_file import plan_to_dict
 from msf_gcs.suite import load_manifest
 from planners import load_scenario, plan
@@ -53,18 +61,22 @@ def _start_sim(scenario_file: Path, log: Path, speedup: float) -> tuple[subproce
     raise RuntimeError("the simulator did not start")
 
 
-async def _fly(flight_plan: FlightPlan, config: FlightConfig, port: int, replans: str) -> FlightController:
+async def _fly(
+    flight_plan: FlightPlan, config: FlightConfig, port: int, replans: str
+) -> tuple[FlightController, list[FlightEvent]]:
     controller = FlightController(flight_plan, make_avoider("apf", flight_plan, replans=replans), config)
+    seen: list[FlightEvent] = []
     transport = MavutilTransport(
         f"udpout:127.0.0.1:{port}", system_id=config.system_id, component_id=config.component_id
     )
     loop = FlightLoop(transport, controller)
+    loop.subscribe(seen.append)
     await loop.start()
     try:
         await loop.wait(timeout_s=600.0)
     except TimeoutError:
         await loop.close()
-    return controller
+    return controller, seen
 
 
 def udp_episode(
@@ -82,7 +94,7 @@ def udp_episode(
         log = Path(folder) / "sim.jsonl"
         process, port = _start_sim(path, log, speedup)
         try:
-            controller = asyncio.run(_fly(flight_plan, config, port, replans))
+            controller, seen = asyncio.run(_fly(flight_plan, config, port, replans))
         finally:
             process.terminate()
             process.wait(timeout=10)
@@ -100,14 +112,21 @@ def udp_episode(
         kind = "hold"
     else:
         kind = "timeout" if outcome is None or "time out" in outcome.reason else "failed"
-    stream = setpoint_stats([t for t in controller.setpoint_times if start <= t <= end], 1.0 / config.rate_hz)
+    period = 1.0 / config.rate_hz
+    times = [t for t in controller.setpoint_times if start <= t <= end]
+    stream = setpoint_stats(times, period)
     stats = controller.avoider.stats
+    windows = _replan_windows(seen)
+    gaps = [(a, b - a) for a, b in zip(times, times[1:], strict=False) if b - a > 3.0 * period + 1e-6]
+    during = sum(any(lo - period <= a <= hi + period for lo, hi in windows) for a, _ in gaps)
     return {
         "outcome": kind,
         "reason": outcome.reason if outcome else None,
         "failsafes": kinds.count("failsafe"),
         "limit_clamps": kinds.count("limit_clamp"),
         "setpoints": stream,
+        "gaps": [[round(a, 2), round(g, 3)] for a, g in gaps],
+        "gaps_during_replan": during,
         "replans": stats.replans,
         "replans_failed": stats.replans_failed,
         "replans_dropped": stats.replans_dropped,
@@ -115,6 +134,21 @@ def udp_episode(
         "replan_ms": [round(m, 1) for m in stats.replan_ms],
         "follow_s": round(end - start, 2) if end == end and start == start else None,
     }
+
+
+def _replan_windows(events: list[FlightEvent]) -> list[tuple[float, float]]:
+    """(request, result applied or dropped) vehicle times of every re-plan, from the controller's events."""
+    windows: list[tuple[float, float]] = []
+    opened: float | None = None
+    for event in events:
+        if event.kind != "avoider":
+            continue
+        if event.detail.startswith("replan_request"):
+            opened = event.t_s if opened is None else opened
+        elif event.detail.startswith(("replan_ok", "replan_failed", "replan_dropped")) and opened is not None:
+            windows.append((opened, event.t_s))
+            opened = None
+    return windows
 
 
 def spread(entries: list[dict[str, Any]], count: int) -> list[dict[str, Any]]:
@@ -156,6 +190,8 @@ def main() -> None:
             "udp_failsafes": udp["failsafes"],
             "udp_clamps": udp["limit_clamps"],
             "udp_setpoints": udp["setpoints"],
+            "udp_gaps": udp["gaps"],
+            "udp_gaps_during_replan": udp["gaps_during_replan"],
             "udp_replans": udp["replans"],
             "udp_replans_failed": udp["replans_failed"],
             "udp_replans_dropped": udp["replans_dropped"],
@@ -176,6 +212,7 @@ def main() -> None:
     rates = [r["udp_setpoints"]["rate_hz"] for r in rows if r["udp_setpoints"]["rate_hz"]]
     in_band = sum(abs(x - rate) <= 0.05 * rate for x in rates)
     gaps = sum(r["udp_setpoints"]["gaps_over_3_periods"] for r in rows)
+    gaps_replan = sum(r["udp_gaps_during_replan"] for r in rows)
     longest = max((r["udp_setpoints"]["longest_gap_s"] or 0.0 for r in rows), default=0.0)
     failsafes = sum(r["udp_failsafes"] for r in rows)
     waits = [w for r in rows for w in r["udp_replan_wait_s"]]
@@ -184,7 +221,7 @@ def main() -> None:
         f"{len(rows) - len(differ)}/{len(rows)} same outcome (differ: {differ}); UDP setpoint rate "
         f"{min(rates, default=0):.2f}-{max(rates, default=0):.2f} Hz (median "
         f"{statistics.median(rates) if rates else 0:.2f}; {in_band}/{len(rates)} within +-5 %), longest gap "
-        f"{longest:.3f} s, gaps over 3 periods {gaps}, offboard-loss failsafes {failsafes}; re-plans {len(waits)}, "
+        f"{longest:.3f} s, gaps over 3 periods {gaps} ({gaps_replan} during a re-plan), offboard-loss failsafes {failsafes}; re-plans {len(waits)}, "
         f"request to result median {statistics.median(waits) if waits else 0:.3f} s, max {max(waits, default=0):.3f} s "
         "(vehicle time)"
     )
