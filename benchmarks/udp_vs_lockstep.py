@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import itertools
 import json
 import statistics
 import subprocess
@@ -117,7 +118,7 @@ def udp_episode(
     stream = setpoint_stats(times, period)
     stats = controller.avoider.stats
     windows = _replan_windows(seen)
-    gaps = [(a, b - a) for a, b in zip(times, times[1:], strict=False) if b - a > 3.0 * period + 1e-6]
+    gaps = [(a, b - a) for a, b in itertools.pairwise(times) if b - a > 3.0 * period + 1e-6]
     during = sum(any(lo - period <= a <= hi + period for lo, hi in windows) for a, _ in gaps)
     return {
         "outcome": kind,
@@ -221,7 +222,8 @@ def main() -> None:
         f"{len(rows) - len(differ)}/{len(rows)} same outcome (differ: {differ}); UDP setpoint rate "
         f"{min(rates, default=0):.2f}-{max(rates, default=0):.2f} Hz (median "
         f"{statistics.median(rates) if rates else 0:.2f}; {in_band}/{len(rates)} within +-5 %), longest gap "
-        f"{longest:.3f} s, gaps over 3 periods {gaps} ({gaps_replan} during a re-plan), offboard-loss failsafes {failsafes}; re-plans {len(waits)}, "
+        f"{longest:.3f} s, gaps over 3 periods {gaps} ({gaps_replan} during a re-plan), "
+        f"offboard-loss failsafes {failsafes}; re-plans {len(waits)}, "
         f"request to result median {statistics.median(waits) if waits else 0:.3f} s, max {max(waits, default=0):.3f} s "
         "(vehicle time)"
     )
