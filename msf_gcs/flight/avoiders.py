@@ -214,7 +214,10 @@ class ApfAvoider:
                 path = None
                 events.append(ApfEvent(t_s=t_s, kind="replan_error", detail=str(error)[:200]))
         elif t_s - pending.requested_s > self.replan_timeout_s:
-            pending.future.cancel()
+            # a hung worker: abandoned (its late result is never looked at), a fresh one for the retries
+            if self._executor is not None:
+                self._executor.shutdown(wait=False, cancel_futures=True)
+                self._executor = self._make_executor(self.replans)
             path = None
             events.append(ApfEvent(t_s=t_s, kind="replan_timeout", detail=f"{t_s - pending.requested_s:.1f} s"))
         else:
