@@ -7,7 +7,7 @@
 suite's proportions). For each episode: the lockstep run (``msf_gcs.avoidbench.run_episode``: re-plans applied
 synchronously, ``--lockstep-replan-latency`` to delay them), then the same ground loop (``FlightLoop``, same
 configuration: hold until departure, end at the goal) over loopback UDP against the simulator in a subprocess at
-``--speedup``, its re-plans in a worker (``--replans thread``, the ``msf-gcs fly`` default) so that the
+``--speedup``, its re-plans in a worker (``--replans process``, the ``msf-gcs fly`` default) so that the
 setpoint stream never waits for one. The UDP outcome is read from the simulator's own log (collision, failsafe,
 limit_clamp events) and the ground's outcome. Per episode (one JSON line, also to ``--out``): both outcomes,
 whether they agree, the UDP setpoint stream in vehicle time (rate, longest gap, gaps over 3 periods), the
@@ -166,7 +166,7 @@ def main() -> None:
     parser.add_argument("--scenarios", required=True)
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--speedup", type=float, default=10.0)
-    parser.add_argument("--replans", choices=["thread", "process", "sync"], default="thread")
+    parser.add_argument("--replans", choices=["process", "thread", "sync"], default="process")
     parser.add_argument("--lockstep-replan-latency", type=float, default=0.0)
     parser.add_argument("--out", help="append one JSON line per episode here")
     parser.add_argument("--skip", type=int, default=0, help="skip the first K chosen episodes (resume)")

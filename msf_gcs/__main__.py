@@ -4,4 +4,5 @@ import sys
 
 from msf_gcs.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # not in a spawned worker process (the avoider's re-plan worker imports this module)
+    sys.exit(main())

@@ -114,8 +114,8 @@ class OffboardRun:
             system_id=self._link.config.system_id,
             component_id=self._link.config.component_id,
         )
-        # re-plans in a worker thread: a control tick never waits for one (the stream keeps its rate)
-        return FlightController(plan, make_avoider(self._avoider, plan, replans="thread"), config)
+        # re-plans in a worker process: a control tick never waits for one (the stream keeps its rate)
+        return FlightController(plan, make_avoider(self._avoider, plan, replans="process"), config)
 
     async def _fly(self) -> OffboardDone:
         self._flight_loop = asyncio.get_running_loop()

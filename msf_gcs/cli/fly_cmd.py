@@ -2,7 +2,7 @@
 
 Connects, arms, takes off to the first point of ``path_enu_m``, switches to OFFBOARD and streams position +
 velocity feed-forward + yaw setpoints (type mask 2496) at ``--rate-hz`` on the vehicle's clock, follows the path
-with the avoider (moving obstacles from ADSB_VEHICLE only; its re-plans in a worker thread, ``--replans``, so
+with the avoider (moving obstacles from ADSB_VEHICLE only; its re-plans in a worker process, ``--replans``, so
 the stream keeps its rate while one runs), lands at the goal. Ctrl-C stops streaming and
 commands Hold. Exit codes: 0 landed within 1 m of the goal without a collision report; 1 other failures
 (collision, off the goal, link lost, time out); 2 invalid input; 3 plan not ``exact``; 4 no vehicle; 5 the
@@ -51,9 +51,9 @@ def register(sub: Any) -> None:
     parser.add_argument("--default-radius-m", type=float, default=1.0, help="radius of unknown ADS-B tracks (1.0)")
     parser.add_argument(
         "--replans",
-        choices=["thread", "process", "sync"],
-        default="thread",
-        help="where re-plans run: a worker thread (default) or process, the setpoints streaming meanwhile; or "
+        choices=["process", "thread", "sync"],
+        default="process",
+        help="where re-plans run: a worker process (default) or thread, the setpoints streaming meanwhile; or "
         "sync, inside the control tick (the stream pauses for each)",
     )
     parser.set_defaults(handler=run)

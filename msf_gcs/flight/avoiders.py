@@ -102,10 +102,12 @@ class ApfAvoider:
     * ``"sync"`` (default; the lockstep harness): the re-plan is computed at once in the control tick that asked
       for it, and applied ``replan_latency_s`` of **simulated** time later (the first tick at or after it; 0:
       in the same tick, as before). Deterministic: the same flight, run to run, whatever the machine's load.
-    * ``"thread"`` / ``"process"`` (real-time flight over UDP: ``msf-gcs fly``, the service's offboard flights):
-      the request goes to a worker (one thread, or one process) and the control tick returns at once; the
+    * ``"process"`` / ``"thread"`` (real-time flight: ``msf-gcs fly``, the service's offboard flights): the
+      request goes to a worker (one spawned process, or one thread) and the control tick returns at once; the
       avoider keeps stepping (it brakes in REPLAN while it waits, or HOLDs, or keeps flying) and the result is
-      applied in the first tick after it arrives.
+      applied in the first tick after it arrives. A process is the default for real time: parts of the planner
+      hold the GIL (``benchmarks/replan_worker.py``: a 5 ms ticker was up to 550 ms late beside a re-plan thread,
+      20 ms beside a re-plan process, 14 ms with nothing running, on the loaded 2-core machine).
 
     Applying a result keeps the state machine's semantics: only the latest request's result is applied (an older
     one is dropped: ``replan_dropped``), and only while the avoider still waits for it (STUCK, REPLAN, or HOLD
@@ -150,8 +152,10 @@ class ApfAvoider:
     def _make_executor(kind: str) -> Executor:
         if kind == "thread":
             return ThreadPoolExecutor(max_workers=1, thread_name_prefix="replan")
+        # spawned, not forked (the parent runs threads: an event loop, the service); it loads its numba kernels
+        # at once, while the flight connects and takes off (a re-plan asked for before that waits for it)
         executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-        executor.submit(_warm_worker).result()  # the worker's numba kernels loaded now, not at the first re-plan
+        executor.submit(_warm_worker)
         return executor
 
     @property
@@ -223,7 +227,8 @@ class ApfAvoider:
         else:
             return
         self._pending = None
-        self.stats.replan_ms.append(pending.ms)
+        if path is not None or pending.ms > 0.0:  # a timed-out or failed worker has no duration to report
+            self.stats.replan_ms.append(pending.ms)
         st = self.state
         waiting = st.mode in (ApfMode.STUCK, ApfMode.REPLAN) or (
             st.mode == ApfMode.HOLD and st.hold_reason == "replan failed"

@@ -9,7 +9,7 @@ Two tasks: a reader feeds every received message to the controller; a ticker wak
 control tick (on the vehicle's clock, converted to local time, so a simulator at ``--speedup 10`` is served ten
 times as often in wall time), at least every ``max_sleep_s``. The loop owns and closes the transport (and the
 avoider's re-plan worker). A control tick never waits for a re-plan: give it an avoider with a worker
-(``make_avoider(..., replans="thread")``), which keeps streaming while the worker plans.
+(``make_avoider(..., replans="process")``), which keeps streaming while the worker plans.
 """
 
 from __future__ import annotations
