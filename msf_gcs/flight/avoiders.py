@@ -94,6 +94,7 @@ class _Pending:
     path: npt.NDArray[np.float64] | None = None  # sync: computed at once, applied at ``due_s``
     ms: float = 0.0
     due_s: float = 0.0
+    waited: bool = True  # the avoider has waited for it ever since (else its result is dropped)
 
 
 class ApfAvoider:
@@ -109,10 +110,12 @@ class ApfAvoider:
       hold the GIL (``benchmarks/replan_worker.py``: a 5 ms ticker was up to 550 ms late beside a re-plan thread,
       20 ms beside a re-plan process, 14 ms with nothing running, on the loaded 2-core machine).
 
-    Applying a result keeps the state machine's semantics: only the latest request's result is applied (an older
-    one is dropped: ``replan_dropped``), and only while the avoider still waits for it (STUCK, REPLAN, or HOLD
-    after a failed re-plan); a result arriving after the avoider moved on (own state stale, DONE) is dropped too
-    and its detectors ask again if they must. A re-plan that raises, or that has not answered after
+    Applying a result keeps the state machine's semantics: a result is applied only when the avoider has waited
+    for it ever since the request (STUCK, REPLAN, or HOLD after a failed re-plan); a result arriving after the
+    avoider moved on (own state stale, DONE, flying again) is dropped (``replan_dropped``) and its detectors ask
+    again if they must; a request made then supersedes the running one (whose result is dropped). A retry from
+    HOLD while the last request still runs (a re-plan slower than ``hold_retry_s``) is not sent again
+    (``replan_busy``): the running one answers it. A re-plan that raises, or that has not answered after
     ``replan_timeout_s`` of vehicle time, is a failed re-plan (``replanned(state, None)``: HOLD, retried).
     """
 
@@ -144,18 +147,21 @@ class ApfAvoider:
         self._seq = 0
         self._pending: _Pending | None = None
         self._executor: Executor | None = None
+        self._timed_out: Future[tuple[npt.NDArray[np.float64] | None, float]] | None = None
         warm_up()  # numba kernels loaded now, not in the first control tick
         if replans != "sync" and params.replan:
             self._executor = self._make_executor(replans)
 
     @staticmethod
-    def _make_executor(kind: str) -> Executor:
+    def _make_executor(kind: str, *, wait: bool = True) -> Executor:
         if kind == "thread":
             return ThreadPoolExecutor(max_workers=1, thread_name_prefix="replan")
-        # spawned, not forked (the parent runs threads: an event loop, the service); it loads its numba kernels
-        # at once, while the flight connects and takes off (a re-plan asked for before that waits for it)
+        # spawned, not forked (the parent runs threads: an event loop, the service); its numba kernels load now
+        # (seconds: before the flight starts; ``wait=False`` in a control tick, the next re-plan queues behind)
         executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-        executor.submit(_warm_worker)
+        warm = executor.submit(_warm_worker)
+        if wait:
+            warm.result()
         return executor
 
     @property
@@ -173,9 +179,16 @@ class ApfAvoider:
         result = step(self.state, own, tracks, self.world, self.params, t_s)
         self.state = result.state
         events.extend(result.events)
+        if self._pending is not None and not self._waiting():
+            self._pending.waited = False  # the avoider moved on: that result will be dropped
         if result.replan is not None:
-            self._submit(result.replan, t_s)
-            self._collect(t_s, events)  # sync without latency: applied in this tick, as always
+            if self._pending is not None and self._pending.waited:
+                # a retry from HOLD while the last request still runs (a re-plan slower than hold_retry_s):
+                # that one answers for both
+                events.append(ApfEvent(t_s=t_s, kind="replan_busy", detail=f"{t_s - self._pending.requested_s:.1f} s"))
+            else:
+                self._submit(result.replan, t_s)
+                self._collect(t_s, events)  # sync without latency: applied in this tick, as always
         self._count(events, t_s)
         return AvoiderStep(command=result.command, mode=self.state.mode, events=tuple(events))
 
@@ -187,6 +200,13 @@ class ApfAvoider:
         self._pending = None
 
     # -- re-plans ---------------------------------------------------------------------------------------------
+
+    def _waiting(self) -> bool:
+        """Whether the avoider waits for a re-plan (STUCK, REPLAN, or HOLD after a failed one)."""
+        st = self.state
+        return st.mode in (ApfMode.STUCK, ApfMode.REPLAN) or (
+            st.mode == ApfMode.HOLD and st.hold_reason == "replan failed"
+        )
 
     def _submit(self, request: ReplanRequest, t_s: float) -> None:
         self._seq += 1
@@ -218,10 +238,12 @@ class ApfAvoider:
                 path = None
                 events.append(ApfEvent(t_s=t_s, kind="replan_error", detail=str(error)[:200]))
         elif t_s - pending.requested_s > self.replan_timeout_s:
-            # a hung worker: abandoned (its late result is never looked at), a fresh one for the retries
-            if self._executor is not None:
+            # A slow re-plan fails (HOLD, retried; its late result is never looked at). When the one that timed
+            # out before is still running too, the worker is hung: abandoned, a fresh one for the retries.
+            if self._executor is not None and self._timed_out is not None and not self._timed_out.done():
                 self._executor.shutdown(wait=False, cancel_futures=True)
-                self._executor = self._make_executor(self.replans)
+                self._executor = self._make_executor(self.replans, wait=False)
+            self._timed_out = pending.future
             path = None
             events.append(ApfEvent(t_s=t_s, kind="replan_timeout", detail=f"{t_s - pending.requested_s:.1f} s"))
         else:
@@ -230,10 +252,7 @@ class ApfAvoider:
         if path is not None or pending.ms > 0.0:  # a timed-out or failed worker has no duration to report
             self.stats.replan_ms.append(pending.ms)
         st = self.state
-        waiting = st.mode in (ApfMode.STUCK, ApfMode.REPLAN) or (
-            st.mode == ApfMode.HOLD and st.hold_reason == "replan failed"
-        )
-        if not waiting:
+        if not (pending.waited and self._waiting()):
             self.stats.replans_dropped += 1
             events.append(ApfEvent(t_s=t_s, kind="replan_dropped", detail=f"mode {st.mode.value}"))
             return

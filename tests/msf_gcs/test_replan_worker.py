@@ -208,7 +208,7 @@ def test_thread_replan_failure_takes_the_failure_path_and_retries(
     assert controller.outcome is not None and controller.outcome.code == 0, controller.outcome
 
 
-def test_thread_replan_timeout_takes_the_failure_path_and_a_fresh_worker_retries(
+def test_thread_replan_timeout_takes_the_failure_path_and_a_hung_worker_is_replaced(
     episode: tuple[dict[str, Any], dict[str, Any]], flight_plan: FlightPlan, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     gate = _Gate(hang_first=True)
@@ -227,7 +227,7 @@ def test_thread_replan_timeout_takes_the_failure_path_and_a_fresh_worker_retries
     kinds = _kinds(controller)
     assert "replan_timeout" in kinds
     timeout = kinds.index("replan_timeout")
-    assert kinds.index("replan_failed") > timeout and "replan_ok" in kinds[timeout:]
+    assert kinds.index("replan_failed") > timeout and "replan_ok" in kinds[timeout:], " ".join(kinds)
     assert controller.outcome is not None and controller.outcome.code == 0, controller.outcome
 
 
