@@ -256,6 +256,9 @@ def test_a_result_after_the_avoider_moved_on_is_dropped(
     controller = _fly(episode, flight_plan, avoider, observe=observe, drop_down=frozen)
     kinds = _kinds(controller)
     assert "replan_dropped" in kinds and kinds.index("hold") < kinds.index("replan_dropped")
+    hold = next(e for e in controller.events if e.kind == "avoider" and e.detail.startswith("hold"))
+    assert "stale" in hold.detail  # within one tick of the own state going stale, a re-plan running meanwhile
+    assert window["freeze"] + 0.5 <= hold.t_s <= window["freeze"] + 0.5 + 0.05 + 0.02 + 1e-6
     assert avoider.stats.replans_dropped >= 1
     assert controller.outcome is not None and controller.outcome.code == 0, controller.outcome
 
