@@ -62,10 +62,8 @@ def _start_sim(scenario_file: Path, log: Path, speedup: float) -> tuple[subproce
     raise RuntimeError("the simulator did not start")
 
 
-async def _fly(
-    flight_plan: FlightPlan, config: FlightConfig, port: int, replans: str
-) -> tuple[FlightController, list[FlightEvent]]:
-    controller = FlightController(flight_plan, make_avoider("apf", flight_plan, replans=replans), config)
+async def _fly(controller: FlightController, port: int) -> tuple[FlightController, list[FlightEvent]]:
+    config = controller.config
     seen: list[FlightEvent] = []
     transport = MavutilTransport(
         f"udpout:127.0.0.1:{port}", system_id=config.system_id, component_id=config.component_id
@@ -93,9 +91,11 @@ def udp_episode(
                           hold_timeout_s=min(30.0, limit), quiet_streams=True, connect_timeout_s=60.0)  # fmt: skip
     with tempfile.TemporaryDirectory() as folder:
         log = Path(folder) / "sim.jsonl"
+        # the avoider (and its re-plan worker) before the simulator: its clock, and the movers, start at once
+        controller = FlightController(flight_plan, make_avoider("apf", flight_plan, replans=replans), config)
         process, port = _start_sim(path, log, speedup)
         try:
-            controller, seen = asyncio.run(_fly(flight_plan, config, port, replans))
+            controller, seen = asyncio.run(_fly(controller, port))
         finally:
             process.terminate()
             process.wait(timeout=10)
@@ -136,6 +136,7 @@ def udp_episode(
         "replan_wait_s": [round(w, 3) for w in stats.replan_wait_s],
         "replan_ms": [round(m, 1) for m in stats.replan_ms],
         "follow_s": round(end - start, 2) if end == end and start == start else None,
+        "follow_start_s": round(start, 2) if start == start else None,  # the departure: depart_s, or late
     }
 
 
@@ -204,6 +205,7 @@ def main() -> None:
             "udp_replan_ms": udp["replan_ms"],
             "lockstep_replans": lock["replans"],
             "lockstep_setpoints": lock["setpoints"],
+            "udp_follow_start_s": udp["follow_start_s"],
             "udp_wall_s": round(time.perf_counter() - started, 1),
         }
         rows.append(row)
