@@ -14,7 +14,7 @@ import math
 import multiprocessing
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import BrokenExecutor, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -88,7 +88,6 @@ def _warm_worker() -> None:
 
 @dataclass
 class _Pending:
-    seq: int
     requested_s: float
     future: Future[tuple[npt.NDArray[np.float64] | None, float]] | None = None  # thread/process
     path: npt.NDArray[np.float64] | None = None  # sync: computed at once, applied at ``due_s``
@@ -144,7 +143,6 @@ class ApfAvoider:
         self.replans = replans
         self.replan_latency_s = replan_latency_s
         self.replan_timeout_s = replan_timeout_s
-        self._seq = 0
         self._pending: _Pending | None = None
         self._executor: Executor | None = None
         self._timed_out: Future[tuple[npt.NDArray[np.float64] | None, float]] | None = None
@@ -209,16 +207,20 @@ class ApfAvoider:
         )
 
     def _submit(self, request: ReplanRequest, t_s: float) -> None:
-        self._seq += 1
         if self._pending is not None and self._pending.future is not None:
             self._pending.future.cancel()  # superseded: its result would be dropped anyway
             self.stats.replans_dropped += 1
-        pending = _Pending(seq=self._seq, requested_s=t_s)
+        pending = _Pending(requested_s=t_s)
         if self._executor is None:
             pending.path, pending.ms = _timed_replan(self.plan.scenario, request)
             pending.due_s = t_s + self.replan_latency_s
         else:
-            pending.future = self._executor.submit(_timed_replan, self.plan.scenario, request)
+            try:
+                pending.future = self._executor.submit(_timed_replan, self.plan.scenario, request)
+            except (BrokenExecutor, RuntimeError):  # the worker process died: a fresh one (the request waits)
+                log.warning("re-plan worker lost: starting another")
+                self._executor = self._make_executor(self.replans, wait=False)
+                pending.future = self._executor.submit(_timed_replan, self.plan.scenario, request)
         self._pending = pending
 
     def _collect(self, t_s: float, events: list[ApfEvent]) -> None:

@@ -13,6 +13,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import wait
 from pathlib import Path
 from typing import Any
 
@@ -278,3 +279,29 @@ def test_invalid_replan_options_name_the_field(flight_plan: FlightPlan) -> None:
         ApfAvoider(flight_plan, AVOIDERS["apf"], replans="fork")
     with pytest.raises(ValueError, match="--replan-latency"):
         ApfAvoider(flight_plan, AVOIDERS["apf"], replan_latency_s=-1.0)
+
+
+@pytest.mark.timeout(120)
+def test_a_dead_worker_process_is_replaced(
+    episode: tuple[dict[str, Any], dict[str, Any]], flight_plan: FlightPlan, caplog: pytest.LogCaptureFixture
+) -> None:
+    avoider = ApfAvoider(flight_plan, AVOIDERS["apf"], replans="process")
+    executor = avoider._executor
+    assert executor is not None
+    for process in list(executor._processes.values()):  # type: ignore[attr-defined]
+        process.kill()
+        process.join(10.0)
+
+    def observe(ap: Autopilot) -> bool:
+        pending = avoider._pending
+        if pending is not None and pending.future is not None:
+            wait([pending.future], timeout=60.0)  # simulated time stands still while a (new) worker starts
+        return False
+
+    controller = _fly(episode, flight_plan, avoider, observe=observe)
+    kinds = _kinds(controller)
+    # the dead worker either answers the first request with an error (a failed re-plan: HOLD, retried) or is
+    # found dead when the request is sent (a fresh worker takes it)
+    assert "replan_error" in kinds or "re-plan worker lost" in caplog.text, kinds
+    assert "replan_ok" in kinds and avoider._executor is not executor
+    assert controller.outcome is not None and controller.outcome.code == 0, controller.outcome
