@@ -12,6 +12,8 @@ from __future__ import annotations
 import logging
 import math
 import multiprocessing
+import os
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import BrokenExecutor, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -86,6 +88,17 @@ def _warm_worker() -> None:
     warm_up()
 
 
+def _watch_parent(parent_pid: int) -> None:
+    """In a worker process: exit when the flight's process is gone (killed: no ``close``), never linger."""
+    while os.getppid() == parent_pid:
+        time.sleep(1.0)
+    os._exit(0)
+
+
+def _init_worker(parent_pid: int) -> None:
+    threading.Thread(target=_watch_parent, args=(parent_pid,), name="watch-parent", daemon=True).start()
+
+
 @dataclass
 class _Pending:
     requested_s: float
@@ -147,8 +160,14 @@ class ApfAvoider:
         self._executor: Executor | None = None
         self._timed_out: Future[tuple[npt.NDArray[np.float64] | None, float]] | None = None
         warm_up()  # numba kernels loaded now, not in the first control tick
-        if replans != "sync" and params.replan:
-            self._executor = self._make_executor(replans)
+        if replans == "process" and params.replan:
+            try:
+                self._executor = self._make_executor(replans)
+            except (BrokenExecutor, RuntimeError, OSError) as error:  # e.g. a main module without a __main__ guard
+                log.warning("re-plan worker process did not start (%s): re-plans in a worker thread", error)
+                self.replans = "thread"
+        if self.replans == "thread" and params.replan:
+            self._executor = self._make_executor("thread")
 
     @staticmethod
     def _make_executor(kind: str, *, wait: bool = True) -> Executor:
@@ -156,7 +175,12 @@ class ApfAvoider:
             return ThreadPoolExecutor(max_workers=1, thread_name_prefix="replan")
         # spawned, not forked (the parent runs threads: an event loop, the service); its numba kernels load now
         # (seconds: before the flight starts; ``wait=False`` in a control tick, the next re-plan queues behind)
-        executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        executor = ProcessPoolExecutor(
+            max_workers=1,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(os.getpid(),),
+        )
         warm = executor.submit(_warm_worker)
         if wait:
             warm.result()
