@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         config = FlightConfig(
             rate_hz=args.rate_hz, connect_timeout_s=args.timeout_s, hold_timeout_s=args.hold_timeout_s
         )
-        avoider = make_avoider(args.avoider, plan, replans=args.replans)
+        avoider = make_avoider(args.avoider, plan)  # checked now; its re-plan worker once the rest is valid
     except ValueError as error:
         fail(str(error))
         return _INVALID
@@ -122,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as error:
         fail(f"--vehicle: {error}")
         return _INVALID
+    if args.replans != "sync":
+        avoider = make_avoider(args.avoider, plan, replans=args.replans)  # the worker starts (seconds)
     log_file = Path(args.log).open("w", encoding="utf-8") if args.log else None  # noqa: SIM115
     try:
         controller = FlightController(plan, avoider, config)
