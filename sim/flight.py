@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sim.guidance import goto_velocity
-from sim.vehicle import VehicleParams
+from sim.vehicle import TOUCHDOWN_SINK, VehicleParams
 
 __all__ = [
     "Setpoint",
@@ -56,16 +56,13 @@ def takeoff_velocity(pos: FloatArray, target_down_m: float, speed_mps: float, pa
     return goto_velocity(pos, np.array([pos[0], pos[1], target_down_m]), speed_mps, params, vertical_ok=True)
 
 
-TOUCHDOWN_FRACTION = 0.8  # of max_accel * dt: the sink rate at touchdown, so stopping on the ground is within limits
-
-
 def land_velocity(
     pos: FloatArray, over_ne_m: FloatArray, speed_mps: float, params: VehicleParams, dt_s: float = 0.01
 ) -> FloatArray:
     """Vertical descent over ``over_ne_m`` at up to ``speed_mps``, slowing near the ground to a touchdown sink
     rate the acceleration limit can stop in one step (so touchdown is not an impact)."""
     vel = goto_velocity(pos, np.array([over_ne_m[0], over_ne_m[1], 0.0]), speed_mps, params, vertical_ok=True)
-    return np.array([vel[0], vel[1], max(vel[2], TOUCHDOWN_FRACTION * params.max_accel_mps2 * dt_s)])
+    return np.array([vel[0], vel[1], max(vel[2], TOUCHDOWN_SINK * params.max_accel_mps2 * dt_s)])
 
 
 def hold_velocity(pos: FloatArray, target: FloatArray, speed_mps: float, params: VehicleParams) -> FloatArray:

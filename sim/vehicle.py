@@ -10,7 +10,10 @@ The model is a velocity-commanded point mass whose every step enforces the scena
 - outside take-off and landing (``Command.vertical_ok``), the climb or dive angle of the velocity
   ``atan(|v_d| / |v_ne|) <= max_pitch_deg``, exactly, at every magnitude (a vertical velocity request yields no
   vertical motion unless there is horizontal motion to carry it);
-- the ground (NED down = 0 at the spawn floor) stops descent; touching it while landing sets ``landed``.
+- the ground (NED down = 0 at the spawn floor) stops descent; touching it while landing sets ``landed``. A
+  descent faster than a touchdown sink rate (``TOUCHDOWN_SINK`` of ``max_accel * dt``) brakes along the velocity
+  early enough to reach that rate above the floor, whatever the command (an offboard velocity into the ground
+  included): the ground never has to stop the vehicle harder than the acceleration limit would.
 
 Order of the clamps: the request is clipped to the speed and pitch limits, the change of velocity to the
 acceleration limit, the course change to the yaw-rate limit, then the pitch limit is re-imposed exactly. If a
@@ -37,6 +40,7 @@ FloatArray = npt.NDArray[np.float64]
 
 _COURSE_MIN_SPEED_MPS = 1e-3  # below this the horizontal course is undefined and may start anywhere
 _HEADING_MIN_SPEED_MPS = 0.3  # below this the heading holds (or turns to a commanded yaw)
+TOUCHDOWN_SINK = 0.8  # of max_accel * dt: the fastest sink rate the ground may stop in one step
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -175,6 +179,39 @@ def _next_velocity(v: FloatArray, command: Command, dt_s: float, params: Vehicle
     return v1
 
 
+def _ground_brake(v: FloatArray, v1: FloatArray, height_m: float, dt_s: float, params: VehicleParams) -> FloatArray:
+    """``v1``, unless sinking at ``v1`` leaves too little height to brake along it to the touchdown sink rate
+    (its stopping distance ``sink * speed / 2a`` plus a step each way): then ``v1`` sinking at the touchdown rate
+    if that is within the acceleration limit of ``v``, else braking along ``v``.
+
+    Braking along ``v`` keeps its course and climb angle and changes the velocity by exactly ``max_accel * dt``;
+    ``v`` itself passed this test one step earlier, so the braking ends above the floor (by induction)."""
+    accel = params.max_accel_mps2
+    max_dv = accel * dt_s
+    touchdown = TOUCHDOWN_SINK * max_dv
+    sink = float(v1[2])
+    if sink <= touchdown:
+        return v1
+    if sink * float(np.linalg.norm(v1)) / (2.0 * accel) + sink * dt_s < height_m - sink * dt_s:
+        return v1
+    slow = np.array([v1[0], v1[1], touchdown])
+    if float(np.linalg.norm(slow - v)) <= max_dv:
+        return slow
+    speed = float(np.linalg.norm(v))
+    return v * max(0.0, 1.0 - max_dv / speed) if speed > 0.0 else np.zeros(3)
+
+
+def _ground_contact(v: FloatArray, v1: FloatArray, max_dv: float) -> FloatArray:
+    """Touching the floor without landing: the sink stops and the horizontal change shares what is left of the
+    step's acceleration budget (the sink before contact is below ``max_dv``: see ``_ground_brake``)."""
+    dh = v1[:2] - v[:2]
+    room = math.sqrt(max(max_dv * max_dv - float(v[2]) ** 2, 0.0))
+    norm = math.hypot(dh[0], dh[1])
+    if norm > room:
+        dh = dh * (room / norm)
+    return np.array([v[0] + dh[0], v[1] + dh[1], 0.0])
+
+
 def _next_yaw(yaw_rad: float, vel: FloatArray, command: Command, dt_s: float, params: VehicleParams) -> float:
     if command.heading_free:
         yaw = command.yaw_rad
@@ -204,13 +241,16 @@ def step(state: VehicleState, command: Command, dt_s: float, params: VehiclePara
         return replace(
             state, t_s=t_s, vel_ned_mps=(0.0, 0.0, 0.0), yaw_rate_rad_s=0.0, armed=command.armed, battery_frac=battery
         )
-    v1 = _next_velocity(v, command, dt_s, params)
+    v1 = _ground_brake(v, _next_velocity(v, command, dt_s, params), -state.pos_ned_m[2], dt_s, params)
     pos = np.asarray(state.pos_ned_m, dtype=np.float64) + v1 * dt_s
     landed = False
     if pos[2] >= 0.0 and v1[2] >= 0.0:
         pos[2] = 0.0
-        landed = command.vertical_ok and float(np.linalg.norm(v1[:2])) < 0.5
-        v1 = np.zeros(3) if landed else np.array([v1[0], v1[1], 0.0])
+        max_dv = params.max_accel_mps2 * dt_s
+        v1 = _ground_contact(v, v1, max_dv)
+        # Landing sets down once the ground can stop what is left of the motion within the acceleration limit.
+        landed = command.vertical_ok and float(np.linalg.norm(v)) <= max_dv
+        v1 = np.zeros(3) if landed else v1
     yaw = _next_yaw(state.yaw_rad, v1, command, dt_s, params)
     return VehicleState(
         t_s=t_s,

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sim.autopilot import Autopilot
@@ -239,8 +239,13 @@ _setpoints = st.lists(
 )
 
 
+_ZERO = (0.0, 0.0, 0.0)
+
+
 @settings(max_examples=25, deadline=None)
 @given(sequence=_setpoints)
+# found by an explore run: a velocity setpoint diving into the ground (the floor stopped it at 0.34 m/s in 10 ms)
+@example(sequence=[*[(2552, _ZERO, _ZERO, 1)] * 5, (2552, _ZERO, _ZERO, 32), (2503, _ZERO, (0.0, 1e30, 1e30), 1)])
 def test_hostile_offboard_setpoints_never_break_a_limit(sequence: list) -> None:
     ap, gcs = _airborne()
     mode_requested = False

@@ -17,8 +17,8 @@ PARAMS = VehicleParams(
 DT = 0.01
 
 
-def _airborne() -> VehicleState:
-    return VehicleState(pos_ned_m=(0.0, 0.0, -5.0), armed=True, landed=False)
+def _airborne(height_m: float = 5.0) -> VehicleState:
+    return VehicleState(pos_ned_m=(0.0, 0.0, -height_m), armed=True, landed=False)
 
 
 def _check(before: VehicleState, after: VehicleState, vertical_ok: bool, params: VehicleParams = PARAMS) -> None:
@@ -29,6 +29,7 @@ def _check(before: VehicleState, after: VehicleState, vertical_ok: bool, params:
     if was_within_pitch:  # leaving a vertical phase with vertical speed, the pitch limit wins (documented)
         assert np.linalg.norm(v1 - v0) <= params.max_accel_mps2 * DT * (1 + 1e-6)
     assert abs(after.yaw_rate_rad_s) <= params.max_yaw_rate_rad_s * (1 + 1e-9)
+    assert after.pos_ned_m[2] <= 0.0  # never below the floor
     if not vertical_ok:
         assert abs(v1[2]) <= params.pitch_slope * math.hypot(v1[0], v1[1]) * (1 + 1e-9) + 1e-12
     h0, h1 = math.hypot(v0[0], v0[1]), math.hypot(v1[0], v1[1])
@@ -88,6 +89,31 @@ def test_touchdown_when_landing() -> None:
     assert state.landed and state.pos_ned_m[2] == 0.0 and state.vel_ned_mps == (0.0, 0.0, 0.0)
 
 
+@pytest.mark.parametrize(
+    ("velocity", "vertical_ok"),
+    [((0.0, 0.0, 1e30), True), ((0.0, 4.0, 4.0), False), ((3.0, -2.0, 5.0), True), ((0.0, 1e30, 1e30), False)],
+)
+def test_a_dive_into_the_floor_brakes_and_touches_down_within_the_limits(
+    velocity: tuple[float, float, float], vertical_ok: bool
+) -> None:
+    """Whatever is commanded (here: straight down, or diving, into the ground), the ground never stops the vehicle
+    harder than the acceleration limit: it brakes first and touches at a sink rate below ``max_accel * dt``."""
+    state = _airborne(3.0)
+    command = Command(vel_ned_mps=velocity, vertical_ok=vertical_ok, armed=True)
+    fastest_sink = 0.0
+    for _ in range(1500):
+        new = step(state, command, DT, PARAMS)
+        _check(state, new, vertical_ok)
+        fastest_sink = max(fastest_sink, new.vel_ned_mps[2])
+        if new.pos_ned_m[2] == 0.0:
+            assert state.vel_ned_mps[2] < PARAMS.max_accel_mps2 * DT  # the sink rate at contact
+            break
+        state = new
+    else:
+        raise AssertionError(f"never reached the floor: {state}")
+    assert fastest_sink > 1.0  # it did dive fast before braking
+
+
 def test_bad_arguments_raise() -> None:
     with pytest.raises(ValueError, match="dt_s"):
         step(VehicleState(), Command(), 0.0, PARAMS)
@@ -111,9 +137,12 @@ _command = st.builds(
 
 
 @settings(max_examples=150, deadline=None)
-@given(commands=st.lists(st.tuples(_command, st.integers(min_value=1, max_value=40)), min_size=1, max_size=12))
-def test_hostile_command_sequences_never_break_a_limit(commands: list[tuple[Command, int]]) -> None:
-    state = _airborne()
+@given(
+    commands=st.lists(st.tuples(_command, st.integers(min_value=1, max_value=40)), min_size=1, max_size=12),
+    height_m=st.sampled_from([5.0, 1.0, 0.2, 0.02]),
+)
+def test_hostile_command_sequences_never_break_a_limit(commands: list[tuple[Command, int]], height_m: float) -> None:
+    state = _airborne(height_m)
     for command, repeat in commands:
         for _ in range(repeat):
             new = step(state, command, DT, PARAMS)
