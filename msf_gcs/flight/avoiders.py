@@ -84,8 +84,15 @@ def _timed_replan(scenario: Scenario, request: ReplanRequest) -> tuple[npt.NDArr
     return path, (time.perf_counter() - started) * 1e3
 
 
-def _warm_worker() -> None:
+def _warm_worker(scenario: Scenario | None = None, request: ReplanRequest | None = None) -> None:
+    """Load the numba kernels a re-plan uses (from their on-disk cache: up to seconds on a loaded machine), by one
+    re-plan of the flight's own problem, so that the flight's first re-plan is as quick as the next ones."""
     warm_up()
+    if scenario is not None and request is not None:
+        try:
+            replan(scenario, request)
+        except Exception:  # only a warm-up: the real re-plans report their own failures
+            log.warning("re-plan worker warm-up failed", exc_info=True)
 
 
 def _watch_parent(parent_pid: int) -> None:
@@ -169,19 +176,23 @@ class ApfAvoider:
         if self.replans == "thread" and params.replan:
             self._executor = self._make_executor("thread")
 
-    @staticmethod
-    def _make_executor(kind: str, *, wait: bool = True) -> Executor:
+    def _make_executor(self, kind: str, *, wait: bool = True) -> Executor:
+        executor: Executor
         if kind == "thread":
-            return ThreadPoolExecutor(max_workers=1, thread_name_prefix="replan")
-        # spawned, not forked (the parent runs threads: an event loop, the service); its numba kernels load now
-        # (seconds: before the flight starts; ``wait=False`` in a control tick, the next re-plan queues behind)
-        executor = ProcessPoolExecutor(
-            max_workers=1,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_init_worker,
-            initargs=(os.getpid(),),
-        )
-        warm = executor.submit(_warm_worker)
+            executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="replan")
+        else:
+            # spawned, not forked (the parent runs threads: an event loop, the service)
+            executor = ProcessPoolExecutor(
+                max_workers=1,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_init_worker,
+                initargs=(os.getpid(),),
+            )
+        # the worker's kernels load now (seconds: before the flight starts; ``wait=False`` in a control tick:
+        # the next re-plan queues behind)
+        path = np.asarray(self.plan.path_enu_m, dtype=np.float64)
+        request = ReplanRequest(start_enu_m=path[0], goal_enu_m=path[-1], spheres=np.zeros((0, 4)), reason="warm-up")
+        warm = executor.submit(_warm_worker, self.plan.scenario, request)
         if wait:
             warm.result()
         return executor

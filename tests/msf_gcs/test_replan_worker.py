@@ -140,6 +140,8 @@ class _Gate:
         self.started = threading.Event()
 
     def __call__(self, scenario: Any, request: Any) -> Any:
+        if request.reason == "warm-up":  # the worker's warm-up when it starts: not one of the flight's re-plans
+            return real_replan(scenario, request)
         self.calls += 1
         call = self.calls
         self.started.set()
@@ -215,10 +217,13 @@ def test_thread_replan_timeout_takes_the_failure_path_and_a_hung_worker_is_repla
     gate = _Gate(hang_first=True)
     monkeypatch.setattr(avoiders, "replan", gate)
     avoider = ApfAvoider(flight_plan, AVOIDERS["apf"], replans="thread", replan_timeout_s=1.0)
+    hung = avoider._executor
 
     def observe(ap: Autopilot) -> bool:
-        if gate.calls >= 2:
-            gate.released.set()  # the retry plans (and the hung first call returns late: dropped)
+        pending = avoider._pending
+        if avoider._executor is not hung and pending is not None and pending.future is not None:
+            gate.released.set()  # the fresh worker plans (and the hung first call returns: never looked at)
+            wait([pending.future], timeout=30.0)  # simulated time stands still meanwhile
         return False
 
     try:
