@@ -114,6 +114,8 @@ class _Pending:
     ms: float = 0.0
     due_s: float = 0.0
     waited: bool = True  # the avoider has waited for it ever since (else its result is dropped)
+    timed_out: bool = False  # past replan_timeout_s: the avoider HOLDs, the result may still come
+    submitted_wall_s: float = field(default_factory=time.monotonic)
 
 
 class ApfAvoider:
@@ -134,8 +136,10 @@ class ApfAvoider:
     avoider moved on (own state stale, DONE, flying again) is dropped (``replan_dropped``) and its detectors ask
     again if they must; a request made then supersedes the running one (whose result is dropped). A retry from
     HOLD while the last request still runs (a re-plan slower than ``hold_retry_s``) is not sent again
-    (``replan_busy``): the running one answers it. A re-plan that raises, or that has not answered after
-    ``replan_timeout_s`` of vehicle time, is a failed re-plan (``replanned(state, None)``: HOLD, retried).
+    (``replan_busy``): the running one answers it. A re-plan that raises is a failed re-plan (``replanned(state,
+    None)``: HOLD, retried); one that has not answered after ``replan_timeout_s`` of vehicle time too (HOLD),
+    but it keeps running and its result, when it comes, answers the HOLD; a worker that has not answered after
+    ``replan_hung_s`` of wall time is replaced (``replan_hung``), as is a worker process that died.
     """
 
     def __init__(
@@ -147,6 +151,7 @@ class ApfAvoider:
         replans: str = "sync",
         replan_latency_s: float = 0.0,
         replan_timeout_s: float = 5.0,
+        replan_hung_s: float = 60.0,
     ) -> None:
         if replans not in REPLAN_MODES:
             raise ValueError(f"replans: must be one of {', '.join(REPLAN_MODES)}, got {replans!r}")
@@ -165,7 +170,7 @@ class ApfAvoider:
         self.replan_timeout_s = replan_timeout_s
         self._pending: _Pending | None = None
         self._executor: Executor | None = None
-        self._timed_out: Future[tuple[npt.NDArray[np.float64] | None, float]] | None = None
+        self.replan_hung_s = replan_hung_s
         warm_up()  # numba kernels loaded now, not in the first control tick
         if replans == "process" and params.replan:
             try:
@@ -274,15 +279,25 @@ class ApfAvoider:
                 log.warning("re-plan failed: %s", error, exc_info=True)
                 path = None
                 events.append(ApfEvent(t_s=t_s, kind="replan_error", detail=str(error)[:200]))
-        elif t_s - pending.requested_s > self.replan_timeout_s:
-            # A slow re-plan fails (HOLD, retried; its late result is never looked at). When the one that timed
-            # out before is still running too, the worker is hung: abandoned, a fresh one for the retries.
-            if self._executor is not None and self._timed_out is not None and not self._timed_out.done():
-                self._executor.shutdown(wait=False, cancel_futures=True)
-                self._executor = self._make_executor(self.replans, wait=False)
-            self._timed_out = pending.future
-            path = None
+        elif not pending.timed_out and t_s - pending.requested_s > self.replan_timeout_s:
+            # Too slow for the flight: a failed re-plan now (HOLD at the stopping point), but the request keeps
+            # running; its result still answers the HOLD's retries (``replan_busy``) if the avoider still waits.
+            pending.timed_out = True
             events.append(ApfEvent(t_s=t_s, kind="replan_timeout", detail=f"{t_s - pending.requested_s:.1f} s"))
+            if pending.waited and self._waiting():
+                self.state, more = replanned(self.state, None, t_s, self.params)
+                events.extend(more)
+            return
+        elif pending.timed_out and time.monotonic() - pending.submitted_wall_s > self.replan_hung_s:
+            # hung (wall time: a loaded machine or a simulator at --speedup is not a hung worker): abandoned, a
+            # fresh worker for the HOLD's next retry
+            assert self._executor is not None
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = self._make_executor(self.replans, wait=False)
+            self._pending = None
+            self.stats.replans_dropped += 1
+            events.append(ApfEvent(t_s=t_s, kind="replan_hung", detail=f"{self.replan_hung_s:g} s"))
+            return
         else:
             return
         self._pending = None

@@ -216,11 +216,15 @@ def test_thread_replan_timeout_takes_the_failure_path_and_a_hung_worker_is_repla
 ) -> None:
     gate = _Gate(hang_first=True)
     monkeypatch.setattr(avoiders, "replan", gate)
-    avoider = ApfAvoider(flight_plan, AVOIDERS["apf"], replans="thread", replan_timeout_s=1.0)
+    avoider = ApfAvoider(flight_plan, AVOIDERS["apf"], replans="thread", replan_timeout_s=1.0, replan_hung_s=0.3)
     hung = avoider._executor
+    slept: list[bool] = []
 
     def observe(ap: Autopilot) -> bool:
         pending = avoider._pending
+        if pending is not None and pending.timed_out and not slept:
+            slept.append(True)
+            time.sleep(0.4)  # past replan_hung_s of wall time, simulated time standing still
         if avoider._executor is not hung and pending is not None and pending.future is not None:
             gate.released.set()  # the fresh worker plans (and the hung first call returns: never looked at)
             wait([pending.future], timeout=30.0)  # simulated time stands still meanwhile
@@ -233,7 +237,8 @@ def test_thread_replan_timeout_takes_the_failure_path_and_a_hung_worker_is_repla
     kinds = _kinds(controller)
     assert "replan_timeout" in kinds
     timeout = kinds.index("replan_timeout")
-    assert kinds.index("replan_failed") > timeout and "replan_ok" in kinds[timeout:], " ".join(kinds)
+    assert kinds.index("replan_failed") > timeout  # HOLD at the timeout, the request still running
+    assert kinds.index("replan_hung") > timeout and "replan_ok" in kinds[kinds.index("replan_hung") :], kinds
     assert controller.outcome is not None and controller.outcome.code == 0, controller.outcome
 
 
@@ -309,4 +314,30 @@ def test_a_dead_worker_process_is_replaced(
     # found dead when the request is sent (a fresh worker takes it)
     assert "replan_error" in kinds or "re-plan worker lost" in caplog.text, kinds
     assert "replan_ok" in kinds and avoider._executor is not executor
+    assert controller.outcome is not None and controller.outcome.code == 0, controller.outcome
+
+
+def test_a_slow_replan_holds_at_the_timeout_and_its_late_result_answers_the_hold(
+    episode: tuple[dict[str, Any], dict[str, Any]], flight_plan: FlightPlan, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    gate = _Gate()
+    monkeypatch.setattr(avoiders, "replan", gate)
+    avoider = ApfAvoider(flight_plan, AVOIDERS["apf"], replans="thread", replan_timeout_s=1.0)
+    timed_out: dict[str, float] = {}
+
+    def observe(ap: Autopilot) -> bool:
+        if avoider.state.hold_reason == "replan failed" and "t" not in timed_out:
+            timed_out["t"] = ap.t_s
+        if "t" in timed_out and ap.t_s >= timed_out["t"] + 2.5 and not gate.released.is_set():
+            gate.released.set()  # the slow re-plan answers 2.5 s into the HOLD (two retries were due meanwhile)
+            pending = avoider._pending
+            assert pending is not None and pending.future is not None
+            wait([pending.future], timeout=30.0)
+        return False
+
+    controller = _fly(episode, flight_plan, avoider, observe=observe)
+    kinds = _kinds(controller)
+    timeout = kinds.index("replan_timeout")
+    assert kinds.index("replan_failed") > timeout and "replan_busy" in kinds[timeout:]  # retries not sent again
+    assert "replan_ok" in kinds[timeout:] and gate.calls == 1, kinds  # the one request answered them all
     assert controller.outcome is not None and controller.outcome.code == 0, controller.outcome
