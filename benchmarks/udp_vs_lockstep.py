@@ -3,8 +3,8 @@
     nice -n 10 .venv/bin/python -m benchmarks.udp_vs_lockstep --scenarios tests/fixtures/avoid-suite-100 \
         --episodes 50 --out udp.jsonl
 
-``--episodes N`` picks N episodes spread evenly over the suite (its tiers interleave, so every tier appears in the
-suite's proportions). For each episode: the lockstep run (``msf_gcs.avoidbench.run_episode``: re-plans applied
+``--episodes N`` picks N episodes, every tier in its share of the suite (the first episodes of each tier).
+For each episode: the lockstep run (``msf_gcs.avoidbench.run_episode``: re-plans applied
 synchronously, ``--lockstep-replan-latency`` to delay them), then the same ground loop (``FlightLoop``, same
 configuration: hold until departure, end at the goal) over loopback UDP against the simulator in a subprocess at
 ``--speedup``, its re-plans in a worker (``--replans process``, the ``msf-gcs fly`` default) so that the
@@ -156,10 +156,20 @@ def _replan_windows(events: list[FlightEvent]) -> list[tuple[float, float]]:
 
 
 def spread(entries: list[dict[str, Any]], count: int) -> list[dict[str, Any]]:
-    """``count`` entries evenly spaced over ``entries`` (all of them when there are fewer)."""
+    """``count`` entries, every tier in its share of the suite (at least one each), the first of each tier, in
+    the suite's order (all of them when there are fewer)."""
     if count >= len(entries):
         return list(entries)
-    return [entries[(k * len(entries)) // count] for k in range(count)]
+    tiers: dict[str, list[dict[str, Any]]] = {}
+    for entry in entries:
+        tiers.setdefault(entry["tier"], []).append(entry)
+    share = {t: max(1, round(count * len(e) / len(entries))) for t, e in tiers.items()}
+    while sum(share.values()) > count:  # rounding: take from the largest tiers
+        share[max(share, key=lambda t: share[t])] -= 1
+    while sum(share.values()) < count:
+        share[max(share, key=lambda t: len(tiers[t]) - share[t])] += 1
+    chosen = {id(entry) for t, group in tiers.items() for entry in group[: share[t]]}
+    return [e for e in entries if id(e) in chosen]
 
 
 def main() -> None:
