@@ -6,11 +6,13 @@ in ``benchmarks/results/robust-loss10-adsb05``.)"""
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
 
 from msf_gcs.avoidbench import run_episode
+from msf_gcs.cli import main as msf_gcs
 from msf_gcs.flight import FlightConfig, FlightController, FlightPlan, fly_lockstep, make_avoider
 from msf_gcs.plan_file import plan_to_dict
 from msf_gcs.suite import load_manifest
@@ -68,3 +70,18 @@ def test_a_crosser_through_the_lossy_relay_with_late_adsb_is_flown_without_colli
     row = run_episode(SUITE, entry, manifest, "apf", loss=0.1, adsb_latency_s=0.5).row
     assert row["outcome"] == "success", row
     assert row["loss"] == 0.1 and row["adsb_latency_s"] == 0.5
+
+
+def test_avoid_bench_tiers_and_latencies(tmp_path: Path) -> None:
+    out = tmp_path / "bench"
+    argv = ["avoid-bench", "--scenarios", str(SUITE), "--avoiders", "apf", "--no-pictures", "--out", str(out)]
+    assert msf_gcs([*argv, "--tiers", "T9"]) == 2
+    assert msf_gcs([*argv, "--replan-latency", "-1"]) == 2
+    assert msf_gcs([*argv, "--adsb-latency", "11"]) == 2
+    run = ["--tiers", "t2", "--episodes", "6", "--loss", "0.1", "--adsb-latency", "0.5", "--replan-latency", "0.2"]
+    assert msf_gcs([*argv, *run]) == 0
+    rows = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert [(r["index"], r["tier"]) for r in rows] == [(5, "T2")]  # the head-on episode among the first six
+    assert rows[0]["adsb_latency_s"] == 0.5 and rows[0]["replan_latency_s"] == 0.2 and rows[0]["loss"] == 0.1
+    assert json.loads((out / "bench.json").read_text())["adsb_latency_s"] == 0.5
+    assert msf_gcs([*argv, "--tiers", "T2", "--episodes", "6"]) == 2  # another benchmark's folder: refused
