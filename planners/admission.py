@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from planners.geometry import pack_obstacles
+from planners.geometry import BOX, pack_obstacles
 from planners.scenario import MAX_COORD_M, MIN_RESOLUTION_M, Box, Cylinder, Obstacle, Scenario, Sphere
 
 __all__ = [
@@ -33,6 +33,7 @@ __all__ = [
     "admit",
     "clip_margin_m",
     "clip_obstacles",
+    "clip_packed",
     "lattice_shape",
     "lattice_size",
 ]
@@ -131,6 +132,30 @@ def clip_obstacles(obstacles: tuple[Obstacle, ...], low: Vec3Array, high: Vec3Ar
     return tuple(kept)
 
 
+PackedObstacles = tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.float64]]
+
+
+def clip_packed(obstacles: tuple[Obstacle, ...], low: Vec3Array, high: Vec3Array) -> PackedObstacles:
+    """``pack_obstacles(clip_obstacles(obstacles, low, high))``, the same arrays bit for bit, by whole-array
+    arithmetic on the packed obstacles (the per-obstacle loop of ``clip_obstacles`` took 1.1 ms of the 1.4 ms an
+    admission cost on the paper maps' 500 boxes, and ``plan`` clips twice: admission and world)."""
+    kinds, params, aabbs = pack_obstacles(obstacles)
+    lo = np.asarray(low, dtype=np.float64)
+    hi = np.asarray(high, dtype=np.float64)
+    keep = ~np.any((aabbs[:, 3:] < lo) | (aabbs[:, :3] > hi), axis=1)
+    kinds, params, aabbs = kinds[keep], params[keep], aabbs[keep]
+    box = kinds == BOX
+    if np.any(box):
+        rows = params[box]
+        # the exact choices of max(value, lo) and min(value, hi) in clip_obstacles: the bound only when it is
+        # strictly beyond the value, so -0.0 against 0.0 keeps the obstacle's own zero
+        rows[:, :3] = np.where(lo > rows[:, :3], lo, rows[:, :3])
+        rows[:, 3:] = np.where(hi < rows[:, 3:], hi, rows[:, 3:])
+        params[box] = rows
+        aabbs[box] = rows
+    return kinds, params, aabbs
+
+
 def _aabb(o: Obstacle) -> tuple[tuple[float, ...], tuple[float, ...]]:
     if isinstance(o, Box):
         return o.min_enu_m, o.max_enu_m
@@ -165,10 +190,9 @@ def _broadphase_items(scenario: Scenario, res: float, node_offset: float, shape:
     margin = clip_margin_m(scenario, res)
     low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
     high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
-    obstacles = clip_obstacles(scenario.obstacles, low - margin, high + margin)
-    if not obstacles:
+    _, _, aabbs = clip_packed(scenario.obstacles, low - margin, high + margin)
+    if len(aabbs) == 0:
         return 0
-    _, _, aabbs = pack_obstacles(obstacles)
     origin = low + node_offset * res
     cells = np.maximum(shape - 1, 1).astype(np.float64)
     grow = scenario.vehicle.r_safe_m + 1e-6

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from planners import PlanStatus, load_scenario, plan
-from planners.admission import LatticeLimits, admit, clip_obstacles, lattice_size
-from planners.scenario import MAX_COORD_M, Box, Sphere
+from planners.admission import LatticeLimits, admit, clip_obstacles, clip_packed, lattice_size
+from planners.geometry import pack_obstacles
+from planners.scenario import MAX_COORD_M, Box, Cylinder, Sphere
 from planners.world import build_world
 
 
@@ -120,6 +121,36 @@ def test_clip_keeps_what_touches_the_box() -> None:
         high,
     )
     assert kept == (Box(min_enu_m=(0, 0, 0), max_enu_m=(5, 5, 5)), Sphere(center_enu_m=(12, 5, 5), radius_m=2.5))
+
+
+def test_clip_packed_is_pack_of_clip_bit_for_bit() -> None:
+    """The whole-array clipping that admission and the world use gives exactly the arrays of the per-obstacle
+    rule: obstacles outside dropped, boxes sticking out clipped (signed zeros included), others kept whole."""
+    rng = np.random.default_rng(7)
+    low, high = np.array([-2.0, 0.0, -0.0]), np.array([10.0, 12.5, 6.0])
+    obstacles: list[Box | Cylinder | Sphere] = [
+        Box(min_enu_m=(-0.0, 0.0, -0.0), max_enu_m=(10.0, 12.5, 6.0)),
+        Box(min_enu_m=(0.0, -0.0, 0.0), max_enu_m=(1.0, 1.0, 1.0)),
+    ]
+    for _ in range(400):
+        a = rng.uniform(-8.0, 18.0, 3)
+        size = rng.uniform(0.0, 9.0, 3)
+        kind = rng.integers(3)
+        if kind == 0:
+            b = a + size
+            obstacles.append(Box(min_enu_m=(a[0], a[1], a[2]), max_enu_m=(b[0], b[1], b[2])))
+        elif kind == 1:
+            obstacles.append(Cylinder(center_en_m=(a[0], a[1]), radius_m=size[0], z_min_m=a[2], z_max_m=a[2] + size[1]))
+        else:
+            obstacles.append(Sphere(center_enu_m=(a[0], a[1], a[2]), radius_m=size[0]))
+    expected = pack_obstacles(clip_obstacles(tuple(obstacles), low, high))
+    got = clip_packed(tuple(obstacles), low, high)
+    assert 0 < len(got[0]) < len(obstacles)
+    for e, g in zip(expected, got, strict=True):
+        assert e.dtype == g.dtype
+        assert e.tobytes() == g.tobytes()
+    empty = clip_packed((), low, high)
+    assert [a.shape for a in empty] == [(0,), (0, 6), (0, 6)]
 
 
 def _enclosed_goal(n: int) -> dict[str, Any]:
