@@ -28,10 +28,14 @@ class EventHub:
         row = await asyncio.to_thread(
             self._store.add_event, kind, payload, vehicle_sysid=vehicle_sysid, flight_id=flight_id
         )
+        self.announce(row)
+        return row
+
+    def announce(self, row: EventRow) -> None:
+        """Wake the live subscribers for an event already stored (by a write that stored it with its subject)."""
         self.last_id = max(self.last_id, row.id)
         self._changed.set()
         self._changed = asyncio.Event()
-        return row
 
     def publish_soon(self, kind: str, payload: dict[str, Any], **where: Any) -> None:
         """Fire-and-forget :meth:`publish` (for callbacks that cannot await); failures are logged."""

@@ -11,6 +11,7 @@ ENU metres relative to ``home``.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,18 +20,51 @@ import numpy.typing as npt
 
 from planners import PlanResult, Scenario, scenario_to_dict
 
-__all__ = ["FORMAT", "plan_to_dict", "write_plan"]
+__all__ = ["FORMAT", "ScenarioText", "plan_to_dict", "plan_to_json", "write_plan"]
 
 FORMAT = "msf-plan/1"
 
 
 def _points(points: npt.NDArray[np.float64]) -> list[list[float]]:
-    return [[float(v) for v in p] for p in np.asarray(points, dtype=np.float64).reshape(-1, 3)]
+    rows: list[list[float]] = np.asarray(points, dtype=np.float64).reshape(-1, 3).tolist()
+    return rows
+
+
+@dataclass(frozen=True)
+class ScenarioText:
+    """A scenario's part of every plan document made for it, encoded once: the ``scenario`` object as compact
+    JSON text, and its ``home`` and ``vehicle`` (for a service that plans one scenario many times)."""
+
+    json: str
+    home: dict[str, Any]
+    vehicle: dict[str, Any]
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> ScenarioText:
+        document = scenario_to_dict(scenario)
+        return cls(_compact(document), document["home"], document["vehicle"])
+
+
+def _compact(document: Any) -> str:
+    return json.dumps(document, separators=(",", ":"), allow_nan=False)
 
 
 def plan_to_dict(result: PlanResult, scenario: Scenario, params: dict[str, Any]) -> dict[str, Any]:
     """The JSON-ready ``msf-plan/1`` document of a plan."""
     scenario_doc = scenario_to_dict(scenario)
+    return {"format": FORMAT, "scenario": scenario_doc, **_plan_keys(result, params, scenario_doc)}
+
+
+def plan_to_json(result: PlanResult, scenario: ScenarioText, params: dict[str, Any]) -> str:
+    """``plan_to_dict`` as compact JSON text, the same bytes as ``json.dumps(plan_to_dict(...),
+    separators=(",", ":"))``, with the scenario's text encoded once (for the paper maps' 500 boxes the scenario
+    is 30 kB of the 35 kB and took 1 ms of the 1.2 ms an encoding cost)."""
+    rest = _compact(_plan_keys(result, params, {"home": scenario.home, "vehicle": scenario.vehicle}))
+    return f'{{"format":{_compact(FORMAT)},"scenario":{scenario.json},{rest[1:]}'
+
+
+def _plan_keys(result: PlanResult, params: dict[str, Any], scenario_doc: dict[str, Any]) -> dict[str, Any]:
+    """The keys after ``format`` and ``scenario``, in their order."""
     m = result.metrics
     metrics: dict[str, Any] = {
         "length_m": m.length_m if m else None,
@@ -43,8 +77,6 @@ def plan_to_dict(result: PlanResult, scenario: Scenario, params: dict[str, Any])
         "expansions": result.expansions,
     }
     return {
-        "format": FORMAT,
-        "scenario": scenario_doc,
         "planner": result.planner,
         "params": params,
         "status": result.status.value,

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from msf_gcs.compute.executors import make_executor
-from msf_gcs.plan_file import plan_to_dict
+from msf_gcs.plan_file import ScenarioText, plan_to_json
 from planners import PIPELINES, Scenario, load_scenario, plan
 
 __all__ = [
@@ -43,7 +43,8 @@ _WARM_SCENARIO: dict[str, Any] = {
     "obstacles": [{"type": "box", "min": [3, 3, 0], "max": [5, 5, 4]}],
 }
 _CACHE_SIZE = 64
-_scenarios: OrderedDict[str, Scenario] = OrderedDict()  # per worker process: parsed scenarios by sha256
+_scenarios: OrderedDict[str, tuple[Scenario, ScenarioText]] = OrderedDict()
+"""Per worker process, by sha256: the parsed scenario and its part of the plan document, encoded once."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -90,13 +91,13 @@ class PoolTimeout(Exception):  # noqa: N818 - a state, answered 503
     """A plan missed its wall deadline (the worker finishes it in the background)."""
 
 
-def _scenario(sha256: str, text: str | None) -> Scenario:
+def _scenario(sha256: str, text: str | None) -> tuple[Scenario, ScenarioText]:
     found = _scenarios.get(sha256)
     if found is None:
         if text is None:
             raise NeedScenario(sha256)
-        found = load_scenario(json.loads(text))
-        _scenarios[sha256] = found
+        scenario = load_scenario(json.loads(text))
+        found = _scenarios[sha256] = (scenario, ScenarioText.of(scenario))
         while len(_scenarios) > _CACHE_SIZE:
             _scenarios.popitem(last=False)
     else:
@@ -106,7 +107,7 @@ def _scenario(sha256: str, text: str | None) -> Scenario:
 
 def run_plan_job(job: PlanJob) -> PlanOutcome:
     """Plan in the worker (pure apart from the worker's scenario cache)."""
-    scenario = _scenario(job.scenario_sha256, job.scenario_json)
+    scenario, scenario_text = _scenario(job.scenario_sha256, job.scenario_json)
     limits = {
         name: value
         for name, value in (
@@ -117,12 +118,11 @@ def run_plan_job(job: PlanJob) -> PlanOutcome:
         if value is not None and job.planner in PIPELINES
     }
     result = plan(scenario, job.planner, **job.params, **limits)
-    document = plan_to_dict(result, scenario, job.params)
     return PlanOutcome(
-        document_json=json.dumps(document, separators=(",", ":"), allow_nan=False),
+        document_json=plan_to_json(result, scenario_text, job.params),
         status=result.status.value,
-        length_m=document["metrics"]["length_m"],
-        total_ms=float(document["timing_ms"].get("total", 0.0)),
+        length_m=result.metrics.length_m if result.metrics else None,
+        total_ms=round(float(result.timing_ms.get("total", 0.0)), 3),
         violations=tuple(result.violations),
     )
 

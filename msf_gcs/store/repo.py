@@ -135,6 +135,13 @@ class Store:
         with self.engine.begin() as connection:
             connection.execute(plans.insert().values(**row))
 
+    def put_plan_with_event(self, row: dict[str, Any], kind: str, payload: dict[str, Any]) -> EventRow:
+        """Insert a plan row and its event in one transaction (one commit and one thread hop per plan, not two:
+        both are stored, or neither); returns the event row."""
+        with self.engine.begin() as connection:
+            connection.execute(plans.insert().values(**row))
+            return self._insert_event(connection, kind, payload)
+
     def get_plan(self, plan_id: str) -> dict[str, Any] | None:
         with self.engine.connect() as connection:
             row = connection.execute(sa.select(plans).where(plans.c.id == plan_id)).first()
@@ -200,6 +207,18 @@ class Store:
     def add_event(
         self, kind: str, payload: dict[str, Any], *, vehicle_sysid: int | None = None, flight_id: str | None = None
     ) -> EventRow:
+        with self.engine.begin() as connection:
+            return self._insert_event(connection, kind, payload, vehicle_sysid=vehicle_sysid, flight_id=flight_id)
+
+    @staticmethod
+    def _insert_event(
+        connection: sa.Connection,
+        kind: str,
+        payload: dict[str, Any],
+        *,
+        vehicle_sysid: int | None = None,
+        flight_id: str | None = None,
+    ) -> EventRow:
         ts = utc_now()
         values: dict[str, Any] = {
             "ts": ts,
@@ -208,8 +227,7 @@ class Store:
             "flight_id": flight_id,
             "payload": json.dumps(payload, separators=(",", ":"), allow_nan=False),
         }
-        with self.engine.begin() as connection:
-            new = connection.execute(events.insert().values(**values).returning(events.c.id)).scalar_one()
+        new = connection.execute(events.insert().values(**values).returning(events.c.id)).scalar_one()
         return EventRow(
             id=int(new), ts=ts, kind=kind, vehicle_sysid=vehicle_sysid, flight_id=flight_id, payload=payload
         )

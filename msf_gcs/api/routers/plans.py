@@ -120,8 +120,8 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
     created_at = utc_now()
     head = json.dumps({"id": plan_id, "scenario_id": row["id"], "created_at": created_at}, separators=(",", ":"))
     text = head[:-1] + "," + outcome.document_json[1:]  # the worker encoded the plan; prepend our three keys
-    await asyncio.to_thread(
-        services.store.put_plan,
+    stored = await asyncio.to_thread(
+        services.store.put_plan_with_event,
         {
             "id": plan_id,
             "scenario_id": row["id"],
@@ -133,10 +133,10 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
             "total_ms": outcome.total_ms,
             "created_at": created_at,
         },
+        "plan.stored",
+        {"plan_id": plan_id, "scenario_id": row["id"], "status": outcome.status},
     )
-    await services.events.publish(
-        "plan.stored", {"plan_id": plan_id, "scenario_id": row["id"], "status": outcome.status}
-    )
+    services.events.announce(stored)
     location = f"/v1/plans/{plan_id}"
     if outcome.status != "exact":
         raise ApiProblem(
