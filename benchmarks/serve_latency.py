@@ -4,8 +4,10 @@
     nice -n 10 .venv/bin/python -m benchmarks.serve_latency --requests 50 --out out/bench
 
 uvicorn on 127.0.0.1 (a thread of this process), the planning pool of 2 warm worker processes, one httpx client;
-requests by ``scenario_id``. Side by side, the planner's own warm median in this process (``plan()`` directly).
-Writes ``serve_latency.json`` and ``serve_latency.png``.
+requests by ``scenario_id``. Side by side, the planner's own warm median in this process (``plan()`` directly,
+its ``timing_ms["total"]``), one plan after each request so that both sample the same machine state on a shared
+machine; and per request the service's own share: the latency less the ``timing_ms.total`` of the plan it answered
+(measured in the worker). Writes ``serve_latency.json`` and ``serve_latency.png``.
 """
 
 from __future__ import annotations
@@ -34,13 +36,7 @@ def _percentile(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values), q))
 
 
-def _planner_median_ms(name: str, runs: int) -> float:
-    scenario = load_scenario(REPO / "scenarios" / f"{name}.json")
-    plan(scenario)
-    return statistics.median(plan(scenario).timing_ms["total"] for _ in range(runs))
-
-
-def run(requests: int, planner_runs: int, out: Path) -> dict[str, Any]:
+def run(requests: int, out: Path) -> dict[str, Any]:
     rows = []
     with tempfile.TemporaryDirectory() as folder:
         settings = Settings(db_url=f"sqlite:///{folder}/bench.db", workers=2, rate_per_s=1e6, rate_burst=10**6)
@@ -48,15 +44,20 @@ def run(requests: int, planner_runs: int, out: Path) -> dict[str, Any]:
             for name in MAPS:
                 doc = json.loads((REPO / "scenarios" / f"{name}.json").read_text())
                 scenario_id = api.post("/v1/scenarios", json=doc).json()["id"]
+                scenario = load_scenario(doc)
                 for _ in range(5):
                     api.post("/v1/plans", json={"scenario_id": scenario_id})  # both workers parse and cache it
-                latencies, errors = [], 0
+                    plan(scenario)
+                latencies, planner_ms, service_ms, errors = [], [], [], 0
                 for _ in range(requests):
                     started = time.perf_counter()
                     response = api.post("/v1/plans", json={"scenario_id": scenario_id})
                     latencies.append((time.perf_counter() - started) * 1e3)
                     errors += response.status_code != 201
-                planner = _planner_median_ms(name, planner_runs)
+                    if response.status_code == 201:
+                        service_ms.append(latencies[-1] - response.json()["timing_ms"]["total"])
+                    planner_ms.append(plan(scenario).timing_ms["total"])
+                planner = statistics.median(planner_ms)
                 row = {
                     "map": name,
                     "requests": requests,
@@ -66,12 +67,13 @@ def run(requests: int, planner_runs: int, out: Path) -> dict[str, Any]:
                     "max_ms": round(max(latencies), 2),
                     "planner_median_ms": round(planner, 2),
                     "overhead_p50_ms": round(_percentile(latencies, 50) - planner, 2),
+                    "service_share_p50_ms": round(_percentile(service_ms, 50), 2) if service_ms else None,
                 }
                 rows.append(row)
                 print(
                     f"{name}: p50 {row['p50_ms']} ms, p99 {row['p99_ms']} ms, "
-                    f"planner median {row['planner_median_ms']} ms (p50 - planner {row['overhead_p50_ms']} ms), "
-                    f"errors {errors}",
+                    f"planner median {row['planner_median_ms']} ms (p50 - planner {row['overhead_p50_ms']} ms; "
+                    f"latency - the plan's own total, median {row['service_share_p50_ms']} ms), errors {errors}",
                     flush=True,
                 )
     report = {"rows": rows, "workers": 2}
@@ -105,10 +107,9 @@ def _figure(rows: list[dict[str, Any]], path: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--requests", type=int, default=200)
-    parser.add_argument("--planner-runs", type=int, default=30)
     parser.add_argument("--out", type=Path, default=Path("out/bench"))
     args = parser.parse_args()
-    run(args.requests, args.planner_runs, args.out)
+    run(args.requests, args.out)
 
 
 if __name__ == "__main__":

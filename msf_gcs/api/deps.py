@@ -17,7 +17,9 @@ __all__ = ["ServicesDep", "get_services", "require"]
 _api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="an API key from `msf-gcs keys create`")
 
 
-def get_services(request: Request) -> Services:
+async def get_services(request: Request) -> Services:
+    """``async`` on purpose: FastAPI runs a plain ``def`` dependency in its thread pool, a thread hop per request
+    (two handoffs between threads, each a wait for a core on a loaded machine) to read one attribute."""
     services: Services = request.app.state.services
     return services
 

@@ -139,7 +139,7 @@ class Store:
         """Insert a plan row and its event in one transaction (one commit and one thread hop per plan, not two:
         both are stored, or neither); returns the event row."""
         with self.engine.begin() as connection:
-            connection.execute(plans.insert().values(**row))
+            connection.execute(plans.insert(), row)  # parameters, not .values(): the compiled insert is reused
             return self._insert_event(connection, kind, payload)
 
     def get_plan(self, plan_id: str) -> dict[str, Any] | None:
@@ -227,7 +227,7 @@ class Store:
             "flight_id": flight_id,
             "payload": json.dumps(payload, separators=(",", ":"), allow_nan=False),
         }
-        new = connection.execute(events.insert().values(**values).returning(events.c.id)).scalar_one()
+        new = connection.execute(events.insert().returning(events.c.id), values).scalar_one()
         return EventRow(
             id=int(new), ts=ts, kind=kind, vehicle_sysid=vehicle_sysid, flight_id=flight_id, payload=payload
         )
