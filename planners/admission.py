@@ -16,12 +16,14 @@ Every refusal is a ``ValueError`` that starts with the field and says how big th
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from planners.geometry import pack_obstacles
+from planners.geometry import BOX, pack_obstacles
 from planners.scenario import MAX_COORD_M, MIN_RESOLUTION_M, Box, Cylinder, Obstacle, Scenario, Sphere
 
 __all__ = [
@@ -33,8 +35,10 @@ __all__ = [
     "admit",
     "clip_margin_m",
     "clip_obstacles",
+    "clip_packed",
     "lattice_shape",
     "lattice_size",
+    "packed_clipped",
 ]
 
 Vec3Array = npt.NDArray[np.float64]
@@ -142,6 +146,61 @@ def _aabb(o: Obstacle) -> tuple[tuple[float, ...], tuple[float, ...]]:
     return (x - r, y - r, z - r), (x + r, y + r, z + r)
 
 
+def clip_packed(
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    aabbs: npt.NDArray[np.float64],
+    low: Vec3Array,
+    high: Vec3Array,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """``clip_obstacles`` on packed arrays (``geometry.pack_obstacles``), in whole-array numpy: the same arrays
+    as packing the clipped obstacles (the Python loop over 500 boxes cost 1.9 ms per call, twice per plan)."""
+    lo = np.asarray(low, dtype=np.float64)
+    hi = np.asarray(high, dtype=np.float64)
+    keep = ~np.any((aabbs[:, 3:] < lo) | (aabbs[:, :3] > hi), axis=1)
+    k, p, a = kinds[keep], params[keep], aabbs[keep]
+    box = k == BOX
+    if np.any(box):
+        clipped = np.concatenate([np.maximum(p[box, :3], lo), np.minimum(p[box, 3:], hi)], axis=1)
+        p[box] = clipped
+        a[box] = clipped
+    return k, p, a
+
+
+_PACKED: dict[int, tuple[tuple[Obstacle, ...], tuple[npt.NDArray[Any], ...]]] = {}
+_PACKED_LOCK = threading.Lock()
+_PACKED_SIZE = 8
+
+
+def _packed(obstacles: tuple[Obstacle, ...]) -> tuple[npt.NDArray[Any], ...]:
+    """``pack_obstacles(obstacles)``, kept for the last few obstacle tuples (by identity; the entry holds the tuple,
+    so its id is not reused while cached): a plan packs its scenario's obstacles for the admission and for every
+    lattice. The arrays are never handed out, only copies of them (``clip_packed`` indexes)."""
+    key = id(obstacles)
+    with _PACKED_LOCK:
+        hit = _PACKED.get(key)
+        if hit is not None and hit[0] is obstacles:
+            return hit[1]
+    packed = pack_obstacles(obstacles)
+    with _PACKED_LOCK:
+        if len(_PACKED) >= _PACKED_SIZE:
+            _PACKED.pop(next(iter(_PACKED)))
+        _PACKED[key] = (obstacles, packed)
+    return packed
+
+
+def packed_clipped(
+    scenario: Scenario, resolution_m: float
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The packed obstacles the kernels see at ``resolution_m``: clipped to the bounds grown by
+    ``clip_margin_m`` (fresh arrays, the caller's to keep)."""
+    margin = clip_margin_m(scenario, resolution_m)
+    low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
+    high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
+    kinds, params, aabbs = _packed(scenario.obstacles)
+    return clip_packed(kinds, params, aabbs, low - margin, high + margin)
+
+
 def lattice_size(scenario: Scenario, resolution_m: float | None = None, node_offset: float = 0.5) -> LatticeSize:
     """Node count and estimated memory of the lattice ``build_world`` would build (no arrays allocated beyond
     one row per obstacle)."""
@@ -162,13 +221,10 @@ def lattice_size(scenario: Scenario, resolution_m: float | None = None, node_off
 def _broadphase_items(scenario: Scenario, res: float, node_offset: float, shape: npt.NDArray[np.int64]) -> int:
     """Entries of the broad-phase lists: each obstacle in every cell its box grown by r_safe touches (the same
     clamped ranges as ``world_kernels.build_broadphase``, counted in floating point so nothing overflows)."""
-    margin = clip_margin_m(scenario, res)
     low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
-    high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
-    obstacles = clip_obstacles(scenario.obstacles, low - margin, high + margin)
-    if not obstacles:
+    _, _, aabbs = packed_clipped(scenario, res)
+    if aabbs.shape[0] == 0:
         return 0
-    _, _, aabbs = pack_obstacles(obstacles)
     origin = low + node_offset * res
     cells = np.maximum(shape - 1, 1).astype(np.float64)
     grow = scenario.vehicle.r_safe_m + 1e-6

@@ -22,8 +22,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from planners.admission import clip_margin_m, clip_obstacles, lattice_shape
-from planners.geometry import pack_obstacles
+from planners.admission import lattice_shape, packed_clipped
 from planners.scenario import Scenario
 from planners.world_kernels import (
     build_broadphase,
@@ -95,8 +94,7 @@ def build_world(
     origin = lower + node_offset * res
     shape = lattice_shape(lower, upper, res, node_offset)
     cells = np.maximum(shape - 1, 1).astype(np.int64)
-    margin = clip_margin_m(scenario, res)
-    kinds, params, aabbs = pack_obstacles(clip_obstacles(scenario.obstacles, lower - margin, upper + margin))
+    kinds, params, aabbs = packed_clipped(scenario, res)
     r_safe = scenario.vehicle.r_safe_m
     cap = r_safe + 0.5 * longest_move_cells * res + 0.01
     clearance = clearance_field(origin, res, shape, kinds, params, aabbs, cap)

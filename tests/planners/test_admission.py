@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from planners import PlanStatus, load_scenario, plan
-from planners.admission import LatticeLimits, admit, clip_obstacles, lattice_size
-from planners.scenario import MAX_COORD_M, Box, Sphere
+from planners.admission import LatticeLimits, admit, clip_obstacles, clip_packed, lattice_size
+from planners.geometry import pack_obstacles
+from planners.scenario import MAX_COORD_M, Box, Cylinder, Sphere
 from planners.world import build_world
 
 
@@ -254,3 +255,22 @@ def test_a_path_with_thousands_of_corners_is_pruned_greedily_not_by_the_cubic_dp
     assert len(result.waypoints_enu_m) == 2 * 300 + 1 < _MAX_DP_CANDIDATES
     short = plan(load_scenario(_serpentine(20)))
     assert _affordable(short.stages["search"], PruneParams()).method == "dp"
+
+
+def test_clip_packed_is_packing_the_clipped_obstacles() -> None:
+    obstacles = (
+        Box(min_enu_m=(-5, -5, -5), max_enu_m=(5, 5, 5)),
+        Box(min_enu_m=(11, 0, 0), max_enu_m=(12, 1, 1)),
+        Box(min_enu_m=(2, 3, 4), max_enu_m=(3, 4, 20)),
+        Sphere(center_enu_m=(12, 5, 5), radius_m=2.5),
+        Sphere(center_enu_m=(-9, 5, 5), radius_m=2.5),
+        Cylinder(center_en_m=(5, -1.5), radius_m=2.0, z_min_m=-3.0, z_max_m=30.0),
+    )
+    low, high = np.zeros(3), np.full(3, 10.0)
+    expected = pack_obstacles(clip_obstacles(obstacles, low, high))
+    got = clip_packed(*pack_obstacles(obstacles), low, high)
+    for e, g in zip(expected, got, strict=True):
+        assert e.dtype == g.dtype and g.flags.c_contiguous
+        np.testing.assert_array_equal(e, g)
+    empty = clip_packed(*pack_obstacles(obstacles), np.full(3, 100.0), np.full(3, 110.0))
+    assert [a.shape for a in empty] == [(0,), (0, 6), (0, 6)]
