@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from planners.geometry import point_distance, segment_aabb_gap, segment_distance
+from planners.geometry import BOX, point_distance, segment_aabb_gap, segment_distance
 
 __all__ = [
     "build_broadphase",
@@ -39,15 +39,43 @@ def clearance_field(
     aabbs: npt.NDArray[np.float64],
     cap_m: float,
 ) -> npt.NDArray[np.float64]:
-    """Exact distance from every grid node to the nearest obstacle, capped at ``cap_m`` (flat, C order)."""
+    """Exact distance from every grid node to the nearest obstacle, capped at ``cap_m`` (flat, C order).
+
+    Boxes go first, as squared distances with the per-axis excesses hoisted out of the inner loop (the same
+    expressions as ``geometry._point_box``; the square root of the smallest square is the smallest distance),
+    then the other shapes by ``point_distance``.
+    """
     nx, ny, nz = shape[0], shape[1], shape[2]
-    out = np.full(nx * ny * nz, cap_m)
+    out = np.full(nx * ny * nz, math.inf)
+    lo = np.empty(3, dtype=np.int64)
+    hi = np.empty(3, dtype=np.int64)
+    dz2 = np.empty(nz)
     for o in range(kinds.shape[0]):
-        lo = np.empty(3, dtype=np.int64)
-        hi = np.empty(3, dtype=np.int64)
-        for k in range(3):
-            lo[k] = max(math.ceil((aabbs[o, k] - cap_m - origin[k]) / res - _EPS), 0)
-            hi[k] = min(math.floor((aabbs[o, k + 3] + cap_m - origin[k]) / res + _EPS), shape[k] - 1)
+        if kinds[o] != BOX:
+            continue
+        _node_range(o, origin, res, shape, aabbs, cap_m, lo, hi)
+        for kk in range(lo[2], hi[2] + 1):
+            z = origin[2] + kk * res
+            dz = max(params[o, 2] - z, 0.0, z - params[o, 5])
+            dz2[kk] = dz * dz
+        for i in range(lo[0], hi[0] + 1):
+            x = origin[0] + i * res
+            dx = max(params[o, 0] - x, 0.0, x - params[o, 3])
+            for j in range(lo[1], hi[1] + 1):
+                y = origin[1] + j * res
+                dy = max(params[o, 1] - y, 0.0, y - params[o, 4])
+                dxy = dx * dx + dy * dy
+                base = (i * ny + j) * nz
+                for kk in range(lo[2], hi[2] + 1):
+                    d2 = dxy + dz2[kk]
+                    if d2 < out[base + kk]:
+                        out[base + kk] = d2
+    for q in range(out.shape[0]):
+        out[q] = min(math.sqrt(out[q]), cap_m)
+    for o in range(kinds.shape[0]):
+        if kinds[o] == BOX:
+            continue
+        _node_range(o, origin, res, shape, aabbs, cap_m, lo, hi)
         for i in range(lo[0], hi[0] + 1):
             x = origin[0] + i * res
             for j in range(lo[1], hi[1] + 1):
@@ -60,6 +88,14 @@ def clearance_field(
     return out
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _node_range(o, origin, res, shape, aabbs, cap_m, lo, hi):
+    """The index box ``[lo, hi]`` of the nodes within ``cap_m`` of obstacle ``o``'s bounding box."""
+    for k in range(3):
+        lo[k] = max(math.ceil((aabbs[o, k] - cap_m - origin[k]) / res - _EPS), 0)
+        hi[k] = min(math.floor((aabbs[o, k + 3] + cap_m - origin[k]) / res + _EPS), shape[k] - 1)
+
+
 @njit(cache=True, nogil=True)
 def build_broadphase(
     origin: npt.NDArray[np.float64],
@@ -68,9 +104,15 @@ def build_broadphase(
     aabbs: npt.NDArray[np.float64],
     grow_m: float,
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int32]]:
-    """CSR lists ``(cell_start, cell_items)`` of the obstacles whose grown box touches each cell."""
+    """CSR lists ``(cell_start, cell_items)`` of the obstacles whose grown box touches each cell.
+
+    Counts, prefix sums and fill cursors share one array (each cell's cursor runs from its start to the next
+    cell's, then the array shifts back by one): on a 200 x 200 x 50 lattice the separate arrays cost 16 MB of
+    fresh pages each.
+    """
     cx, cy, cz = cells[0], cells[1], cells[2]
-    count = np.zeros(cx * cy * cz + 1, dtype=np.int64)
+    n_cells = cx * cy * cz
+    start = np.zeros(n_cells + 1, dtype=np.int64)
     ranges = np.empty((aabbs.shape[0], 6), dtype=np.int64)
     for o in range(aabbs.shape[0]):
         for k in range(3):
@@ -80,18 +122,23 @@ def build_broadphase(
             ranges[o, k + 3] = min(max(hi, 0), cells[k] - 1)
         for i in range(ranges[o, 0], ranges[o, 3] + 1):
             for j in range(ranges[o, 1], ranges[o, 4] + 1):
+                base = (i * cy + j) * cz + 1
                 for k in range(ranges[o, 2], ranges[o, 5] + 1):
-                    count[(i * cy + j) * cz + k + 1] += 1
-    start = np.cumsum(count)
-    items = np.empty(start[-1], dtype=np.int32)
-    fill = start[:-1].copy()
-    for o in range(aabbs.shape[0]):
+                    start[base + k] += 1
+    for c in range(1, n_cells + 1):
+        start[c] += start[c - 1]
+    items = np.empty(start[n_cells], dtype=np.int32)
+    for o in range(aabbs.shape[0]):  # start[c] is cell c's fill cursor here
         for i in range(ranges[o, 0], ranges[o, 3] + 1):
             for j in range(ranges[o, 1], ranges[o, 4] + 1):
+                base = (i * cy + j) * cz
                 for k in range(ranges[o, 2], ranges[o, 5] + 1):
-                    c = (i * cy + j) * cz + k
-                    items[fill[c]] = o
-                    fill[c] += 1
+                    c = base + k
+                    items[start[c]] = o
+                    start[c] += 1
+    for c in range(n_cells, 0, -1):  # each cursor ended at the next cell's start
+        start[c] = start[c - 1]
+    start[0] = 0
     return start, items
 
 
