@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from planners.smooth_kernel import FOUND, PITCH_ONLY, planar_fillets
 from planners.world import CollisionChecker, Points3
 
 __all__ = ["SmoothParams", "fillet_points", "helical_fillet_points", "smooth_path"]
@@ -188,7 +189,8 @@ def _fillet(
 ) -> Points3:
     """The largest flyable fillet among: planar, then (only where a planar one failed on pitch alone) level-turn,
     then level-turn with capped climb; each at the tangent length halved up to ``max_shrinks`` times. The corner
-    itself when none fits."""
+    itself when none fits. (``smooth_path`` runs the planar step in ``smooth_kernel.planar_fillets``; this is
+    the reference it is tested against.)"""
     tangent = _tangent_length(p_prev, corner, p_next, params)
     sizes = [tangent / 2.0**k for k in range(params.max_shrinks + 1)]
     planar = [fillet_points(p_prev, corner, p_next, x, params.arc_step_deg) for x in sizes]
@@ -200,6 +202,13 @@ def _fillet(
         return arcs[best]
     if not pitch_only:
         return np.asarray(corner[None, :])
+    return _level_fillet(p_prev, corner, p_next, checker, params, sizes)
+
+
+def _level_fillet(
+    p_prev: Points3, corner: Points3, p_next: Points3, checker: CollisionChecker, params: SmoothParams, sizes: list[float]
+) -> Points3:
+    """The level-turn fillet, then the one with capped climb, of the first flyable size; the corner if none."""
     level = [
         a
         for a in (helical_fillet_points(p_prev, corner, p_next, x, params.arc_step_deg) for x in sizes)
@@ -212,6 +221,36 @@ def _fillet(
             if best >= 0:
                 return candidates[best]
     return np.asarray(corner[None, :])
+
+
+def _pieces(path: Points3, checker: CollisionChecker, params: SmoothParams) -> list[Points3]:
+    """Each interior corner's fillet (``_fillet``): the planar ones of all corners in one kernel call, the
+    level-turn ones in Python where a corner needs them."""
+    w = checker.world
+    status, bounds, points = planar_fillets(
+        path,
+        float(params.scale_m),
+        float(params.lam),
+        float(params.arc_step_deg),
+        np.int64(params.max_shrinks),
+        w.r_safe_m,
+        w.tan_pitch,
+        w.origin_m,
+        w.resolution_m,
+        checker.geo(),
+    )
+    pieces = []
+    for c in range(1, len(path) - 1):
+        kind = int(status[c - 1])
+        if kind == FOUND:
+            pieces.append(points[bounds[c - 1] : bounds[c]])
+        elif kind == PITCH_ONLY:
+            tangent = _tangent_length(path[c - 1], path[c], path[c + 1], params)
+            sizes = [tangent / 2.0**k for k in range(params.max_shrinks + 1)]
+            pieces.append(_level_fillet(path[c - 1], path[c], path[c + 1], checker, params, sizes))
+        else:
+            pieces.append(path[c][None, :])
+    return pieces
 
 
 def _assemble(path: Points3, pieces: list[Points3]) -> tuple[Points3, npt.NDArray[np.int64]]:
@@ -239,7 +278,7 @@ def smooth_path(path_enu_m: Points3, checker: CollisionChecker, params: SmoothPa
     path = np.asarray(path_enu_m, dtype=np.float64)
     if len(path) <= 2:
         return path.copy()
-    pieces = [_fillet(path[i - 1], path[i], path[i + 1], checker, params) for i in range(1, len(path) - 1)]
+    pieces = _pieces(path, checker, params)
     for _ in range(len(pieces) + 1):
         out, owner = _assemble(path, pieces)
         a, b = out[:-1], out[1:]

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from msf_gcs import worlds
 from planners import load_scenario
 from planners.inflection import vertex_turns_deg
-from planners.tangent_smoothing import SmoothParams, fillet_points, smooth_path
+from planners.tangent_smoothing import SmoothParams, _fillet, _pieces, fillet_points, smooth_path
 from planners.world import CollisionChecker, build_world
 
 
@@ -105,3 +105,36 @@ def test_level_turn_fillet_keeps_the_pitch_limit_where_the_planar_one_breaks_it(
     assert np.degrees(np.max(np.arctan2(np.abs(d[:, 2]), np.hypot(d[:, 0], d[:, 1])))) <= 20.0 + 1e-9
     assert np.max(vertex_turns_deg(smoothed)) <= 10.5
     np.testing.assert_array_equal(smoothed[[0, -1]], [p0, p2])
+
+
+@pytest.fixture(scope="module")
+def blocks() -> CollisionChecker:
+    doc = worlds.city_blocks(2)
+    doc["vehicle"]["max_pitch_deg"] = 25.0
+    return CollisionChecker(build_world(load_scenario(doc)))
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    points=st.lists(
+        st.tuples(st.floats(1.0, 39.0), st.floats(1.0, 39.0), st.floats(1.0, 14.0)), min_size=3, max_size=7
+    ),
+    step=st.floats(2.0, 45.0),
+    shrinks=st.integers(0, 6),
+    scale=st.floats(0.2, 4.0),
+)
+def test_fillet_kernel_matches_the_python_fillets(
+    blocks: CollisionChecker, points: list[tuple[float, float, float]], step: float, shrinks: int, scale: float
+) -> None:
+    """``smooth_kernel.planar_fillets`` (with the level-turn fallback) gives each corner the fillet of the
+    Python reference ``_fillet``: the same choice, the same points to rounding."""
+    path = np.array(points)
+    if np.min(np.linalg.norm(np.diff(path, axis=0), axis=1)) < 1e-3:
+        return
+    params = SmoothParams(arc_step_deg=step, max_shrinks=shrinks, scale_m=scale)
+    fast = _pieces(path, blocks, params)
+    reference = [_fillet(path[i - 1], path[i], path[i + 1], blocks, params) for i in range(1, len(path) - 1)]
+    assert len(fast) == len(reference)
+    for a, b in zip(fast, reference, strict=True):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
