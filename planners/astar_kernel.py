@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
-from planners.search_kernels import expand_grid, expand_virtual, heuristic, padded_position, trace
+from planners.search_kernels import CLOSED, OPEN, expand_grid, expand_virtual, heuristic, padded_position, trace
 
 __all__ = ["astar_kernel"]
 
@@ -28,12 +28,13 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
     pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_link, goal_link, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
-    g = np.full(n_grid + 2, math.inf)
-    parent = np.empty(n_grid + 2, dtype=np.int64)  # read only where g is finite, so never before it is written
-    closed = np.zeros(n_grid + 2, dtype=np.uint8)
+    # g and parent are read only where state is OPEN or CLOSED, so never before they are written
+    g = np.empty(n_grid + 2)
+    parent = np.empty(n_grid + 2, dtype=np.int64)
+    state = np.zeros(n_grid + 2, dtype=np.uint8)
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)
@@ -41,15 +42,16 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
     pu = np.empty(3)
     pv = np.empty(3)
     g[start] = 0.0
+    state[start] = OPEN
     h0 = heuristic(start_pt, goal_pt, delta_goal)
     heap = heap_new(4 * width)
     size = heap_push(heap, 0, h0, h0, start)
     expansions = 0
     while size > 0:
         u, size = heap_pop(heap, size)
-        if closed[u] != 0:
+        if state[u] == CLOSED:
             continue
-        closed[u] = 1
+        state[u] = CLOSED
         if u == goal:
             return FOUND, trace(parent, goal, start), expansions
         if expansions >= max_expansions:
@@ -57,14 +59,14 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
         expansions += 1
         if u >= n_grid:
             count = expand_virtual(
-                u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+                u, g, state, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
             )
             for q in range(count):
                 padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
         else:
             count = expand_grid(
-                u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_link, goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
+                u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+                start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
             )  # fmt: skip
         if size + count > heap.shape[0]:
             heap = heap_grow(heap)
@@ -73,6 +75,7 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
             v = out_v[q]
             cost = gu + out_c[q]
             g[v] = cost
+            state[v] = OPEN
             parent[v] = u
             if v == start:
                 h = heuristic(start_pt, goal_pt, delta_goal)

@@ -26,6 +26,9 @@ from numba import njit
 
 from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
 from planners.search_kernels import (
+    CLOSED,
+    OPEN,
+    UNSEEN,
     copy3,
     distance,
     expand_grid,
@@ -63,9 +66,9 @@ def _quantise(key):
 
 
 @njit(cache=True, nogil=True)
-def _clean(heap, size, closed):
+def _clean(heap, size, state):
     """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
-    while size > 0 and closed[np.int64(heap[0, 2])] != 0:
+    while size > 0 and state[np.int64(heap[0, 2])] == CLOSED:
         _, size = heap_pop(heap, size)
     return size
 
@@ -84,7 +87,7 @@ def _join(parent_f, parent_r, meet, start, goal):
 
 
 @njit(cache=True, nogil=True)
-def _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
+def _relax(heap, size, gs, go, ss, so, ps, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
            goal_pt, delta_start, delta_goal):  # fmt: skip
     """Label the improved neighbours of ``u`` on one side, push them, and update the meeting state
     ``[mu, meet, meet_detour]`` where the other side has labelled them too; return the heap's new size."""
@@ -93,6 +96,7 @@ def _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, sign, meet_sta
         v = out_v[q]
         cost = gu + out_c[q]
         gs[v] = cost
+        ss[v] = OPEN
         ps[v] = u
         if v == n_grid:
             copy3(start_pt, out_p[q])
@@ -105,7 +109,7 @@ def _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, sign, meet_sta
         ht = _bound(et, pv, goal_pt, delta_goal)
         detour = es + et
         size = heap_push(heap, size, _quantise(cost + sign * 0.5 * (ht - hs)), ht if sign > 0 else hs, v)
-        if go[v] < math.inf:
+        if so[v] != UNSEEN:
             through = cost + go[v]
             mu = meet_state[0]
             if through < mu - 1e-9 or (through < mu + 1e-9 and detour < meet_state[2]):
@@ -120,13 +124,13 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
     pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_link, goal_link, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
-    g_f, g_r = np.full(n_grid + 2, math.inf), np.full(n_grid + 2, math.inf)
-    # parents are read only where g is finite, so never before they are written
+    # g and parents are read only where the side's state is OPEN or CLOSED, so never before they are written
+    g_f, g_r = np.empty(n_grid + 2), np.empty(n_grid + 2)
     parent_f, parent_r = np.empty(n_grid + 2, dtype=np.int64), np.empty(n_grid + 2, dtype=np.int64)
-    closed_f, closed_r = np.zeros(n_grid + 2, dtype=np.uint8), np.zeros(n_grid + 2, dtype=np.uint8)
+    state_f, state_r = np.zeros(n_grid + 2, dtype=np.uint8), np.zeros(n_grid + 2, dtype=np.uint8)
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)
@@ -135,6 +139,8 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     pv = np.empty(3)
     g_f[start] = 0.0
     g_r[goal] = 0.0
+    state_f[start] = OPEN
+    state_r[goal] = OPEN
     key_s = _potential(start_pt, start_pt, goal_pt, delta_start, delta_goal)
     key_g = -_potential(goal_pt, start_pt, goal_pt, delta_start, delta_goal)
     heap_f, heap_r = heap_new(4 * width), heap_new(4 * width)
@@ -143,34 +149,34 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:
-        size_f = _clean(heap_f, size_f, closed_f)
-        size_r = _clean(heap_r, size_r, closed_r)
+        size_f = _clean(heap_f, size_f, state_f)
+        size_r = _clean(heap_r, size_r, state_r)
         if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
             break
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
         forward = heap_f[0, 0] <= heap_r[0, 0]
         if forward:
-            heap, size, gs, go, cs, ps = heap_f, size_f, g_f, g_r, closed_f, parent_f
+            heap, size, gs, go, ss, so, ps = heap_f, size_f, g_f, g_r, state_f, state_r, parent_f
         else:
-            heap, size, gs, go, cs, ps = heap_r, size_r, g_r, g_f, closed_r, parent_r
+            heap, size, gs, go, ss, so, ps = heap_r, size_r, g_r, g_f, state_r, state_f, parent_r
         u, size = heap_pop(heap, size)
-        cs[u] = 1
+        ss[u] = CLOSED
         expansions += 1
         if u >= n_grid:
             count = expand_virtual(
-                u, gs, cs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+                u, gs, ss, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
             )
             for q in range(count):
                 padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
         else:
             count = expand_grid(
-                u, gs, cs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_link, goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
+                u, gs, ss, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+                start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
             )  # fmt: skip
         if size + count > heap.shape[0]:
             heap = heap_grow(heap)
-        size = _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, 1.0 if forward else -1.0,
+        size = _relax(heap, size, gs, go, ss, so, ps, u, out_v, out_c, out_p, count, 1.0 if forward else -1.0,
                       meet_state, n_grid, start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
         if forward:
             heap_f, size_f = heap, size

@@ -166,12 +166,13 @@ def grid_search(
     clearance = pad_clearance(w.clearance_m, w.shape, pad)
     n_padded = clearance.shape[0]
     start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
-    start_cost = np.full(n_padded, math.inf)
-    start_cost[start_padded] = start_node_cost
-    goal_cost = np.full(n_padded, math.inf)
-    goal_cost[goal_padded] = goal_node_cost
+    # ids into the link lists, 1-based (0: not joined); zeroed pages cost nothing until the search touches them
+    start_index = np.zeros(n_padded, dtype=np.int32)
+    start_index[start_padded] = np.arange(1, len(start_padded) + 1)
+    goal_index = np.zeros(n_padded, dtype=np.int32)
+    goal_index[goal_padded] = np.arange(1, len(goal_padded) + 1)
     grid = (pshape, pad, moves, offsets, move_len, w.origin_m, w.resolution_m, clearance)
-    links = (start_cost, goal_cost, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)
+    links = (start_index, goal_index, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)
     unit = bool(np.all(np.abs(moves) <= 1))
     delta_start = _octile_slack(w, start, start_nodes) if unit else -1.0
     delta_goal = _octile_slack(w, goal, goal_nodes) if unit else -1.0

@@ -13,7 +13,7 @@ ids of that padded grid (``S = N``, ``G = N + 1`` for its N nodes) and ``search.
 The hot kernels take plain arrays, not tuples of arrays: passing tuples through the hot calls measured about
 twice as slow. The searches receive three tuples and unpack them once:
 ``grid = (pshape, pad, moves, offsets, move_len, origin, res, padded clearance)``,
-``links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
+``links = (start_index, goal_index, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
 """
 
@@ -28,6 +28,9 @@ from planners.geometry import segment_distance
 from planners.world_kernels import segment_free
 
 __all__ = [
+    "CLOSED",
+    "OPEN",
+    "UNSEEN",
     "clearance_proves_free",
     "copy3",
     "distance",
@@ -43,6 +46,11 @@ __all__ = [
 ]
 
 _EPS = 1e-9
+UNSEEN = 0
+"""Node states of the searches (one uint8 per node, allocated zeroed: no label array has to be filled with
+``inf`` first, which cost 17.6 MB of writes per array on a 200 x 200 x 50 lattice)."""
+OPEN = 1
+CLOSED = 2
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -138,8 +146,10 @@ def clearance_proves_free(cu, cv, length, r):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _add(v, c, gu, g, closed, out_v, out_c, n):
-    if closed[v] == 0 and gu + c < g[v]:
+def _add(v, c, gu, g, state, out_v, out_c, n):
+    """Append ``v`` when it is not closed and the edge improves its label (``g`` is read only where labelled)."""
+    sv = state[v]
+    if sv == UNSEEN or (sv == OPEN and gu + c < g[v]):
         out_v[n] = v
         out_c[n] = c
         return n + 1
@@ -191,7 +201,7 @@ def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items
 
 
 @njit(cache=True, nogil=True)
-def expand_virtual(u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost):
+def expand_virtual(u, g, state, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost):
     """Neighbours of a virtual node (``S = n_grid`` or ``G = n_grid + 1``) that the edge improves."""
     gu = g[u]
     n = 0
@@ -200,9 +210,9 @@ def expand_virtual(u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, 
     else:
         nodes, costs, other = goal_nodes, goal_cost, n_grid
     for q in range(nodes.shape[0]):
-        n = _add(nodes[q], costs[q], gu, g, closed, out_v, out_c, n)
+        n = _add(nodes[q], costs[q], gu, g, state, out_v, out_c, n)
     if direct_cost < math.inf:
-        n = _add(other, direct_cost, gu, g, closed, out_v, out_c, n)
+        n = _add(other, direct_cost, gu, g, state, out_v, out_c, n)
     return n
 
 
@@ -227,17 +237,17 @@ def pad_clearance(clearance, shape, pad):
 
 
 @njit(cache=True, nogil=True)
-def expand_grid(u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_link, goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu,
+def expand_grid(u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+                start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu,
                 pv):  # fmt: skip
     """Neighbours of grid node ``u`` (an id of the padded grid, ``pad_clearance``) that the move improves and
     whose move is flyable.
 
     Writes ``(neighbour, edge cost, neighbour position)`` into ``out_v``/``out_c``/``out_p`` and returns their
-    count; ``start_link`` and ``goal_link`` hold each node's edge cost to S and G (``inf`` when not joined), S
-    and G being ``n_grid`` and ``n_grid + 1`` for the ``n_grid`` padded nodes. Tests run cheapest first:
-    neighbour clearance (which rejects the padding), closed, cost improvement, the clearance-field proof, the
-    exact capsule test.
+    count; a node ``u`` joined to S (``n_grid``) or G (``n_grid + 1``) has ``start_index[u] = q + 1`` with the
+    edge cost ``start_cost[q]`` (``goal_index``, ``goal_cost``; 0 when not joined). ``state`` is ``UNSEEN``,
+    ``OPEN`` (``g`` holds its label) or ``CLOSED`` per node. Tests run cheapest first: neighbour clearance
+    (which rejects the padding), closed, cost improvement, the clearance-field proof, the exact capsule test.
     """
     n_grid = clearance.shape[0]
     py, pz = pshape[1], pshape[2]
@@ -256,7 +266,10 @@ def expand_grid(u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, 
     for m in range(offsets.shape[0]):
         v = u + offsets[m]
         cv = clearance[v]
-        if cv < floor or closed[v] != 0 or gu + move_len[m] >= g[v]:
+        if cv < floor:
+            continue
+        sv = state[v]
+        if sv == CLOSED or (sv == OPEN and gu + move_len[m] >= g[v]):
             continue
         di, dj, dk = moves[m, 0], moves[m, 1], moves[m, 2]
         pv[0] = origin[0] + (i + di) * res
@@ -279,10 +292,12 @@ def expand_grid(u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, 
         out_p[n, 1] = pv[1]
         out_p[n, 2] = pv[2]
         n += 1
-    if start_link[u] < math.inf:
-        n = _add(n_grid, start_link[u], gu, g, closed, out_v, out_c, n)
-    if goal_link[u] < math.inf:
-        n = _add(n_grid + 1, goal_link[u], gu, g, closed, out_v, out_c, n)
+    qs = start_index[u]
+    if qs > 0:
+        n = _add(n_grid, start_cost[qs - 1], gu, g, state, out_v, out_c, n)
+    qg = goal_index[u]
+    if qg > 0:
+        n = _add(n_grid + 1, goal_cost[qg - 1], gu, g, state, out_v, out_c, n)
     return n
 
 
