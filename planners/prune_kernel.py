@@ -80,7 +80,9 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack, max_se
                 if cand < best[k, j]:
                     best[k, j] = cand
                     prev[k, j] = i
-    shortest = np.min(best[:, n - 1])
+    shortest = math.inf
+    for k in range(n):  # a loop, not np.min: that compiles a reduction for half a second
+        shortest = min(shortest, best[k, n - 1])
     k = 1
     while not (
         best[k, n - 1] < math.inf and (best[k, n - 1] <= shortest * (1.0 + length_slack) + 1e-9 or k >= max_segments)
@@ -95,16 +97,19 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack, max_se
 
 
 @njit(cache=True, nogil=True)
-def _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, check_prev, check_next):
-    """Move vertex i towards ``target`` by the largest bisected fraction that keeps the checked segments to its
-    neighbours flyable; return the distance moved."""
-    v = points[i].copy()
+def _try_move(points, i, tx, ty, tz, r, tan_pitch, origin, res, geo, iterations, check_prev, check_next, u):
+    """Move vertex i towards the target ``(tx, ty, tz)`` by the largest bisected fraction that keeps the checked
+    segments to its neighbours flyable; return the distance moved. ``u`` is scratch of 3 floats. (Scalar code:
+    the array expressions it replaces compiled numba's broadcasting and its error messages, 3 s on a fresh
+    checkout.)"""
+    v0, v1, v2 = points[i, 0], points[i, 1], points[i, 2]
     lo = 0.0
     hi = 1.0
-    u = np.empty(3)
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
-        u[:] = v + mid * (target - v)
+        u[0] = v0 + mid * (tx - v0)
+        u[1] = v1 + mid * (ty - v1)
+        u[2] = v2 + mid * (tz - v2)
         ok = True
         if check_prev:
             ok = visible(points[i - 1], u, r, tan_pitch, origin, res, geo)
@@ -116,17 +121,24 @@ def _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, che
             hi = mid
     if lo == 0.0:
         return 0.0
-    points[i] = v + lo * (target - v)
-    return lo * math.sqrt(np.sum((target - v) ** 2))
+    d0, d1, d2 = tx - v0, ty - v1, tz - v2
+    points[i, 0] = v0 + lo * d0
+    points[i, 1] = v1 + lo * d1
+    points[i, 2] = v2 + lo * d2
+    return lo * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
 @njit(cache=True, nogil=True)
-def _chord_point(a, b, v):
-    """The point of segment a-b closest to v."""
-    d = b - a
-    dd = np.sum(d * d)
-    t = 0.0 if dd == 0.0 else min(max(np.sum((v - a) * d) / dd, 0.0), 1.0)
-    return a + t * d
+def _chord_point(points, i):
+    """The point of the chord between vertices ``i - 1`` and ``i + 1`` closest to vertex ``i``."""
+    a0, a1, a2 = points[i - 1, 0], points[i - 1, 1], points[i - 1, 2]
+    d0, d1, d2 = points[i + 1, 0] - a0, points[i + 1, 1] - a1, points[i + 1, 2] - a2
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    t = 0.0
+    if dd != 0.0:
+        along = (points[i, 0] - a0) * d0 + (points[i, 1] - a1) * d1 + (points[i, 2] - a2) * d2
+        t = min(max(along / dd, 0.0), 1.0)
+    return a0 + t * d0, a1 + t * d1, a2 + t * d2
 
 
 @njit(cache=True, nogil=True)
@@ -141,14 +153,17 @@ def slide_kernel(points, r, tan_pitch, origin, res, geo, passes, iterations):
     """
     n = points.shape[0]
     yes, no = n > 0, n < 0
+    u = np.empty(3)
     for _ in range(passes):
         moved = 0.0
         for i in range(1, n - 1):
-            target = _chord_point(points[i - 1], points[i + 1], points[i])
+            tx, ty, tz = _chord_point(points, i)
             # the flags are variables, not literals: literal flags compile _try_move once per combination
-            moved += _try_move(points, i, target, r, tan_pitch, origin, res, geo, iterations, yes, yes)
-            moved += _try_move(points, i, points[i - 1].copy(), r, tan_pitch, origin, res, geo, iterations, no, yes)
-            moved += _try_move(points, i, points[i + 1].copy(), r, tan_pitch, origin, res, geo, iterations, yes, no)
+            moved += _try_move(points, i, tx, ty, tz, r, tan_pitch, origin, res, geo, iterations, yes, yes, u)
+            tx, ty, tz = points[i - 1, 0], points[i - 1, 1], points[i - 1, 2]
+            moved += _try_move(points, i, tx, ty, tz, r, tan_pitch, origin, res, geo, iterations, no, yes, u)
+            tx, ty, tz = points[i + 1, 0], points[i + 1, 1], points[i + 1, 2]
+            moved += _try_move(points, i, tx, ty, tz, r, tan_pitch, origin, res, geo, iterations, yes, no, u)
         if moved < 1e-3:
             break
     return points
