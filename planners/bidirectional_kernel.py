@@ -144,8 +144,10 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     key_s = _potential(start_pt, start_pt, goal_pt, delta_start, delta_goal)
     key_g = -_potential(goal_pt, start_pt, goal_pt, delta_start, delta_goal)
     heap_f, heap_r = heap_new(4 * width), heap_new(4 * width)
-    size_f = heap_push(heap_f, 0, key_s, 0.0, start)
-    size_r = heap_push(heap_r, 0, key_g, 0.0, goal)
+    # the first entries written in place (what a push into an empty heap does: one inlined push less to compile)
+    heap_f[0, 0], heap_f[0, 1], heap_f[0, 2] = key_s, 0.0, float(start)
+    heap_r[0, 0], heap_r[0, 1], heap_r[0, 2] = key_g, 0.0, float(goal)
+    size_f, size_r = 1, 1
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:

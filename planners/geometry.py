@@ -176,20 +176,16 @@ def _segment_box(
     dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     cuts[0] = 0.0
     n = 1
-    if dx != 0.0:
-        n = _insert(cuts, n, (P[o, 0] - a[0]) / dx)
-        n = _insert(cuts, n, (P[o, 3] - a[0]) / dx)
-    if dy != 0.0:
-        n = _insert(cuts, n, (P[o, 1] - a[1]) / dy)
-        n = _insert(cuts, n, (P[o, 4] - a[1]) / dy)
-    if dz != 0.0:
-        n = _insert(cuts, n, (P[o, 2] - a[2]) / dz)
-        n = _insert(cuts, n, (P[o, 5] - a[2]) / dz)
+    for k in range(3):  # loops with one call site each: every inlined copy costs compile time on a fresh checkout
+        d = b[k] - a[k]
+        if d != 0.0:
+            for face in range(k, k + 4, 3):
+                n = _insert(cuts, n, (P[o, face] - a[k]) / d)
     cuts[n] = 1.0
     n += 1
-    best = _box_sq_on_interval(a, dx, dy, dz, P, o, cuts[0], cuts[1])
-    for i in range(1, n - 1):
-        if cuts[i + 1] > cuts[i]:
+    best = math.inf
+    for i in range(n - 1):
+        if i == 0 or cuts[i + 1] > cuts[i]:
             best = min(best, _box_sq_on_interval(a, dx, dy, dz, P, o, cuts[i], cuts[i + 1]))
     return math.sqrt(best)
 
