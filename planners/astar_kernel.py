@@ -14,7 +14,16 @@ import numpy as np
 from numba import njit
 
 from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
-from planners.search_kernels import CLOSED, OPEN, expand_grid, expand_virtual, heuristic, padded_position, trace
+from planners.search_kernels import (
+    CLOSED,
+    OPEN,
+    expand_grid,
+    expand_virtual,
+    heuristic,
+    heuristic_at,
+    padded_position,
+    trace,
+)
 
 __all__ = ["astar_kernel"]
 
@@ -81,7 +90,7 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
                 h = heuristic(start_pt, goal_pt, delta_goal)
             elif v == goal:
                 h = heuristic(goal_pt, goal_pt, delta_goal)
-            else:
-                h = heuristic(out_p[q], goal_pt, delta_goal)
+            else:  # scalars, not the row view out_p[q]: a view costs two atomic reference counts
+                h = heuristic_at(out_p[q, 0], out_p[q, 1], out_p[q, 2], goal_pt, delta_goal)
             size = heap_push(heap, size, cost + h, h, v)
     return NO_PATH, np.empty(0, dtype=np.int64), expansions

@@ -29,12 +29,10 @@ from planners.search_kernels import (
     CLOSED,
     OPEN,
     UNSEEN,
-    copy3,
-    distance,
     expand_grid,
     expand_virtual,
     heuristic,
-    octile,
+    octile_to,
     padded_position,
     trace,
 )
@@ -47,11 +45,20 @@ BUDGET = 2
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _bound(euclid, p, target, delta):
-    """``search_kernels.heuristic`` given the Euclidean distance already computed."""
+def _bound(euclid, x, y, z, target, delta):
+    """``search_kernels.heuristic`` at ``(x, y, z)`` given the Euclidean distance already computed."""
     if delta < 0.0:
         return euclid
-    return max(euclid, octile(p, target) - delta)
+    return max(euclid, octile_to(x, y, z, target) - delta)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _distance_to(x, y, z, b):
+    """``search_kernels.distance`` from the point ``(x, y, z)``."""
+    dx = x - b[0]
+    dy = y - b[1]
+    dz = z - b[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
 @njit(cache=True, nogil=True)
@@ -65,7 +72,7 @@ def _quantise(key):
     return math.floor(key * 1e9 + 0.5) * 1e-9
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _clean(heap, size, state):
     """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
     while size > 0 and state[np.int64(heap[0, 2])] == CLOSED:
@@ -86,7 +93,7 @@ def _join(parent_f, parent_r, meet, start, goal):
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _relax(heap, size, gs, go, ss, so, ps, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
            goal_pt, delta_start, delta_goal):  # fmt: skip
     """Label the improved neighbours of ``u`` on one side, push them, and update the meeting state
@@ -99,14 +106,15 @@ def _relax(heap, size, gs, go, ss, so, ps, u, out_v, out_c, out_p, count, sign, 
         ss[v] = OPEN
         ps[v] = u
         if v == n_grid:
-            copy3(start_pt, out_p[q])
+            x, y, z = start_pt[0], start_pt[1], start_pt[2]
         elif v == n_grid + 1:
-            copy3(goal_pt, out_p[q])
-        pv = out_p[q]
-        es = distance(pv, start_pt)
-        et = distance(pv, goal_pt)
-        hs = _bound(es, pv, start_pt, delta_start)
-        ht = _bound(et, pv, goal_pt, delta_goal)
+            x, y, z = goal_pt[0], goal_pt[1], goal_pt[2]
+        else:  # scalars, not the row view out_p[q]: a view costs two atomic reference counts
+            x, y, z = out_p[q, 0], out_p[q, 1], out_p[q, 2]
+        es = _distance_to(x, y, z, start_pt)
+        et = _distance_to(x, y, z, goal_pt)
+        hs = _bound(es, x, y, z, start_pt, delta_start)
+        ht = _bound(et, x, y, z, goal_pt, delta_goal)
         detour = es + et
         size = heap_push(heap, size, _quantise(cost + sign * 0.5 * (ht - hs)), ht if sign > 0 else hs, v)
         if so[v] != UNSEEN:

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.geometry import segment_distance
+from planners.geometry import BOX, _segment_box, segment_distance
 from planners.world_kernels import segment_free
 
 __all__ = [
@@ -37,8 +37,10 @@ __all__ = [
     "expand_grid",
     "expand_virtual",
     "heuristic",
+    "heuristic_at",
     "link_nodes",
     "octile",
+    "octile_to",
     "pad_clearance",
     "padded_position",
     "position",
@@ -103,9 +105,15 @@ def distance(a, b):
 def octile(a, b):
     """The 26-neighbourhood grid distance between two points (exact for unobstructed 26-move paths):
     ``d1 + (sqrt 2 - 1) d2 + (sqrt 3 - sqrt 2) d3`` for the sorted absolute coordinate differences."""
-    x = abs(a[0] - b[0])
-    y = abs(a[1] - b[1])
-    z = abs(a[2] - b[2])
+    return octile_to(a[0], a[1], a[2], b)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def octile_to(px, py, pz, b):
+    """``octile`` from the point ``(px, py, pz)``."""
+    x = abs(px - b[0])
+    y = abs(py - b[1])
+    z = abs(pz - b[2])
     hi = max(x, y, z)
     lo = min(x, y, z)
     mid = x + y + z - hi - lo
@@ -121,10 +129,19 @@ def heuristic(p, target, delta):
     link's length. Octile is a norm that equals every unit move's length, so ``octile(v, t) - delta`` bounds
     the cost through any link from below; the larger of two consistent bounds is consistent.
     """
-    e = distance(p, target)
+    return heuristic_at(p[0], p[1], p[2], target, delta)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def heuristic_at(x, y, z, target, delta):
+    """``heuristic`` from the point ``(x, y, z)``."""
+    dx = x - target[0]
+    dy = y - target[1]
+    dz = z - target[2]
+    e = math.sqrt(dx * dx + dy * dy + dz * dz)
     if delta < 0.0:
         return e
-    return max(e, octile(p, target) - delta)
+    return max(e, octile_to(x, y, z, target) - delta)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -192,11 +209,15 @@ def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items
                     gx = max(aabbs[o, 0] - hx, 0.0, lx - aabbs[o, 3])
                     gy = max(aabbs[o, 1] - hy, 0.0, ly - aabbs[o, 4])
                     gz = max(aabbs[o, 2] - hz, 0.0, lz - aabbs[o, 5])
-                    if (
-                        gx * gx + gy * gy + gz * gz < r2
-                        and segment_distance(pu, pv, kinds[o], params, o, scratch) < r - _EPS
-                    ):
-                        return True
+                    if gx * gx + gy * gy + gz * gz < r2:
+                        # boxes inline (a call passes 4 arrays: 8 atomic reference counts, measured as much as
+                        # the distance itself), other shapes through the shared kernel
+                        if kinds[o] == BOX:
+                            d = _segment_box(pu, pv, params, o, scratch)
+                        else:
+                            d = segment_distance(pu, pv, kinds[o], params, o, scratch)
+                        if d < r - _EPS:
+                            return True
     return False
 
 
@@ -236,7 +257,7 @@ def pad_clearance(clearance, shape, pad):
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def expand_grid(u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
                 start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu,
                 pv):  # fmt: skip
