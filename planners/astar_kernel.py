@@ -68,13 +68,13 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
         expansions += 1
         if u >= n_grid:
             count = expand_virtual(
-                u, g, state, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+                u, g, state, 0, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
             )
             for q in range(count):
                 padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
         else:
             count = expand_grid(
-                u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+                u, g, state, 0, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
                 start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
             )  # fmt: skip
         if size + count > heap.shape[0]:

@@ -34,7 +34,7 @@ from planners.search_kernels import (
     heuristic,
     octile_to,
     padded_position,
-    trace,
+    trace_from,
 )
 
 __all__ = ["bidirectional_kernel"]
@@ -73,18 +73,19 @@ def _quantise(key):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _clean(heap, size, state):
+def _clean(heap, size, state, base):
     """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
-    while size > 0 and state[np.int64(heap[0, 2])] == CLOSED:
+    while size > 0 and state[base + np.int64(heap[0, 2])] == CLOSED:
         _, size = heap_pop(heap, size)
     return size
 
 
 @njit(cache=True, nogil=True)
-def _join(parent_f, parent_r, meet, start, goal):
-    """Node ids S..meet from the forward tree, then meet..G from the reverse tree."""
-    head = trace(parent_f, meet, start)
-    tail = trace(parent_r, meet, goal)[::-1]
+def _join(parent, m, meet, start, goal):
+    """Node ids S..meet from the forward tree (``parent[v]``), then meet..G from the reverse tree
+    (``parent[m + v]``)."""
+    head = trace_from(parent, 0, meet, start)
+    tail = trace_from(parent, m, meet, goal)[::-1]
     out = np.empty(head.shape[0] + tail.shape[0] - 1, dtype=np.int64)
     for q in range(head.shape[0]):  # loops, not slice assignments: see search_kernels.copy3
         out[q] = head[q]
@@ -94,17 +95,18 @@ def _join(parent_f, parent_r, meet, start, goal):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _relax(heap, size, gs, go, ss, so, ps, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
+def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
            goal_pt, delta_start, delta_goal):  # fmt: skip
-    """Label the improved neighbours of ``u`` on one side, push them, and update the meeting state
-    ``[mu, meet, meet_detour]`` where the other side has labelled them too; return the heap's new size."""
-    gu = gs[u]
+    """Label the improved neighbours of ``u`` on one side (its nodes at ``bs + v`` of ``g``, ``state`` and
+    ``parent``; the other side's at ``bo + v``), push them, and update the meeting state ``[mu, meet,
+    meet_detour]`` where the other side has labelled them too; return the heap's new size."""
+    gu = g[bs + u]
     for q in range(count):
         v = out_v[q]
         cost = gu + out_c[q]
-        gs[v] = cost
-        ss[v] = OPEN
-        ps[v] = u
+        g[bs + v] = cost
+        state[bs + v] = OPEN
+        parent[bs + v] = u
         if v == n_grid:
             x, y, z = start_pt[0], start_pt[1], start_pt[2]
         elif v == n_grid + 1:
@@ -117,8 +119,8 @@ def _relax(heap, size, gs, go, ss, so, ps, u, out_v, out_c, out_p, count, sign, 
         ht = _bound(et, x, y, z, goal_pt, delta_goal)
         detour = es + et
         size = heap_push(heap, size, _quantise(cost + sign * 0.5 * (ht - hs)), ht if sign > 0 else hs, v)
-        if so[v] != UNSEEN:
-            through = cost + go[v]
+        if state[bo + v] != UNSEEN:
+            through = cost + g[bo + v]
             mu = meet_state[0]
             if through < mu - 1e-9 or (through < mu + 1e-9 and detour < meet_state[2]):
                 meet_state[0] = min(mu, through)
@@ -135,20 +137,23 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
-    # g and parents are read only where the side's state is OPEN or CLOSED, so never before they are written
-    g_f, g_r = np.empty(n_grid + 2), np.empty(n_grid + 2)
-    parent_f, parent_r = np.empty(n_grid + 2, dtype=np.int64), np.empty(n_grid + 2, dtype=np.int64)
-    state_f, state_r = np.zeros(n_grid + 2, dtype=np.uint8), np.zeros(n_grid + 2, dtype=np.uint8)
+    # Both sides in one array each (forward node v at v, reverse at m + v), so that no array is rebound per
+    # expansion. g and parents are read only where the side's state is OPEN or CLOSED, so never before they
+    # are written.
+    m = n_grid + 2
+    g = np.empty(2 * m)
+    parent = np.empty(2 * m, dtype=np.int64)
+    state = np.zeros(2 * m, dtype=np.uint8)
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)
     out_p = np.empty((width, 3))
     pu = np.empty(3)
     pv = np.empty(3)
-    g_f[start] = 0.0
-    g_r[goal] = 0.0
-    state_f[start] = OPEN
-    state_r[goal] = OPEN
+    g[start] = 0.0
+    g[m + goal] = 0.0
+    state[start] = OPEN
+    state[m + goal] = OPEN
     key_s = _potential(start_pt, start_pt, goal_pt, delta_start, delta_goal)
     key_g = -_potential(goal_pt, start_pt, goal_pt, delta_start, delta_goal)
     heap_f, heap_r = heap_new(4 * width), heap_new(4 * width)
@@ -159,34 +164,35 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:
-        size_f = _clean(heap_f, size_f, state_f)
-        size_r = _clean(heap_r, size_r, state_r)
+        size_f = _clean(heap_f, size_f, state, 0)
+        size_r = _clean(heap_r, size_r, state, m)
         if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
             break
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
         forward = heap_f[0, 0] <= heap_r[0, 0]
         if forward:
-            heap, size, gs, go, ss, so, ps = heap_f, size_f, g_f, g_r, state_f, state_r, parent_f
+            heap, size, bs, bo = heap_f, size_f, 0, m
         else:
-            heap, size, gs, go, ss, so, ps = heap_r, size_r, g_r, g_f, state_r, state_f, parent_r
+            heap, size, bs, bo = heap_r, size_r, m, 0
         u, size = heap_pop(heap, size)
-        ss[u] = CLOSED
+        state[bs + u] = CLOSED
         expansions += 1
         if u >= n_grid:
             count = expand_virtual(
-                u, gs, ss, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+                u, g, state, bs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
             )
             for q in range(count):
                 padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
         else:
             count = expand_grid(
-                u, gs, ss, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
+                u, g, state, bs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance,
+                r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs,
+                stamps, scratch, pu, pv,
             )  # fmt: skip
         if size + count > heap.shape[0]:
             heap = heap_grow(heap)
-        size = _relax(heap, size, gs, go, ss, so, ps, u, out_v, out_c, out_p, count, 1.0 if forward else -1.0,
+        size = _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, 1.0 if forward else -1.0,
                       meet_state, n_grid, start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
         if forward:
             heap_f, size_f = heap, size
@@ -195,4 +201,4 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     meet = int(meet_state[1])
     if meet < 0:
         return NO_PATH, np.empty(0, dtype=np.int64), expansions
-    return FOUND, _join(parent_f, parent_r, meet, start, goal), expansions
+    return FOUND, _join(parent, m, meet, start, goal), expansions

@@ -45,6 +45,7 @@ __all__ = [
     "padded_position",
     "position",
     "trace",
+    "trace_from",
 ]
 
 _EPS = 1e-9
@@ -163,10 +164,10 @@ def clearance_proves_free(cu, cv, length, r):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _add(v, c, gu, g, state, out_v, out_c, n):
+def _add(v, c, gu, g, state, base, out_v, out_c, n):
     """Append ``v`` when it is not closed and the edge improves its label (``g`` is read only where labelled)."""
-    sv = state[v]
-    if sv == UNSEEN or (sv == OPEN and gu + c < g[v]):
+    sv = state[base + v]
+    if sv == UNSEEN or (sv == OPEN and gu + c < g[base + v]):
         out_v[n] = v
         out_c[n] = c
         return n + 1
@@ -222,18 +223,20 @@ def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items
 
 
 @njit(cache=True, nogil=True)
-def expand_virtual(u, g, state, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost):
-    """Neighbours of a virtual node (``S = n_grid`` or ``G = n_grid + 1``) that the edge improves."""
-    gu = g[u]
+def expand_virtual(u, g, state, base, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost,
+                   direct_cost):  # fmt: skip
+    """Neighbours of a virtual node (``S = n_grid`` or ``G = n_grid + 1``) that the edge improves (labels and
+    states of node ``v`` at ``base + v``, as in ``expand_grid``)."""
+    gu = g[base + u]
     n = 0
     if u == n_grid:
         nodes, costs, other = start_nodes, start_cost, n_grid + 1
     else:
         nodes, costs, other = goal_nodes, goal_cost, n_grid
     for q in range(nodes.shape[0]):
-        n = _add(nodes[q], costs[q], gu, g, state, out_v, out_c, n)
+        n = _add(nodes[q], costs[q], gu, g, state, base, out_v, out_c, n)
     if direct_cost < math.inf:
-        n = _add(other, direct_cost, gu, g, state, out_v, out_c, n)
+        n = _add(other, direct_cost, gu, g, state, base, out_v, out_c, n)
     return n
 
 
@@ -258,7 +261,7 @@ def pad_clearance(clearance, shape, pad):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def expand_grid(u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
                 start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu,
                 pv):  # fmt: skip
     """Neighbours of grid node ``u`` (an id of the padded grid, ``pad_clearance``) that the move improves and
@@ -267,7 +270,9 @@ def expand_grid(u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, m
     Writes ``(neighbour, edge cost, neighbour position)`` into ``out_v``/``out_c``/``out_p`` and returns their
     count; a node ``u`` joined to S (``n_grid``) or G (``n_grid + 1``) has ``start_index[u] = q + 1`` with the
     edge cost ``start_cost[q]`` (``goal_index``, ``goal_cost``; 0 when not joined). ``state`` is ``UNSEEN``,
-    ``OPEN`` (``g`` holds its label) or ``CLOSED`` per node. Tests run cheapest first: neighbour clearance
+    ``OPEN`` (``g`` holds its label) or ``CLOSED`` per node; node ``v``'s are at ``base + v`` (the bidirectional
+    search keeps both sides in one array, so no array is rebound per expansion: each rebinding costs atomic
+    reference counts). Tests run cheapest first: neighbour clearance
     (which rejects the padding), closed, cost improvement, the clearance-field proof, the exact capsule test.
     """
     n_grid = clearance.shape[0]
@@ -281,7 +286,7 @@ def expand_grid(u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, m
     pu[1] = origin[1] + j * res
     pu[2] = origin[2] + k * res
     cu = clearance[u]
-    gu = g[u]
+    gu = g[base + u]
     floor = r - _EPS
     n = 0
     for m in range(offsets.shape[0]):
@@ -289,8 +294,8 @@ def expand_grid(u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, m
         cv = clearance[v]
         if cv < floor:
             continue
-        sv = state[v]
-        if sv == CLOSED or (sv == OPEN and gu + move_len[m] >= g[v]):
+        sv = state[base + v]
+        if sv == CLOSED or (sv == OPEN and gu + move_len[m] >= g[base + v]):
             continue
         di, dj, dk = moves[m, 0], moves[m, 1], moves[m, 2]
         pv[0] = origin[0] + (i + di) * res
@@ -315,10 +320,10 @@ def expand_grid(u, g, state, out_v, out_c, out_p, pshape, pad, moves, offsets, m
         n += 1
     qs = start_index[u]
     if qs > 0:
-        n = _add(n_grid, start_cost[qs - 1], gu, g, state, out_v, out_c, n)
+        n = _add(n_grid, start_cost[qs - 1], gu, g, state, base, out_v, out_c, n)
     qg = goal_index[u]
     if qg > 0:
-        n = _add(n_grid + 1, goal_cost[qg - 1], gu, g, state, out_v, out_c, n)
+        n = _add(n_grid + 1, goal_cost[qg - 1], gu, g, state, base, out_v, out_c, n)
     return n
 
 
@@ -357,15 +362,21 @@ def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, origin, res, clearance
 @njit(cache=True, nogil=True)
 def trace(parent, last, first):
     """Node ids from ``first`` to ``last`` following ``parent`` links back from ``last``."""
+    return trace_from(parent, 0, last, first)
+
+
+@njit(cache=True, nogil=True)
+def trace_from(parent, base, last, first):
+    """``trace`` with node ``v``'s parent at ``parent[base + v]``."""
     count = 1
     v = last
     while v != first:
-        v = parent[v]
+        v = parent[base + v]
         count += 1
     out = np.empty(count, dtype=np.int64)
     v = last
     for q in range(count - 1, -1, -1):
         out[q] = v
         if q > 0:
-            v = parent[v]
+            v = parent[base + v]
     return out
