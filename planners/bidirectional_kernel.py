@@ -72,7 +72,7 @@ def _quantise(key):
     return math.floor(key * 1e9 + 0.5) * 1e-9
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, _nrt=False)
 def _clean(heap, size, state, base):
     """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
     while size > 0 and state[base + np.int64(heap[0, 2])] == CLOSED:
@@ -94,7 +94,7 @@ def _join(parent, m, meet, start, goal):
     return out
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, _nrt=False)
 def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
            goal_pt, delta_start, delta_goal):  # fmt: skip
     """Label the improved neighbours of ``u`` on one side (its nodes at ``bs + v`` of ``g``, ``state`` and

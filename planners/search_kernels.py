@@ -186,7 +186,7 @@ def _axis_cells(i, d, cells):
     return min(max(lo, 0), cells - 1), min(max(hi, 0), cells - 1)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, _nrt=False)
 def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs, scratch):
     """Some obstacle listed in the cells between the move's end nodes comes within ``r`` of the segment.
 
@@ -260,7 +260,7 @@ def pad_clearance(clearance, shape, pad):
     return out
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, _nrt=False)
 def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
                 start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu,
                 pv):  # fmt: skip
