@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
+from planners.heap_kernel import heap_grow, heap_new, pop_min, push_entry
 from planners.search_kernels import (
     CLOSED,
     OPEN,
@@ -54,10 +54,10 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
     state[start] = OPEN
     h0 = heuristic(start_pt, goal_pt, delta_goal)
     heap = heap_new(4 * width)
-    size = heap_push(heap, 0, h0, h0, start)
+    size = push_entry(heap, 0, h0, h0, start)
     expansions = 0
     while size > 0:
-        u, size = heap_pop(heap, size)
+        u, size = pop_min(heap, size)
         if state[u] == CLOSED:
             continue
         state[u] = CLOSED
@@ -92,5 +92,5 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
                 h = heuristic(goal_pt, goal_pt, delta_goal)
             else:  # scalars, not the row view out_p[q]: a view costs two atomic reference counts
                 h = heuristic_at(out_p[q, 0], out_p[q, 1], out_p[q, 2], goal_pt, delta_goal)
-            size = heap_push(heap, size, cost + h, h, v)
+            size = push_entry(heap, size, cost + h, h, v)
     return NO_PATH, np.empty(0, dtype=np.int64), expansions

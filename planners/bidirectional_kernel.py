@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
+from planners.heap_kernel import heap_grow, heap_new, heap_push, pop_min
 from planners.search_kernels import (
     CLOSED,
     OPEN,
@@ -76,7 +76,7 @@ def _quantise(key):
 def _clean(heap, size, state, base):
     """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
     while size > 0 and state[base + np.int64(heap[0, 2])] == CLOSED:
-        _, size = heap_pop(heap, size)
+        _, size = pop_min(heap, size)
     return size
 
 
@@ -175,7 +175,7 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
             heap, size, bs, bo = heap_f, size_f, 0, m
         else:
             heap, size, bs, bo = heap_r, size_r, m, 0
-        u, size = heap_pop(heap, size)
+        u, size = pop_min(heap, size)
         state[bs + u] = CLOSED
         expansions += 1
         if u >= n_grid:

@@ -233,7 +233,7 @@ def _segment_cylinder(
     return min(f1, f2, ends)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def segment_distance(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["heap_grow", "heap_new", "heap_pop", "heap_push"]
+__all__ = ["heap_grow", "heap_new", "heap_pop", "heap_push", "pop_min", "push_entry"]
 
 
 @njit(cache=True, nogil=True)
@@ -102,3 +102,16 @@ def heap_pop(heap, size):
         heap[hole, 1] = t
         heap[hole, 2] = v
     return top, size
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def pop_min(heap, size):
+    """``heap_pop`` as a call without reference counting: inlined into a kernel that allocates, every inlined
+    use of the heap array counts a reference (an atomic operation) per comparison."""
+    return heap_pop(heap, size)
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def push_entry(heap, size, key, tie, node):
+    """``heap_push`` as a call without reference counting (see ``pop_min``)."""
+    return heap_push(heap, size, key, tie, node)

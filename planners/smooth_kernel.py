@@ -30,7 +30,7 @@ def _dot(a0, a1, a2, b0, b1, b2):
     return a0 * b0 + a1 * b1 + a2 * b2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _tangent_length(path, c, scale_m, lam):
     """``tangent_smoothing._tangent_length`` of corner ``c``."""
     in0, in1, in2 = path[c, 0] - path[c - 1, 0], path[c, 1] - path[c - 1, 1], path[c, 2] - path[c - 1, 2]
@@ -42,7 +42,7 @@ def _tangent_length(path, c, scale_m, lam):
     return min(scale_m * alpha**lam, l_in / 2, l_out / 2)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _fillet(path, c, tangent_m, arc_step_deg, out):
     """``tangent_smoothing.fillet_points`` of corner ``c`` into ``out`` (rows ``0..chords``); the number of points,
     0 when the legs are collinear."""

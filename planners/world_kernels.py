@@ -188,7 +188,7 @@ def _cell_clear(
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def segment_free(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],
