@@ -68,6 +68,9 @@ def max_vertex_turn_deg(path_enu_m: Points3, min_segment_m: float = 1e-6) -> flo
     path = np.asarray(path_enu_m, dtype=np.float64)
     if len(path) < 3:
         return 0.0
+    if np.all(np.linalg.norm(np.diff(path, axis=0), axis=1) >= 2.0 * min_segment_m):
+        turns = vertex_turns_deg(path)  # nothing to merge: the loop below would keep every point
+        return float(np.max(turns)) if len(turns) else 0.0
     kept = [path[0]]
     for point in path[1:]:
         if float(np.linalg.norm(point - kept[-1])) >= min_segment_m:
