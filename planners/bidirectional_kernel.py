@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, heap_push, pop_min
+from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push, pop_min
 from planners.search_kernels import (
     CLOSED,
     OPEN,
@@ -129,6 +129,33 @@ def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, 
     return size
 
 
+@njit(cache=True, nogil=True, _nrt=False)
+def _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_start, delta_goal,
+          meet_state, out_v, out_c, out_p, pu, pv):  # fmt: skip
+    """One expansion on the side whose heap is given (forward: ``bs = 0``, ``bo = m``, ``sign = 1``): pop,
+    close, expand, relax; return the heap's new size. The heap has room for the pushes."""
+    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    n_grid = clearance.shape[0]
+    u, size = heap_pop(heap, size)
+    state[bs + u] = CLOSED
+    if u >= n_grid:
+        count = expand_virtual(
+            u, g, state, bs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+        )
+        for q in range(count):
+            padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+    else:
+        count = expand_grid(
+            u, g, state, bs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance,
+            r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs,
+            stamps, scratch, pu, pv,
+        )  # fmt: skip
+    return _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid,
+                  start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
+
+
 @njit(cache=True, nogil=True)
 def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
@@ -170,34 +197,18 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
             break
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
-        forward = heap_f[0, 0] <= heap_r[0, 0]
-        if forward:
-            heap, size, bs, bo = heap_f, size_f, 0, m
-        else:
-            heap, size, bs, bo = heap_r, size_r, m, 0
-        u, size = pop_min(heap, size)
-        state[bs + u] = CLOSED
         expansions += 1
-        if u >= n_grid:
-            count = expand_virtual(
-                u, g, state, bs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
-            )
-            for q in range(count):
-                padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+        # room for one expansion's pushes first (the step allocates nothing, so it counts no references)
+        if heap_f[0, 0] <= heap_r[0, 0]:
+            if size_f + width > heap_f.shape[0]:
+                heap_f = heap_grow(heap_f)
+            size_f = _step(heap_f, size_f, 0, m, 1.0, g, state, parent, grid, links, geo, r, start_pt, goal_pt,
+                           delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
         else:
-            count = expand_grid(
-                u, g, state, bs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance,
-                r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs,
-                stamps, scratch, pu, pv,
-            )  # fmt: skip
-        if size + count > heap.shape[0]:
-            heap = heap_grow(heap)
-        size = _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, 1.0 if forward else -1.0,
-                      meet_state, n_grid, start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
-        if forward:
-            heap_f, size_f = heap, size
-        else:
-            heap_r, size_r = heap, size
+            if size_r + width > heap_r.shape[0]:
+                heap_r = heap_grow(heap_r)
+            size_r = _step(heap_r, size_r, m, 0, -1.0, g, state, parent, grid, links, geo, r, start_pt, goal_pt,
+                           delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
     meet = int(meet_state[1])
     if meet < 0:
         return NO_PATH, np.empty(0, dtype=np.int64), expansions
