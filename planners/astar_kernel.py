@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, pop_min, push_entry
+from planners.heap_kernel import heap_grow, heap_new, heap_push, pop_min, push_entry
 from planners.search_kernels import (
     CLOSED,
     OPEN,
@@ -30,6 +30,46 @@ __all__ = ["astar_kernel"]
 FOUND = 0
 NO_PATH = 1
 BUDGET = 2
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c, out_p, pu,
+          pv):  # fmt: skip
+    """Expand node ``u`` and push its improved neighbours; return the heap's new size. Compiled without reference
+    counting (it allocates nothing): numba counts a reference of every array per call and per inlined use, each
+    an atomic operation."""
+    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    n_grid = clearance.shape[0]
+    start, goal = n_grid, n_grid + 1
+    if u >= n_grid:
+        count = expand_virtual(
+            u, g, state, 0, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+        )
+        for q in range(count):
+            padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+    else:
+        count = expand_grid(
+            u, g, state, 0, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+            start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps,
+            scratch, pu, pv,
+        )  # fmt: skip
+    gu = g[u]
+    for q in range(count):
+        v = out_v[q]
+        cost = gu + out_c[q]
+        g[v] = cost
+        state[v] = OPEN
+        parent[v] = u
+        if v == start:
+            h = heuristic(start_pt, goal_pt, delta_goal)
+        elif v == goal:
+            h = heuristic(goal_pt, goal_pt, delta_goal)
+        else:  # scalars, not the row view out_p[q]
+            h = heuristic_at(out_p[q, 0], out_p[q, 1], out_p[q, 2], goal_pt, delta_goal)
+        size = heap_push(heap, size, cost + h, h, v)
+    return size
 
 
 @njit(cache=True, nogil=True)
@@ -66,31 +106,8 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
         expansions += 1
-        if u >= n_grid:
-            count = expand_virtual(
-                u, g, state, 0, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
-            )
-            for q in range(count):
-                padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
-        else:
-            count = expand_grid(
-                u, g, state, 0, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
-            )  # fmt: skip
-        if size + count > heap.shape[0]:
+        if size + width > heap.shape[0]:  # room for the pushes first: the step allocates nothing
             heap = heap_grow(heap)
-        gu = g[u]
-        for q in range(count):
-            v = out_v[q]
-            cost = gu + out_c[q]
-            g[v] = cost
-            state[v] = OPEN
-            parent[v] = u
-            if v == start:
-                h = heuristic(start_pt, goal_pt, delta_goal)
-            elif v == goal:
-                h = heuristic(goal_pt, goal_pt, delta_goal)
-            else:  # scalars, not the row view out_p[q]: a view costs two atomic reference counts
-                h = heuristic_at(out_p[q, 0], out_p[q, 1], out_p[q, 2], goal_pt, delta_goal)
-            size = push_entry(heap, size, cost + h, h, v)
+        size = _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c,
+                     out_p, pu, pv)  # fmt: skip
     return NO_PATH, np.empty(0, dtype=np.int64), expansions
