@@ -8,12 +8,11 @@ are skipped on pop. The open list is ``heap_kernel``'s array heap (the order of 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from planners.heap_kernel import heap_grow, heap_new, heap_push, pop_min, push_entry
+from planners.nrt_free import njit_no_refcount
 from planners.search_kernels import (
     CLOSED,
     OPEN,
@@ -32,7 +31,7 @@ NO_PATH = 1
 BUDGET = 2
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c, out_p, pu,
           pv):  # fmt: skip
     """Expand node ``u`` and push its improved neighbours; return the heap's new size. Compiled without reference
@@ -75,9 +74,8 @@ def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_p
 @njit(cache=True, nogil=True)
 def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
-    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
-    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    moves, clearance = grid[2], grid[7]
+    start_nodes, goal_nodes = links[2], links[4]
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
     # g and parent are read only where state is OPEN or CLOSED, so never before they are written

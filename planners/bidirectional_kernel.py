@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push, pop_min
+from planners.nrt_free import njit_no_refcount
 from planners.search_kernels import (
     CLOSED,
     OPEN,
@@ -72,7 +73,7 @@ def _quantise(key):
     return math.floor(key * 1e9 + 0.5) * 1e-9
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _clean(heap, size, state, base):
     """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
     while size > 0 and state[base + np.int64(heap[0, 2])] == CLOSED:
@@ -94,7 +95,7 @@ def _join(parent, m, meet, start, goal):
     return out
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
            goal_pt, delta_start, delta_goal):  # fmt: skip
     """Label the improved neighbours of ``u`` on one side (its nodes at ``bs + v`` of ``g``, ``state`` and
@@ -129,7 +130,7 @@ def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, 
     return size
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_start, delta_goal,
           meet_state, out_v, out_c, out_p, pu, pv):  # fmt: skip
     """One expansion on the side whose heap is given (forward: ``bs = 0``, ``bo = m``, ``sign = 1``): pop,
@@ -159,9 +160,8 @@ def _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start
 @njit(cache=True, nogil=True)
 def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
-    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
-    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    moves, clearance = grid[2], grid[7]
+    start_nodes, goal_nodes = links[2], links[4]
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
     # Both sides in one array each (forward node v at v, reverse at m + v), so that no array is rebound per

@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from planners.nrt_free import njit_no_refcount
 from planners.scenario import Box, Cylinder, Obstacle
 
 __all__ = [
@@ -233,7 +234,7 @@ def _segment_cylinder(
     return min(f1, f2, ends)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def segment_distance(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],

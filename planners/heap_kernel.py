@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from planners.nrt_free import njit_no_refcount
+
 __all__ = ["heap_grow", "heap_new", "heap_pop", "heap_push", "pop_min", "push_entry"]
 
 
@@ -104,14 +106,14 @@ def heap_pop(heap, size):
     return top, size
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def pop_min(heap, size):
     """``heap_pop`` as a call without reference counting: inlined into a kernel that allocates, every inlined
     use of the heap array counts a reference (an atomic operation) per comparison."""
     return heap_pop(heap, size)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def push_entry(heap, size, key, tie, node):
     """``heap_push`` as a call without reference counting (see ``pop_min``)."""
     return heap_push(heap, size, key, tie, node)

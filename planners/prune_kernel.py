@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
+from planners.nrt_free import njit_no_refcount
 from planners.world_kernels import segment_free
 
 __all__ = ["dp_prune_kernel", "greedy_prune_kernel", "visible"]
@@ -14,7 +15,7 @@ __all__ = ["dp_prune_kernel", "greedy_prune_kernel", "visible"]
 _EPS = 1e-9
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def visible(a, b, r, tan_pitch, origin, res, geo):
     """The straight segment is flyable: climb angle within the limit and the capsule free (exact)."""
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
@@ -96,7 +97,7 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack, max_se
     return out
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _try_move(points, i, tx, ty, tz, r, tan_pitch, origin, res, geo, iterations, check_prev, check_next, u):
     """Move vertex i towards the target ``(tx, ty, tz)`` by the largest bisected fraction that keeps the checked
     segments to its neighbours flyable; return the distance moved. ``u`` is scratch of 3 floats. (Scalar code:
@@ -128,7 +129,7 @@ def _try_move(points, i, tx, ty, tz, r, tan_pitch, origin, res, geo, iterations,
     return lo * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _chord_point(points, i):
     """The point of the chord between vertices ``i - 1`` and ``i + 1`` closest to vertex ``i``."""
     a0, a1, a2 = points[i - 1, 0], points[i - 1, 1], points[i - 1, 2]

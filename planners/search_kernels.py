@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from planners.geometry import BOX, _segment_box, segment_distance
+from planners.nrt_free import njit_no_refcount
 from planners.world_kernels import segment_free
 
 __all__ = [
@@ -186,7 +187,7 @@ def _axis_cells(i, d, cells):
     return min(max(lo, 0), cells - 1), min(max(hi, 0), cells - 1)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs, scratch):
     """Some obstacle listed in the cells between the move's end nodes comes within ``r`` of the segment.
 
@@ -260,10 +261,10 @@ def pad_clearance(clearance, shape, pad):
     return out
 
 
-@njit(cache=True, nogil=True, _nrt=False)
-def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu,
-                pv):  # fmt: skip
+@njit_no_refcount
+def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res,
+                clearance, r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds,
+                params, aabbs, stamps, scratch, pu, pv):  # fmt: skip
     """Neighbours of grid node ``u`` (an id of the padded grid, ``pad_clearance``) that the move improves and
     whose move is flyable.
 
@@ -271,9 +272,11 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
     count; a node ``u`` joined to S (``n_grid``) or G (``n_grid + 1``) has ``start_index[u] = q + 1`` with the
     edge cost ``start_cost[q]`` (``goal_index``, ``goal_cost``; 0 when not joined). ``state`` is ``UNSEEN``,
     ``OPEN`` (``g`` holds its label) or ``CLOSED`` per node; node ``v``'s are at ``base + v`` (the bidirectional
-    search keeps both sides in one array, so no array is rebound per expansion: each rebinding costs atomic
-    reference counts). Tests run cheapest first: neighbour clearance
-    (which rejects the padding), closed, cost improvement, the clearance-field proof, the exact capsule test.
+    search keeps both sides in one array). Tests run cheapest first: neighbour clearance (which rejects the
+    padding), closed, cost improvement, the clearance-field proof, the exact capsule test. Compiled without
+    reference counting (``_nrt=False``: it allocates nothing), as are the move test and the searches' steps:
+    numba counts a reference of every array argument per call and per inlined use, each an atomic operation
+    (gdb: 85.7k on one paper-map4 search of 1275 expansions, 6.8k without).
     """
     n_grid = clearance.shape[0]
     py, pz = pshape[1], pshape[2]

@@ -1,3 +1,4 @@
+# mypy: disallow-untyped-defs=False, disallow-untyped-calls=False, disallow-incomplete-defs=False
 """numba kernel of tangent-circle smoothing: the planar fillet of every corner, checked (``tangent_smoothing``).
 
 The Python version built five small arrays per fillet size and called the collision kernel once per corner:
@@ -13,6 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
+from planners.nrt_free import njit_no_refcount
 from planners.world_kernels import segment_free
 
 __all__ = ["FOUND", "KEEP_CORNER", "PITCH_ONLY", "planar_fillets"]
@@ -30,7 +32,7 @@ def _dot(a0, a1, a2, b0, b1, b2):
     return a0 * b0 + a1 * b1 + a2 * b2
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _tangent_length(path, c, scale_m, lam):
     """``tangent_smoothing._tangent_length`` of corner ``c``."""
     in0, in1, in2 = path[c, 0] - path[c - 1, 0], path[c, 1] - path[c - 1, 1], path[c, 2] - path[c - 1, 2]
@@ -42,7 +44,7 @@ def _tangent_length(path, c, scale_m, lam):
     return min(scale_m * alpha**lam, l_in / 2, l_out / 2)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def _fillet(path, c, tangent_m, arc_step_deg, out):
     """``tangent_smoothing.fillet_points`` of corner ``c`` into ``out`` (rows ``0..chords``); the number of points,
     0 when the legs are collinear."""
@@ -101,7 +103,7 @@ def planar_fillets(path, scale_m, lam, arc_step_deg, max_shrinks, r, tan_pitch, 
     corners = max(n - 2, 0)
     status = np.full(corners, KEEP_CORNER, dtype=np.int64)
     bounds = np.zeros(corners + 1, dtype=np.int64)
-    most = int(math.ceil(180.0 / arc_step_deg)) + 2
+    most = math.ceil(180.0 / arc_step_deg) + 2
     points = np.empty((corners * most, 3))
     arc = np.empty((most, 3))
     check_pitch = math.isfinite(tan_pitch)

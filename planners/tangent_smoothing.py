@@ -206,7 +206,12 @@ def _fillet(
 
 
 def _level_fillet(
-    p_prev: Points3, corner: Points3, p_next: Points3, checker: CollisionChecker, params: SmoothParams, sizes: list[float]
+    p_prev: Points3,
+    corner: Points3,
+    p_next: Points3,
+    checker: CollisionChecker,
+    params: SmoothParams,
+    sizes: list[float],
 ) -> Points3:
     """The level-turn fillet, then the one with capped climb, of the first flyable size; the corner if none."""
     level = [

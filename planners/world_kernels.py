@@ -17,6 +17,7 @@ import numpy.typing as npt
 from numba import njit
 
 from planners.geometry import BOX, point_distance, segment_aabb_gap, segment_distance
+from planners.nrt_free import njit_no_refcount
 
 __all__ = [
     "build_broadphase",
@@ -89,7 +90,16 @@ def clearance_field(
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _node_range(o, origin, res, shape, aabbs, cap_m, lo, hi):
+def _node_range(
+    o: int,
+    origin: npt.NDArray[np.float64],
+    res: float,
+    shape: npt.NDArray[np.int64],
+    aabbs: npt.NDArray[np.float64],
+    cap_m: float,
+    lo: npt.NDArray[np.int64],
+    hi: npt.NDArray[np.int64],
+) -> None:
     """The index box ``[lo, hi]`` of the nodes within ``cap_m`` of obstacle ``o``'s bounding box."""
     for k in range(3):
         lo[k] = max(math.ceil((aabbs[o, k] - cap_m - origin[k]) / res - _EPS), 0)
@@ -188,7 +198,7 @@ def _cell_clear(
     return True
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit_no_refcount
 def segment_free(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],
