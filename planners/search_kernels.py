@@ -10,8 +10,9 @@ The A* and bidirectional searches run on the grid grown by a border of never-fre
 a neighbour is ``u + offset`` with one precomputed flat offset per move and no bounds test; their node ids are
 ids of that padded grid (``S = N``, ``G = N + 1`` for its N nodes) and ``search.grid_search`` maps them back.
 
-The hot kernels take plain arrays, not tuples of arrays: passing tuples through the hot calls measured about
-twice as slow. The searches receive three tuples and unpack them once:
+The searches receive three tuples, and each expansion step (compiled without reference counting,
+``planners.nrt_free``: with it, every array passed or unpacked cost an atomic operation, which is what made
+passing tuples through the hot calls measure twice as slow) unpacks them once:
 ``grid = (pshape, pad, moves, offsets, move_len, origin, res, padded clearance)``,
 ``links = (start_index, goal_index, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.

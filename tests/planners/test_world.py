@@ -13,6 +13,7 @@ from msf_gcs import worlds
 from planners import load_scenario
 from planners.search_kernels import clearance_proves_free
 from planners.world import CollisionChecker, build_world
+from planners.world_kernels import build_broadphase
 from tests.planners.fcl_oracle import segment_obstacle_distance
 
 
@@ -91,3 +92,24 @@ def test_clearance_proof_is_sound(cu: float, cv: float, length: float, r: float,
     in_a = np.linalg.norm(q) < cu
     in_b = np.linalg.norm(q - np.array([length, 0.0, 0.0])) < cv
     assert in_a or in_b
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_broadphase_lists_every_obstacle_whose_grown_box_touches_the_cell(seed: int) -> None:
+    """The CSR lists (built in one counts/cursor array) against a brute-force listing, in obstacle order."""
+    rng = np.random.default_rng(seed)
+    low = rng.uniform(-20.0, 20.0, size=(60, 3))
+    aabbs = np.concatenate([low, low + rng.uniform(0.0, 6.0, size=(60, 3))], axis=1)
+    origin, res, grow = np.array([-10.0, -12.0, -3.0]), 1.5, 0.4
+    cells = np.array([14, 11, 9], dtype=np.int64)
+    cell_start, cell_items = build_broadphase(origin, res, cells, aabbs, grow)
+    lo = np.clip(np.floor((aabbs[:, :3] - grow - origin) / res), 0, cells - 1).astype(np.int64)
+    hi = np.clip(np.floor((aabbs[:, 3:] + grow - origin) / res), 0, cells - 1).astype(np.int64)
+    assert cell_start[0] == 0 and cell_start[-1] == len(cell_items)
+    for i in range(cells[0]):
+        for j in range(cells[1]):
+            for k in range(cells[2]):
+                c = (i * cells[1] + j) * cells[2] + k
+                idx = np.array([i, j, k])
+                expected = np.nonzero(np.all((lo <= idx) & (idx <= hi), axis=1))[0]
+                np.testing.assert_array_equal(cell_items[cell_start[c] : cell_start[c + 1]], expected)
