@@ -41,16 +41,17 @@ def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_p
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
     start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
+    zero = n_grid - n_grid  # the label offset, typed as the bidirectional search's (one compiled expansion for both)
     start, goal = n_grid, n_grid + 1
     if u >= n_grid:
         count = expand_virtual(
-            u, g, state, 0, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+            u, g, state, zero, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
         )
         for q in range(count):
             padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
     else:
         count = expand_grid(
-            u, g, state, 0, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+            u, g, state, zero, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
             start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps,
             scratch, pu, pv,
         )  # fmt: skip

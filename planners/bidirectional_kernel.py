@@ -85,7 +85,7 @@ def _clean(heap, size, state, base):
 def _join(parent, m, meet, start, goal):
     """Node ids S..meet from the forward tree (``parent[v]``), then meet..G from the reverse tree
     (``parent[m + v]``)."""
-    head = trace_from(parent, 0, meet, start)
+    head = trace_from(parent, m - m, meet, start)  # m - m: typed as m (a literal 0 compiles a second version)
     tail = trace_from(parent, m, meet, goal)[::-1]
     out = np.empty(head.shape[0] + tail.shape[0] - 1, dtype=np.int64)
     for q in range(head.shape[0]):  # loops, not slice assignments: see search_kernels.copy3
@@ -168,6 +168,7 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     # expansion. g and parents are read only where the side's state is OPEN or CLOSED, so never before they
     # are written.
     m = n_grid + 2
+    zero = m - m  # the forward side's offset, typed as m is
     g = np.empty(2 * m)
     parent = np.empty(2 * m, dtype=np.int64)
     state = np.zeros(2 * m, dtype=np.uint8)
@@ -191,24 +192,28 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:
-        size_f = _clean(heap_f, size_f, state, 0)
+        size_f = _clean(heap_f, size_f, state, zero)
         size_r = _clean(heap_r, size_r, state, m)
         if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
             break
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
         expansions += 1
-        # room for one expansion's pushes first (the step allocates nothing, so it counts no references)
+        # one call site with plain int offsets: a literal 0 here compiled the step (and all it calls) twice
         if heap_f[0, 0] <= heap_r[0, 0]:
-            if size_f + width > heap_f.shape[0]:
+            if size_f + width > heap_f.shape[0]:  # room for the pushes first: the step allocates nothing
                 heap_f = heap_grow(heap_f)
-            size_f = _step(heap_f, size_f, 0, m, 1.0, g, state, parent, grid, links, geo, r, start_pt, goal_pt,
-                           delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
+            heap, size, bs, bo, sign = heap_f, size_f, zero, m, 1.0
         else:
             if size_r + width > heap_r.shape[0]:
                 heap_r = heap_grow(heap_r)
-            size_r = _step(heap_r, size_r, m, 0, -1.0, g, state, parent, grid, links, geo, r, start_pt, goal_pt,
-                           delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
+            heap, size, bs, bo, sign = heap_r, size_r, m, zero, -1.0
+        size = _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_start,
+                     delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
+        if bs == zero:
+            size_f = size
+        else:
+            size_r = size
     meet = int(meet_state[1])
     if meet < 0:
         return NO_PATH, np.empty(0, dtype=np.int64), expansions

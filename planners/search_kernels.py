@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.geometry import BOX, _segment_box, segment_distance
+from planners.geometry import segment_distance
 from planners.nrt_free import njit_no_refcount
 from planners.world_kernels import segment_free
 
@@ -212,15 +212,11 @@ def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items
                     gx = max(aabbs[o, 0] - hx, 0.0, lx - aabbs[o, 3])
                     gy = max(aabbs[o, 1] - hy, 0.0, ly - aabbs[o, 4])
                     gz = max(aabbs[o, 2] - hz, 0.0, lz - aabbs[o, 5])
-                    if gx * gx + gy * gy + gz * gz < r2:
-                        # boxes inline (a call passes 4 arrays: 8 atomic reference counts, measured as much as
-                        # the distance itself), other shapes through the shared kernel
-                        if kinds[o] == BOX:
-                            d = _segment_box(pu, pv, params, o, scratch)
-                        else:
-                            d = segment_distance(pu, pv, kinds[o], params, o, scratch)
-                        if d < r - _EPS:
-                            return True
+                    if (
+                        gx * gx + gy * gy + gz * gz < r2
+                        and segment_distance(pu, pv, kinds[o], params, o, scratch) < r - _EPS
+                    ):
+                        return True
     return False
 
 
