@@ -24,16 +24,18 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
+from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push, pop_min
+from planners.nrt_free import njit_no_refcount
 from planners.search_kernels import (
-    copy3,
-    distance,
+    CLOSED,
+    OPEN,
+    UNSEEN,
     expand_grid,
     expand_virtual,
     heuristic,
-    octile,
+    octile_to,
     padded_position,
-    trace,
+    trace_from,
 )
 
 __all__ = ["bidirectional_kernel"]
@@ -44,11 +46,20 @@ BUDGET = 2
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _bound(euclid, p, target, delta):
-    """``search_kernels.heuristic`` given the Euclidean distance already computed."""
+def _bound(euclid, x, y, z, target, delta):
+    """``search_kernels.heuristic`` at ``(x, y, z)`` given the Euclidean distance already computed."""
     if delta < 0.0:
         return euclid
-    return max(euclid, octile(p, target) - delta)
+    return max(euclid, octile_to(x, y, z, target) - delta)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _distance_to(x, y, z, b):
+    """``search_kernels.distance`` from the point ``(x, y, z)``."""
+    dx = x - b[0]
+    dy = y - b[1]
+    dz = z - b[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
 @njit(cache=True, nogil=True)
@@ -62,19 +73,20 @@ def _quantise(key):
     return math.floor(key * 1e9 + 0.5) * 1e-9
 
 
-@njit(cache=True, nogil=True)
-def _clean(heap, size, closed):
+@njit_no_refcount
+def _clean(heap, size, state, base):
     """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
-    while size > 0 and closed[np.int64(heap[0, 2])] != 0:
-        _, size = heap_pop(heap, size)
+    while size > 0 and state[base + np.int64(heap[0, 2])] == CLOSED:
+        _, size = pop_min(heap, size)
     return size
 
 
 @njit(cache=True, nogil=True)
-def _join(parent_f, parent_r, meet, start, goal):
-    """Node ids S..meet from the forward tree, then meet..G from the reverse tree."""
-    head = trace(parent_f, meet, start)
-    tail = trace(parent_r, meet, goal)[::-1]
+def _join(parent, m, meet, start, goal):
+    """Node ids S..meet from the forward tree (``parent[v]``), then meet..G from the reverse tree
+    (``parent[m + v]``)."""
+    head = trace_from(parent, m - m, meet, start)  # m - m: typed as m (a literal 0 compiles a second version)
+    tail = trace_from(parent, m, meet, goal)[::-1]
     out = np.empty(head.shape[0] + tail.shape[0] - 1, dtype=np.int64)
     for q in range(head.shape[0]):  # loops, not slice assignments: see search_kernels.copy3
         out[q] = head[q]
@@ -83,30 +95,33 @@ def _join(parent_f, parent_r, meet, start, goal):
     return out
 
 
-@njit(cache=True, nogil=True)
-def _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
+@njit_no_refcount
+def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
            goal_pt, delta_start, delta_goal):  # fmt: skip
-    """Label the improved neighbours of ``u`` on one side, push them, and update the meeting state
-    ``[mu, meet, meet_detour]`` where the other side has labelled them too; return the heap's new size."""
-    gu = gs[u]
+    """Label the improved neighbours of ``u`` on one side (its nodes at ``bs + v`` of ``g``, ``state`` and
+    ``parent``; the other side's at ``bo + v``), push them, and update the meeting state ``[mu, meet,
+    meet_detour]`` where the other side has labelled them too; return the heap's new size."""
+    gu = g[bs + u]
     for q in range(count):
         v = out_v[q]
         cost = gu + out_c[q]
-        gs[v] = cost
-        ps[v] = u
+        g[bs + v] = cost
+        state[bs + v] = OPEN
+        parent[bs + v] = u
         if v == n_grid:
-            copy3(start_pt, out_p[q])
+            x, y, z = start_pt[0], start_pt[1], start_pt[2]
         elif v == n_grid + 1:
-            copy3(goal_pt, out_p[q])
-        pv = out_p[q]
-        es = distance(pv, start_pt)
-        et = distance(pv, goal_pt)
-        hs = _bound(es, pv, start_pt, delta_start)
-        ht = _bound(et, pv, goal_pt, delta_goal)
+            x, y, z = goal_pt[0], goal_pt[1], goal_pt[2]
+        else:  # scalars, not the row view out_p[q]: a view costs two atomic reference counts
+            x, y, z = out_p[q, 0], out_p[q, 1], out_p[q, 2]
+        es = _distance_to(x, y, z, start_pt)
+        et = _distance_to(x, y, z, goal_pt)
+        hs = _bound(es, x, y, z, start_pt, delta_start)
+        ht = _bound(et, x, y, z, goal_pt, delta_goal)
         detour = es + et
         size = heap_push(heap, size, _quantise(cost + sign * 0.5 * (ht - hs)), ht if sign > 0 else hs, v)
-        if go[v] < math.inf:
-            through = cost + go[v]
+        if state[bo + v] != UNSEEN:
+            through = cost + g[bo + v]
             mu = meet_state[0]
             if through < mu - 1e-9 or (through < mu + 1e-9 and detour < meet_state[2]):
                 meet_state[0] = min(mu, through)
@@ -115,68 +130,91 @@ def _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, sign, meet_sta
     return size
 
 
+@njit_no_refcount
+def _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_start, delta_goal,
+          meet_state, out_v, out_c, out_p, pu, pv):  # fmt: skip
+    """One expansion on the side whose heap is given (forward: ``bs = 0``, ``bo = m``, ``sign = 1``): pop,
+    close, expand, relax; return the heap's new size. The heap has room for the pushes."""
+    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    n_grid = clearance.shape[0]
+    u, size = heap_pop(heap, size)
+    state[bs + u] = CLOSED
+    if u >= n_grid:
+        count = expand_virtual(
+            u, g, state, bs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+        )
+        for q in range(count):
+            padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+    else:
+        count = expand_grid(
+            u, g, state, bs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance,
+            r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs,
+            stamps, scratch, pu, pv,
+        )  # fmt: skip
+    return _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid,
+                  start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
+
+
 @njit(cache=True, nogil=True)
 def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
-    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
-    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_link, goal_link, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    moves, clearance = grid[2], grid[7]
+    start_nodes, goal_nodes = links[2], links[4]
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
-    g_f, g_r = np.full(n_grid + 2, math.inf), np.full(n_grid + 2, math.inf)
-    # parents are read only where g is finite, so never before they are written
-    parent_f, parent_r = np.empty(n_grid + 2, dtype=np.int64), np.empty(n_grid + 2, dtype=np.int64)
-    closed_f, closed_r = np.zeros(n_grid + 2, dtype=np.uint8), np.zeros(n_grid + 2, dtype=np.uint8)
+    # Both sides in one array each (forward node v at v, reverse at m + v), so that no array is rebound per
+    # expansion. g and parents are read only where the side's state is OPEN or CLOSED, so never before they
+    # are written.
+    m = n_grid + 2
+    zero = m - m  # the forward side's offset, typed as m is
+    g = np.empty(2 * m)
+    parent = np.empty(2 * m, dtype=np.int64)
+    state = np.zeros(2 * m, dtype=np.uint8)
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)
     out_p = np.empty((width, 3))
     pu = np.empty(3)
     pv = np.empty(3)
-    g_f[start] = 0.0
-    g_r[goal] = 0.0
+    g[start] = 0.0
+    g[m + goal] = 0.0
+    state[start] = OPEN
+    state[m + goal] = OPEN
     key_s = _potential(start_pt, start_pt, goal_pt, delta_start, delta_goal)
     key_g = -_potential(goal_pt, start_pt, goal_pt, delta_start, delta_goal)
     heap_f, heap_r = heap_new(4 * width), heap_new(4 * width)
-    size_f = heap_push(heap_f, 0, key_s, 0.0, start)
-    size_r = heap_push(heap_r, 0, key_g, 0.0, goal)
+    # the first entries written in place (what a push into an empty heap does: one inlined push less to compile)
+    heap_f[0, 0], heap_f[0, 1], heap_f[0, 2] = key_s, 0.0, float(start)
+    heap_r[0, 0], heap_r[0, 1], heap_r[0, 2] = key_g, 0.0, float(goal)
+    size_f, size_r = 1, 1
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:
-        size_f = _clean(heap_f, size_f, closed_f)
-        size_r = _clean(heap_r, size_r, closed_r)
+        size_f = _clean(heap_f, size_f, state, zero)
+        size_r = _clean(heap_r, size_r, state, m)
         if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
             break
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
-        forward = heap_f[0, 0] <= heap_r[0, 0]
-        if forward:
-            heap, size, gs, go, cs, ps = heap_f, size_f, g_f, g_r, closed_f, parent_f
-        else:
-            heap, size, gs, go, cs, ps = heap_r, size_r, g_r, g_f, closed_r, parent_r
-        u, size = heap_pop(heap, size)
-        cs[u] = 1
         expansions += 1
-        if u >= n_grid:
-            count = expand_virtual(
-                u, gs, cs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
-            )
-            for q in range(count):
-                padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+        # one call site with plain int offsets: a literal 0 here compiled the step (and all it calls) twice
+        if heap_f[0, 0] <= heap_r[0, 0]:
+            if size_f + width > heap_f.shape[0]:  # room for the pushes first: the step allocates nothing
+                heap_f = heap_grow(heap_f)
+            heap, size, bs, bo, sign = heap_f, size_f, zero, m, 1.0
         else:
-            count = expand_grid(
-                u, gs, cs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_link, goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
-            )  # fmt: skip
-        if size + count > heap.shape[0]:
-            heap = heap_grow(heap)
-        size = _relax(heap, size, gs, go, ps, u, out_v, out_c, out_p, count, 1.0 if forward else -1.0,
-                      meet_state, n_grid, start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
-        if forward:
-            heap_f, size_f = heap, size
+            if size_r + width > heap_r.shape[0]:
+                heap_r = heap_grow(heap_r)
+            heap, size, bs, bo, sign = heap_r, size_r, m, zero, -1.0
+        size = _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_start,
+                     delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
+        if bs == zero:
+            size_f = size
         else:
-            heap_r, size_r = heap, size
+            size_r = size
     meet = int(meet_state[1])
     if meet < 0:
         return NO_PATH, np.empty(0, dtype=np.int64), expansions
-    return FOUND, _join(parent_f, parent_r, meet, start, goal), expansions
+    return FOUND, _join(parent, m, meet, start, goal), expansions

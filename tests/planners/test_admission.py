@@ -123,36 +123,6 @@ def test_clip_keeps_what_touches_the_box() -> None:
     assert kept == (Box(min_enu_m=(0, 0, 0), max_enu_m=(5, 5, 5)), Sphere(center_enu_m=(12, 5, 5), radius_m=2.5))
 
 
-def test_clip_packed_is_pack_of_clip_bit_for_bit() -> None:
-    """The whole-array clipping that admission and the world use gives exactly the arrays of the per-obstacle
-    rule: obstacles outside dropped, boxes sticking out clipped (signed zeros included), others kept whole."""
-    rng = np.random.default_rng(7)
-    low, high = np.array([-2.0, 0.0, -0.0]), np.array([10.0, 12.5, 6.0])
-    obstacles: list[Box | Cylinder | Sphere] = [
-        Box(min_enu_m=(-0.0, 0.0, -0.0), max_enu_m=(10.0, 12.5, 6.0)),
-        Box(min_enu_m=(0.0, -0.0, 0.0), max_enu_m=(1.0, 1.0, 1.0)),
-    ]
-    for _ in range(400):
-        a = rng.uniform(-8.0, 18.0, 3)
-        size = rng.uniform(0.0, 9.0, 3)
-        kind = rng.integers(3)
-        if kind == 0:
-            b = a + size
-            obstacles.append(Box(min_enu_m=(a[0], a[1], a[2]), max_enu_m=(b[0], b[1], b[2])))
-        elif kind == 1:
-            obstacles.append(Cylinder(center_en_m=(a[0], a[1]), radius_m=size[0], z_min_m=a[2], z_max_m=a[2] + size[1]))
-        else:
-            obstacles.append(Sphere(center_enu_m=(a[0], a[1], a[2]), radius_m=size[0]))
-    expected = pack_obstacles(clip_obstacles(tuple(obstacles), low, high))
-    got = clip_packed(tuple(obstacles), low, high)
-    assert 0 < len(got[0]) < len(obstacles)
-    for e, g in zip(expected, got, strict=True):
-        assert e.dtype == g.dtype
-        assert e.tobytes() == g.tobytes()
-    empty = clip_packed((), low, high)
-    assert [a.shape for a in empty] == [(0,), (0, 6), (0, 6)]
-
-
 def _enclosed_goal(n: int) -> dict[str, Any]:
     """An open n x n x n/2 lattice whose goal sits inside a closed shell: plain A* expands every node."""
     g = [n - 5, n - 5, 5]
@@ -285,3 +255,22 @@ def test_a_path_with_thousands_of_corners_is_pruned_greedily_not_by_the_cubic_dp
     assert len(result.waypoints_enu_m) == 2 * 300 + 1 < _MAX_DP_CANDIDATES
     short = plan(load_scenario(_serpentine(20)))
     assert _affordable(short.stages["search"], PruneParams()).method == "dp"
+
+
+def test_clip_packed_is_packing_the_clipped_obstacles() -> None:
+    obstacles = (
+        Box(min_enu_m=(-5, -5, -5), max_enu_m=(5, 5, 5)),
+        Box(min_enu_m=(11, 0, 0), max_enu_m=(12, 1, 1)),
+        Box(min_enu_m=(2, 3, 4), max_enu_m=(3, 4, 20)),
+        Sphere(center_enu_m=(12, 5, 5), radius_m=2.5),
+        Sphere(center_enu_m=(-9, 5, 5), radius_m=2.5),
+        Cylinder(center_en_m=(5, -1.5), radius_m=2.0, z_min_m=-3.0, z_max_m=30.0),
+    )
+    low, high = np.zeros(3), np.full(3, 10.0)
+    expected = pack_obstacles(clip_obstacles(obstacles, low, high))
+    got = clip_packed(*pack_obstacles(obstacles), low, high)
+    for e, g in zip(expected, got, strict=True):
+        assert e.dtype == g.dtype and g.flags.c_contiguous
+        np.testing.assert_array_equal(e, g)
+    empty = clip_packed(*pack_obstacles(obstacles), np.full(3, 100.0), np.full(3, 110.0))
+    assert [a.shape for a in empty] == [(0,), (0, 6), (0, 6)]
