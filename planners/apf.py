@@ -593,9 +593,11 @@ def _shield_limits(world: ApfWorld, lim: _Limits, p: ApfParams) -> ShieldLimits:
 
 
 def _speed(st: ApfState, s_m: float, d_goal: float, vehicle: VehicleLimits, lim: _Limits, p: ApfParams) -> float:
+    # the goal's own stop comes from the distance to it (a vehicle pushed off the path's end, where the guide's
+    # schedule reaches 0, must still be able to fly back to the goal)
     v_ref = min(
         lim.cruise_mps,
-        st.guide.speed_limit_mps(s_m, lim.brake_mps2),
+        st.guide.speed_limit_mps(s_m, lim.brake_mps2, goal=False),
         math.sqrt(2.0 * lim.brake_mps2 * d_goal),
         p.goal_gain * d_goal,
     )
@@ -603,6 +605,29 @@ def _speed(st: ApfState, s_m: float, d_goal: float, vehicle: VehicleLimits, lim:
     if floor > 0.0 and d_goal > floor**2 / (2.0 * lim.brake_mps2) + p.goal_accept_m:
         v_ref = max(v_ref, floor)
     return v_ref
+
+
+def _climbable(v: Vec, tangent: Vec, to_goal: Vec, slope: float) -> Vec:
+    """``v`` (same speed) no steeper than the climb slope: a wanted velocity steeper than that (the carrot right
+    below or above the vehicle) would be flattened to a hover by the limits, and the vehicle would stall there;
+    instead it gains the horizontal speed it needs along the path's horizontal direction (else the goal's)."""
+    vh = math.hypot(float(v[0]), float(v[1]))
+    speed = norm3(v)
+    if speed < 1e-6 or abs(float(v[2])) <= slope * vh + 1e-9:
+        return v
+    for ahead in (tangent, to_goal):
+        h = math.hypot(float(ahead[0]), float(ahead[1]))
+        if h > 1e-3:
+            break
+    else:
+        return v
+    ux, uy = float(ahead[0]) / h, float(ahead[1]) / h
+    need = abs(float(v[2])) / slope
+    # |vh + u x| = need, x >= 0: x = -(vh . u) + sqrt((vh . u)^2 - |vh|^2 + need^2)
+    along = float(v[0]) * ux + float(v[1]) * uy
+    x = -along + math.sqrt(max(along * along - vh * vh + need * need, 0.0))
+    out = np.array([float(v[0]) + ux * x, float(v[1]) + uy * x, float(v[2])])
+    return out * (speed / norm3(out))
 
 
 def _fly(
@@ -650,7 +675,7 @@ def _fly(
     raw = attraction(pos, goal, carrot, p.eta_goal, p.eta_path, p.d1_m) + rep + band
     w = 1.0 - math.exp(-dt / p.filter_tau_s)
     force = w * raw + (1.0 - w) * st.force
-    v_want = _unit(force) * _speed(st, s_m, d_goal, vehicle, lim, p)
+    v_want = _climbable(_unit(force) * _speed(st, s_m, d_goal, vehicle, lim, p), tangent, goal - pos, lim.slope)
     if want_filter is not None:
         v_want = np.asarray(want_filter(pos, vel, v_want, tracks, t_s), dtype=np.float64)
     need = seen.radius + vehicle.radius_m + p.dyn_margin_m + seen.sigma

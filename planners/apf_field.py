@@ -111,11 +111,14 @@ class Guide:
         k = int(np.argmin(np.einsum("ij,ij->i", feet - p, feet - p)))
         return float(start[idx[k]] + along[k]), np.asarray(feet[k])
 
-    def speed_limit_mps(self, s_m: float, brake_mps2: float) -> float:
-        """The largest speed at ``s_m`` from which every vertex ahead can be reached at its corner speed."""
+    def speed_limit_mps(self, s_m: float, brake_mps2: float, *, goal: bool = True) -> float:
+        """The largest speed at ``s_m`` from which every vertex ahead can be reached at its corner speed
+        (``goal=False``: every vertex but the last, whose speed is 0; ``inf`` when none is ahead)."""
         ahead = self.s_m > s_m + 1e-9
+        if not goal:
+            ahead[-1] = False
         if not np.any(ahead):
-            return 0.0
+            return 0.0 if goal else math.inf
         reach = np.sqrt(self.corner_speed_mps[ahead] ** 2 + 2.0 * brake_mps2 * (self.s_m[ahead] - s_m))
         return float(np.min(reach))
 

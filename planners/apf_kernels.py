@@ -24,7 +24,16 @@ from numba import njit
 
 from planners.geometry import BOX, CYLINDER
 
-__all__ = ["band_force", "nearest_static", "rollout_margins", "shape", "shape_velocity", "warm_up"]
+__all__ = [
+    "band_force",
+    "dynamic_margins",
+    "nearest_static",
+    "rollout_margins",
+    "shape",
+    "shape_velocity",
+    "static_margins",
+    "warm_up",
+]
 
 _MIN_COURSE_SPEED = 1e-3  # the simulator's threshold below which a horizontal course is undefined
 
@@ -158,6 +167,123 @@ def _static_margin(
 
 
 @njit(cache=True)
+def _dynamic_one(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    cx: float,
+    cy: float,
+    cz: float,
+    limits: npt.NDArray[np.float64],
+    track_pos: npt.NDArray[np.float64],
+    track_vel: npt.NDArray[np.float64],
+    track_need: npt.NDArray[np.float64],
+    track_grow: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> float:
+    """The smallest dynamic margin of one candidate held for ``horizon_s`` (see ``rollout_margins``)."""
+    max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
+    dt, horizon_s = timing[0], timing[2]
+    dv, turn = max_accel * dt, yaw_rate * dt
+    steps = math.ceil(horizon_s / dt - 1e-9)
+    x, y, z = p0[0], p0[1], p0[2]
+    vx, vy, vz = v0[0], v0[1], v0[2]
+    dyn = math.inf
+    for j in range(1, steps + 1):
+        vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
+        x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
+        t = j * dt
+        for i in range(track_pos.shape[0]):
+            ox = track_pos[i, 0] + track_vel[i, 0] * t - x
+            oy = track_pos[i, 1] + track_vel[i, 1] * t - y
+            oz = track_pos[i, 2] + track_vel[i, 2] * t - z
+            m = math.sqrt(ox * ox + oy * oy + oz * oz) - track_need[i] - track_grow[i] * t
+            dyn = min(dyn, m)
+    return dyn
+
+
+@njit(cache=True)
+def _static_one(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    cx: float,
+    cy: float,
+    cz: float,
+    limits: npt.NDArray[np.float64],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    lower: npt.NDArray[np.float64],
+    upper: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> float:
+    """The smallest static margin of one candidate held for ``hold_s`` and then braked to rest."""
+    max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
+    need_m, fence = limits[4], limits[5:8]
+    dt, hold_s = timing[0], timing[1]
+    dv, turn = max_accel * dt, yaw_rate * dt
+    x, y, z = p0[0], p0[1], p0[2]
+    vx, vy, vz = v0[0], v0[1], v0[2]
+    stat = math.inf  # the future only: a vehicle already too near must still be able to pick the way out
+    j = 0
+    while True:
+        j += 1
+        t = j * dt
+        if t <= hold_s + 1e-9:
+            vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
+        else:
+            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if speed <= 1e-9 or j > 10_000:
+                break
+            g = max(0.0, 1.0 - dv / speed)
+            vx, vy, vz = vx * g, vy * g, vz * g
+        x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
+        stat = min(stat, _static_margin(x, y, z, kinds, params, lower, upper, need_m, fence))
+    return stat
+
+
+@njit(cache=True)
+def dynamic_margins(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    candidates: npt.NDArray[np.float64],
+    limits: npt.NDArray[np.float64],
+    track_pos: npt.NDArray[np.float64],
+    track_vel: npt.NDArray[np.float64],
+    track_need: npt.NDArray[np.float64],
+    track_grow: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]:
+    """The dynamic margin of each candidate (the second column of ``rollout_margins``), ``(K,)``."""
+    out = np.empty(candidates.shape[0])
+    for k in range(candidates.shape[0]):
+        out[k] = _dynamic_one(
+            p0, v0, candidates[k, 0], candidates[k, 1], candidates[k, 2], limits, track_pos, track_vel,
+            track_need, track_grow, timing,
+        )  # fmt: skip
+    return out
+
+
+@njit(cache=True)
+def static_margins(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    candidates: npt.NDArray[np.float64],
+    limits: npt.NDArray[np.float64],
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    lower: npt.NDArray[np.float64],
+    upper: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]:
+    """The static margin of each candidate (the first column of ``rollout_margins``), ``(K,)``."""
+    out = np.empty(candidates.shape[0])
+    for k in range(candidates.shape[0]):
+        out[k] = _static_one(
+            p0, v0, candidates[k, 0], candidates[k, 1], candidates[k, 2], limits, kinds, params, lower, upper, timing
+        )
+    return out
+
+
+@njit(cache=True)
 def rollout_margins(
     p0: npt.NDArray[np.float64],
     v0: npt.NDArray[np.float64],
@@ -183,49 +309,9 @@ def rollout_margins(
     velocity and must keep a centre distance >= ``track_need + track_grow * t``. Returns ``(K, 2)``: the smallest
     static and dynamic margins (m; negative = violated).
     """
-    max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
-    need_m, fence = limits[4], limits[5:8]
-    dt, hold_s, horizon_s = timing[0], timing[1], timing[2]
-    dv, turn = max_accel * dt, yaw_rate * dt
-    steps = math.ceil(horizon_s / dt - 1e-9)
     out = np.empty((candidates.shape[0], 2))
-    n_tracks = track_pos.shape[0]
-    for k in range(candidates.shape[0]):
-        cx, cy, cz = candidates[k, 0], candidates[k, 1], candidates[k, 2]
-        # dynamic rollout: hold the candidate
-        x, y, z = p0[0], p0[1], p0[2]
-        vx, vy, vz = v0[0], v0[1], v0[2]
-        dyn = math.inf
-        for j in range(1, steps + 1):
-            vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
-            x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
-            t = j * dt
-            for i in range(n_tracks):
-                ox = track_pos[i, 0] + track_vel[i, 0] * t - x
-                oy = track_pos[i, 1] + track_vel[i, 1] * t - y
-                oz = track_pos[i, 2] + track_vel[i, 2] * t - z
-                m = math.sqrt(ox * ox + oy * oy + oz * oz) - track_need[i] - track_grow[i] * t
-                dyn = min(dyn, m)
-        # static rollout: hold the candidate, then brake to rest
-        x, y, z = p0[0], p0[1], p0[2]
-        vx, vy, vz = v0[0], v0[1], v0[2]
-        stat = math.inf  # the future only: a vehicle already too near must still be able to pick the way out
-        j = 0
-        while True:
-            j += 1
-            t = j * dt
-            if t <= hold_s + 1e-9:
-                vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
-            else:
-                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-                if speed <= 1e-9 or j > 10_000:
-                    break
-                g = max(0.0, 1.0 - dv / speed)
-                vx, vy, vz = vx * g, vy * g, vz * g
-            x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
-            stat = min(stat, _static_margin(x, y, z, kinds, params, lower, upper, need_m, fence))
-        out[k, 0] = stat
-        out[k, 1] = dyn
+    out[:, 0] = static_margins(p0, v0, candidates, limits, kinds, params, lower, upper, timing)
+    out[:, 1] = dynamic_margins(p0, v0, candidates, limits, track_pos, track_vel, track_need, track_grow, timing)
     return out
 
 

@@ -2,11 +2,17 @@
 alternatives (PX4 Collision Prevention's guidance angle and ArduPilot BendyRuler's alternating probe, with its
 keep-the-side hysteresis), see ``../shared/design/apf.md``.
 
-Each candidate velocity is rolled out with the vehicle's limits (``apf_kernels.rollout_margins``): against static
-obstacles and the geofence it is flown for ``hold_s`` and then braked to rest (so that a stop stays possible),
-against the tracks it is held for ``horizon_s`` while they move at constant velocity. The wanted velocity is kept
-when it is safe; otherwise the safe candidate nearest to it in angle and speed (preferring the side chosen last);
-if none is safe, the one that is static-safe with the largest dynamic margin, else the largest static margin.
+Each candidate velocity is rolled out with the vehicle's limits (``apf_kernels``): against static obstacles and
+the geofence it is flown for ``hold_s`` and then braked to rest (so that a stop stays possible), against the tracks
+it is held for ``horizon_s`` while they move at constant velocity inside a tube that grows with the prediction
+time (``track_grow``). The candidates are the fan around the wanted velocity (rotations, faster, slower, climb,
+descend, stop) and an **escape set** independent of it: twelve courses around the wanted one at four speeds up
+to the speed limit, level, climbing and descending (a sampled velocity obstacle: when the wanted velocity is
+slow, a fan scaled from it holds no way out of a fast mover's path, and hovering is no defence against one).
+The wanted velocity is kept when it is safe; otherwise the safe candidate nearest to it in course and speed
+(preferring the side chosen last); if none is safe, the static-safe one with the largest dynamic margin, else
+the largest static margin. The dynamic margins of all candidates are computed first (cheap); the static rollouts
+(the costly part in clutter) only for the candidates in the order they would be chosen, until one passes.
 Pure: arrays in, arrays out.
 """
 
@@ -20,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.apf_field import norm3
-from planners.apf_kernels import rollout_margins
+from planners.apf_kernels import dynamic_margins, rollout_margins, static_margins
 
 __all__ = ["ShieldChoice", "ShieldLimits", "candidates", "shield"]
 
@@ -74,6 +80,14 @@ _ROTATION_COSTS = np.abs(np.radians(_ANGLES_DEG))
 _ROTATION_SIDES = np.where(np.abs(_ANGLES_DEG) < 180.0, np.sign(_ANGLES_DEG), 0.0).astype(np.int64)
 _EXTRA_COSTS = np.array([0.4, 0.3, 0.6, 0.6, 2.5])
 
+_ESCAPE_COURSES_DEG = np.arange(-150.0, 180.0 + 1e-9, 30.0)
+_ESCAPE_SPEEDS = (0.2, 0.45, 0.75, 1.0)  # fractions of the speed limit
+_ESCAPE_CLIMB = (0.0, 0.8, -0.8)  # fractions of the climb slope
+_ESCAPE_BASE_COST = 0.5
+_ESCAPE_SPEED_COST = 0.15  # per m/s away from the wanted speed
+_ESCAPE_CLIMB_COST = 0.3
+_FALLBACK_STATIC_TRIES = 24
+
 
 def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
     """The fan around ``v_want``: rotations about the vertical, faster and slower, climbing and descending, stop.
@@ -94,6 +108,28 @@ def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[V
     rows[n + 4] = 0.0
     costs = np.concatenate((_ROTATION_COSTS, _EXTRA_COSTS))
     sides = np.concatenate((_ROTATION_SIDES, np.zeros(5, dtype=np.int64)))
+    return rows, costs, sides
+
+
+
+def _escape_set(v_want: Vec, v_prev: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[Vec, Vec, Vec]:
+    """Courses every 30 deg around the wanted course (the current one when the wanted velocity is nearly zero),
+    at four speeds, level, climbing and descending; their costs and sides."""
+    ref = v_want if math.hypot(float(v_want[0]), float(v_want[1])) > 0.05 else v_prev
+    base = math.atan2(float(ref[1]), float(ref[0])) if math.hypot(float(ref[0]), float(ref[1])) > 1e-6 else 0.0
+    rel = np.radians(_ESCAPE_COURSES_DEG)
+    courses = base + rel
+    speeds = np.asarray(_ESCAPE_SPEEDS) * max_speed_mps
+    climbs = np.asarray(_ESCAPE_CLIMB) * (pitch_slope if math.isfinite(pitch_slope) else 0.0)
+    c, h, z = np.meshgrid(np.arange(len(courses)), speeds, climbs, indexing="ij")
+    c, h, z = c.ravel(), h.ravel(), z.ravel()
+    rows = np.stack((h * np.cos(courses[c]), h * np.sin(courses[c]), h * z), axis=1)
+    want_speed = norm3(v_want)
+    costs = (
+        _ESCAPE_BASE_COST + np.abs(rel[c]) + _ESCAPE_SPEED_COST * np.abs(np.linalg.norm(rows, axis=1) - want_speed)
+        + _ESCAPE_CLIMB_COST * (z != 0.0)
+    )  # fmt: skip
+    sides = np.where(np.abs(rel[c]) < math.pi - 1e-9, np.sign(rel[c]), 0.0).astype(np.int64)
     return rows, costs, sides
 
 
@@ -146,17 +182,44 @@ def shield(
         margins = np.full((len(cands), 2), np.nan)
         margins[0] = first[0]
         return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=margins)
-    margins = rollout_margins(*arrays, np.ascontiguousarray(cands), *rest)
-    if not check_static:
-        margins[:, 0] = np.inf
-    ok = (margins[:, 0] >= 0.0) & (margins[:, 1] >= 0.0)
-    if ok[0]:
-        return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=margins)
-    if np.any(ok):
-        penalty = np.where((prefer_side != 0) & (sides == -prefer_side), 0.4, 0.0)
-        score = np.where(ok, costs + penalty, np.inf)
-        k = int(np.argmin(score))
-    else:
-        score = np.where(margins[:, 0] >= 0.0, margins[:, 1], -1e6 + margins[:, 0])
-        k = int(np.argmax(score))
-    return ShieldChoice(velocity_enu_mps=cands[k], index=k, side=int(sides[k]), margins=margins)
+    esc, esc_costs, esc_sides = _escape_set(v_want, v_prev, limits.max_speed_mps, limits.pitch_slope)
+    cands = np.ascontiguousarray(np.vstack((cands, esc)))
+    costs, sides = np.concatenate((costs, esc_costs)), np.concatenate((sides, esc_sides))
+    lim, timing = rest[0], rest[9]
+    dyn = dynamic_margins(*arrays, cands, lim, *rest[5:9], timing)
+    dyn[0] = first[0, 1]
+    stat = np.full(len(cands), np.nan)
+    stat[0] = first[0, 0]
+
+    def static_ok(k: int) -> bool:
+        if not check_static:
+            stat[k] = np.inf
+        elif math.isnan(stat[k]):
+            stat[k] = static_margins(*arrays, cands[k : k + 1], lim, *rest[1:5], timing)[0]
+        return bool(stat[k] >= 0.0)
+
+    penalty = np.where((prefer_side != 0) & (sides == -prefer_side), 0.4, 0.0)
+    safe_dyn = np.nonzero(dyn >= 0.0)[0]
+    for k in safe_dyn[np.argsort(costs[safe_dyn] + penalty[safe_dyn], kind="stable")].tolist():
+        if static_ok(k):
+            return _choice(cands, k, sides, stat, dyn)
+    # nothing safe: the static-safe candidate with the largest dynamic margin (tried in that order) ...
+    order = np.argsort(-dyn, kind="stable")
+    for k in order[:_FALLBACK_STATIC_TRIES].tolist():
+        if static_ok(k):
+            return _choice(cands, k, sides, stat, dyn)
+    # ... else the largest static margin
+    missing = np.nonzero(np.isnan(stat))[0]
+    if missing.size:
+        stat[missing] = static_margins(*arrays, np.ascontiguousarray(cands[missing]), lim, *rest[1:5], timing)
+    k = int(np.argmax(stat))
+    if stat[k] >= 0.0:  # static-safe ones beyond the first tries: the largest dynamic margin among them
+        ok = np.nonzero(stat >= 0.0)[0]
+        k = int(ok[np.argmax(dyn[ok])])
+    return _choice(cands, k, sides, stat, dyn)
+
+
+def _choice(cands: Vec, k: int, sides: npt.NDArray[np.int64], stat: Vec, dyn: Vec) -> ShieldChoice:
+    return ShieldChoice(
+        velocity_enu_mps=cands[k].copy(), index=k, side=int(sides[k]), margins=np.stack((stat, dyn), axis=1)
+    )

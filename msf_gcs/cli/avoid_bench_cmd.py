@@ -32,6 +32,7 @@ def register(sub: Any) -> None:
     )
     parser.add_argument("--workers", type=int, default=2, help="processes (2)")
     parser.add_argument("--episodes", metavar="N", type=int, help="only the first N episodes")
+    parser.add_argument("--tiers", metavar="LIST", help="only the episodes of these tiers, e.g. T3,T4,T5 (all)")
     parser.add_argument("--loss", type=float, default=0.0, help="MAVLink loss each way, 0-0.5 (0)")
     parser.add_argument("--no-registry", action="store_true", help="every track gets the default radius (1.0 m)")
     parser.add_argument("--no-pictures", action="store_true", help="skip the pictures")
@@ -73,6 +74,15 @@ def run(args: argparse.Namespace) -> int:
             fail(f"--episodes: must be >= 1, got {args.episodes}")
             return 2
         indices = indices[: args.episodes]
+    if args.tiers is not None:
+        wanted = {t.strip().upper() for t in args.tiers.split(",") if t.strip()}
+        known_tiers = {e["tier"] for e in manifest["episodes"]}
+        bad = sorted(wanted - known_tiers)
+        if not wanted or bad:
+            fail(f"--tiers: unknown tier {bad[0] if bad else args.tiers!r} (this suite has {', '.join(sorted(known_tiers))})")
+            return 2
+        chosen = {e["index"] for e in manifest["episodes"] if e["tier"] in wanted}
+        indices = [i for i in indices if i in chosen]
     options = {"avoiders": avoiders, "loss": args.loss, "registry": not args.no_registry, "episodes": indices}
     started = time.monotonic()
     command = "msf-gcs " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "msf-gcs avoid-bench"
