@@ -107,6 +107,8 @@ class ApfParams:
     dyn_margin_m: float = 0.15
     sigma0_m: float = 0.05
     sigma_growth: float = 0.5
+    report_age_s: float = 0.5  # a track older than this missed a report (dropout): ...
+    stale_growth: float = 0.5  # ... its uncertainty grows faster by this times its speed per second beyond it
     threat_hold_s: float = 2.0
     stale_after_s: float = 0.5
     goal_accept_m: float = 0.25
@@ -149,7 +151,10 @@ class ApfParams:
         for name in ("shield_dynamic", "shield_static", "replan"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
-        non_negative = ("eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth")
+        non_negative = (
+            "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
+            "report_age_s", "stale_growth",
+        )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -423,7 +428,8 @@ def _seen(tracks: Tracks, t_s: float, p: ApfParams) -> _Seen:
     age = np.maximum(t_s - tracks.t_s, 0.0)
     vel = np.asarray(tracks.vel_enu_mps, dtype=np.float64)
     pos = np.asarray(tracks.pos_enu_m, dtype=np.float64) + vel * age[:, None]
-    sigma = p.sigma0_m + p.sigma_growth * row_norms(vel) * age
+    speed = row_norms(vel)
+    sigma = p.sigma0_m + p.sigma_growth * speed * age + p.stale_growth * speed * np.maximum(age - p.report_age_s, 0.0)
     return _Seen(pos=pos, vel=vel, sigma=sigma, radius=np.asarray(tracks.radius_m, dtype=np.float64))
 
 
