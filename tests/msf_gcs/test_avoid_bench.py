@@ -88,3 +88,12 @@ def test_total_steering_of_a_square_corner() -> None:
 
     track = np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [5.0, 5.0, 0.0]])
     assert total_steering_deg(track) == pytest.approx(90.0, abs=1.0)
+
+
+def test_tiers_filter(tmp_path: Path) -> None:
+    out = tmp_path / "t0"
+    args = ["avoid-bench", "--scenarios", str(SUITE), "--avoiders", "none", "--no-pictures", "--workers", "1"]
+    assert msf_gcs([*args, "--out", str(out), "--tiers", "T0", "--episodes", "3"]) == 0  # of the first 3: ep 1
+    rows = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert [(r["index"], r["tier"]) for r in rows] == [(1, "T0")]
+    assert msf_gcs([*args, "--out", str(tmp_path / "x"), "--tiers", "T9"]) == 2

@@ -229,6 +229,33 @@ def test_shield_dodges_a_track_and_keeps_its_side() -> None:
     assert off.index == 0
 
 
+def test_shield_escapes_a_fast_mover_at_speed_when_the_wanted_velocity_is_slow() -> None:
+    """Hovering is no defence against a fast mover: with the wanted velocity nearly zero, the fan scaled from it
+    holds no way out, the escape set (courses x speeds up to the limit) does."""
+    lower, upper = np.array([0.0, 0.0, 2.5]), np.array([40.0, 20.0, 3.6])  # no room to climb or descend
+    empty = np.zeros(0, dtype=np.int64), np.zeros((0, 6))
+    p, v = np.array([20.0, 10.0, 3.0]), np.zeros(3)
+    track = np.array([[26.0, 10.0, 3.0]]), np.array([[-3.0, 0.0, 0.0]]), np.array([1.0]), np.array([0.2])
+    want = np.array([0.1, 0.0, 0.0])
+    choice = shield(p, v, want, *track, *empty, lower, upper, _limits(), check_static=True, check_dynamic=True,
+                    prefer_side=0)  # fmt: skip
+    assert choice.index != 0
+    assert float(np.linalg.norm(choice.velocity_enu_mps)) >= 1.5  # away at speed, not a hover
+    assert choice.margins[choice.index, 1] >= 0.0 and choice.margins[choice.index, 0] >= 0.0
+
+
+def test_shield_escape_keeps_the_static_world() -> None:
+    """A wall right beside the vehicle: the escape taken from a mover is one whose stop keeps r_safe."""
+    kinds, params, _ = pack_obstacles((Box(min_enu_m=(0.0, 11.0, 0.0), max_enu_m=(40.0, 12.0, 10.0)),))
+    lower, upper = np.array([0.0, 0.0, 2.5]), np.array([40.0, 20.0, 3.6])
+    p, v = np.array([20.0, 10.0, 3.0]), np.zeros(3)
+    track = np.array([[26.0, 10.0, 3.0]]), np.array([[-3.0, 0.0, 0.0]]), np.array([1.0]), np.array([0.2])
+    choice = shield(p, v, np.array([0.1, 0.0, 0.0]), *track, kinds, params, lower, upper, _limits(),
+                    check_static=True, check_dynamic=True, prefer_side=0)  # fmt: skip
+    assert choice.margins[choice.index, 0] >= 0.0
+    assert choice.velocity_enu_mps[1] <= 0.5  # not into the wall
+
+
 # -- closed loop (perfect tracking of the command) -----------------------------------------------------------
 
 
@@ -336,6 +363,49 @@ def test_done_at_the_goal() -> None:
     assert float(np.linalg.norm(state.p_ref - STRAIGHT[-1])) <= ApfParams().goal_accept_m
     assert sum(e.kind == "done" for r in results for e in r.events) == 1
     assert not any(e.kind in ("stuck", "oscillation", "blocked") for r in results for e in r.events)
+
+
+def test_pushed_off_the_end_of_the_path_it_flies_back_to_the_goal() -> None:
+    """Beyond the path's end (the shield pushed it there) the guide's schedule is 0; the goal's own braking
+    distance decides, so the vehicle does not hover 0.7 m from the goal for ever."""
+    scenario = free_scenario()
+    world, params = ApfWorld.from_scenario(scenario), ApfParams()
+    state = replace(initial_state(STRAIGHT, scenario.vehicle, params), s_m=36.0)
+    p, v = np.array([38.5, 10.5, 3.0]), np.zeros(3)
+    for k in range(200):
+        result = step(state, own(p, v, k * DT), Tracks.empty(), world, params, k * DT)
+        state, v = result.state, result.command.vel_enu_mps
+        p = p + v * DT
+        if state.mode == ApfMode.DONE:
+            break
+    assert state.mode == ApfMode.DONE
+
+
+def test_a_carrot_right_below_is_flown_to_not_hovered_at() -> None:
+    """A wanted velocity straight down (the carrot right below the vehicle) is flattened to a hover by the climb
+    limit, and the vehicle stalls there; ``_climbable`` gives it the horizontal speed it needs along the path."""
+    from planners.apf import _climbable
+
+    slope = 0.9
+    down = np.array([0.0, 0.0, -0.48])
+    assert float(np.linalg.norm(shape(down, np.zeros(3), 4.0, 0.2, 0.1, slope))) < 1e-9  # the stall
+    tangent = np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0)
+    fixed = _climbable(down, tangent, np.array([20.0, 0.0, -2.0]), slope)
+    assert float(np.linalg.norm(fixed)) == pytest.approx(0.48)
+    assert abs(fixed[2]) <= slope * math.hypot(fixed[0], fixed[1]) + 1e-9 and fixed[0] > 0.0 and fixed[2] < 0.0
+    assert float(np.linalg.norm(shape(fixed, np.zeros(3), 4.0, 0.2, 0.1, slope))) > 0.1
+    level = np.array([1.0, 0.5, 0.2])
+    assert np.array_equal(_climbable(level, tangent, tangent, slope), level)  # within the slope: unchanged
+
+
+def test_a_track_that_missed_its_report_grows_faster() -> None:
+    from planners.apf import _seen
+
+    params = ApfParams()
+    rows = tracks(((0.0, 0.0, 0.0), (2.0, 0.0, 0.0), 0.5), t_s=0.0)
+    fresh, late = _seen(rows, params.report_age_s, params), _seen(rows, params.report_age_s + 0.5, params)
+    grown = params.sigma_growth * 2.0 * 0.5
+    assert late.sigma[0] - fresh.sigma[0] == pytest.approx(grown + params.stale_growth * 2.0 * 0.5)
 
 
 def test_no_progress_is_stuck_and_asks_for_a_replan() -> None:
