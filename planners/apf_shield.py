@@ -26,9 +26,14 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.apf_field import norm3
-from planners.apf_kernels import dynamic_margins, rollout_margins, static_margins
+from planners.apf_kernels import dynamic_margins as _dynamic_margins
+from planners.apf_kernels import rollout_margins
+from planners.apf_kernels import static_margins as _static_margins
 
 __all__ = ["ShieldChoice", "ShieldLimits", "candidates", "shield"]
+
+dynamic_margins: Any = _dynamic_margins  # numba dispatchers (called with unpacked argument tuples)
+static_margins: Any = _static_margins
 
 Vec = npt.NDArray[np.float64]
 
@@ -111,8 +116,9 @@ def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[V
     return rows, costs, sides
 
 
-
-def _escape_set(v_want: Vec, v_prev: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[Vec, Vec, Vec]:
+def _escape_set(
+    v_want: Vec, v_prev: Vec, max_speed_mps: float, pitch_slope: float
+) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
     """Courses every 30 deg around the wanted course (the current one when the wanted velocity is nearly zero),
     at four speeds, level, climbing and descending; their costs and sides."""
     ref = v_want if math.hypot(float(v_want[0]), float(v_want[1])) > 0.05 else v_prev
@@ -121,8 +127,8 @@ def _escape_set(v_want: Vec, v_prev: Vec, max_speed_mps: float, pitch_slope: flo
     courses = base + rel
     speeds = np.asarray(_ESCAPE_SPEEDS) * max_speed_mps
     climbs = np.asarray(_ESCAPE_CLIMB) * (pitch_slope if math.isfinite(pitch_slope) else 0.0)
-    c, h, z = np.meshgrid(np.arange(len(courses)), speeds, climbs, indexing="ij")
-    c, h, z = c.ravel(), h.ravel(), z.ravel()
+    grid = np.meshgrid(np.arange(len(courses)), speeds, climbs, indexing="ij")
+    c, h, z = grid[0].ravel().astype(np.int64), grid[1].ravel(), grid[2].ravel()
     rows = np.stack((h * np.cos(courses[c]), h * np.sin(courses[c]), h * z), axis=1)
     want_speed = norm3(v_want)
     costs = (
@@ -130,7 +136,7 @@ def _escape_set(v_want: Vec, v_prev: Vec, max_speed_mps: float, pitch_slope: flo
         + _ESCAPE_CLIMB_COST * (z != 0.0)
     )  # fmt: skip
     sides = np.where(np.abs(rel[c]) < math.pi - 1e-9, np.sign(rel[c]), 0.0).astype(np.int64)
-    return rows, costs, sides
+    return np.asarray(rows, dtype=np.float64), np.asarray(costs, dtype=np.float64), sides
 
 
 def shield(

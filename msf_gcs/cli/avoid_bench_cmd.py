@@ -79,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
         known_tiers = {e["tier"] for e in manifest["episodes"]}
         bad = sorted(wanted - known_tiers)
         if not wanted or bad:
-            fail(f"--tiers: unknown tier {bad[0] if bad else args.tiers!r} (this suite has {', '.join(sorted(known_tiers))})")
+            have = ", ".join(sorted(known_tiers))
+            fail(f"--tiers: unknown tier {bad[0] if bad else args.tiers!r} (this suite has {have})")
             return 2
         chosen = {e["index"] for e in manifest["episodes"] if e["tier"] in wanted}
         indices = [i for i in indices if i in chosen]
