@@ -289,6 +289,7 @@ class ApfState:
     path_since_s: float = math.nan
     replan_times: tuple[float, ...] = ()
     shield_side: int = 0
+    shield_velocity: Vec | None = None  # the shield's last escape (while it intervenes)
     path_version: int = 0
     shield_interventions: int = 0
     blocked_checked_s: float = -math.inf
@@ -698,6 +699,7 @@ def _fly(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
         check_static=p.shield_static and not calm, check_dynamic=p.shield_dynamic, prefer_side=st.shield_side,
+        previous=st.shield_velocity,
     )  # fmt: skip
     v_cmd = shape(
         choice.velocity_enu_mps, v_prev, lim.max_speed_mps, lim.accel_mps2 * dt, lim.yaw_rate_rad_s * dt, lim.slope
@@ -715,6 +717,7 @@ def _fly(
         mode=ApfMode.AVOID if t_s < threat_until else ApfMode.TRACK,
         shield_side=choice.side if intervened and choice.side != 0 else st.shield_side if threat else 0,
         shield_interventions=st.shield_interventions + int(intervened),
+        shield_velocity=choice.velocity_enu_mps.copy() if intervened else None,
         history=_history(st, t_s, s_m, lateral, p),
     )
     if intervened and before.shield_interventions == st.shield_interventions - 1 and before.mode != ApfMode.AVOID:

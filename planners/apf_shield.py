@@ -11,7 +11,8 @@ to the speed limit, level, climbing and descending (a sampled velocity obstacle:
 slow, a fan scaled from it holds no way out of a fast mover's path, and hovering is no defence against one).
 The wanted velocity is kept when it is safe; otherwise the safe candidate nearest to it in course and speed
 (preferring the side chosen last); if none is safe, the static-safe one with the largest dynamic margin, else
-the largest static margin. The dynamic margins of all candidates are computed first (cheap); the static rollouts
+the largest static margin. The last tick's escape (``previous``) is a candidate too, preferred while it stays
+safe or nearly the best (commitment: no flip-flop between escapes). The dynamic margins of all candidates are computed first (cheap); the static rollouts
 (the costly part in clutter) only for the candidates in the order they would be chosen, until one passes.
 Pure: arrays in, arrays out.
 """
@@ -92,6 +93,8 @@ _ESCAPE_BASE_COST = 0.5
 _ESCAPE_SPEED_COST = 0.15  # per m/s away from the wanted speed
 _ESCAPE_CLIMB_COST = 0.3
 _FALLBACK_STATIC_TRIES = 24
+_KEEP_COST = 0.2  # the last tick's escape: preferred to any other alternative while safe ...
+_KEEP_SLACK_M = 0.1  # ... and, when none is safe, while its margin is within this of the best
 
 
 def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
@@ -156,6 +159,7 @@ def shield(
     check_static: bool,
     check_dynamic: bool,
     prefer_side: int,
+    previous: Vec | None = None,
 ) -> ShieldChoice:
     """Keep ``v_want`` if its rollout is safe, else the best alternative (see the module docstring)."""
     cands, costs, sides = candidates(v_want, limits.max_speed_mps, limits.pitch_slope)
@@ -191,6 +195,16 @@ def shield(
     esc, esc_costs, esc_sides = _escape_set(v_want, v_prev, limits.max_speed_mps, limits.pitch_slope)
     cands = np.ascontiguousarray(np.vstack((cands, esc)))
     costs, sides = np.concatenate((costs, esc_costs)), np.concatenate((sides, esc_sides))
+    keep = -1
+    if previous is not None and norm3(previous) > 1e-6:
+        # the escape chosen last tick, kept while it stays safe (or nearly the best): an escape re-chosen from
+        # scratch every tick flips between courses, and the vehicle, limited in acceleration and course rate,
+        # never gets going in any of them
+        keep = len(cands)
+        cross = float(v_want[0] * previous[1] - v_want[1] * previous[0])
+        cands = np.ascontiguousarray(np.vstack((cands, previous)))
+        costs = np.concatenate((costs, [_KEEP_COST]))
+        sides = np.concatenate((sides, [int(np.sign(cross))])).astype(np.int64)
     lim, timing = rest[0], rest[9]
     dyn = dynamic_margins(*arrays, cands, lim, *rest[5:9], timing)
     dyn[0] = first[0, 1]
@@ -213,6 +227,8 @@ def shield(
     order = np.argsort(-dyn, kind="stable")
     for k in order[:_FALLBACK_STATIC_TRIES].tolist():
         if static_ok(k):
+            if keep >= 0 and k != keep and dyn[keep] >= dyn[k] - _KEEP_SLACK_M and static_ok(keep):
+                k = keep
             return _choice(cands, k, sides, stat, dyn)
     # ... else the largest static margin
     missing = np.nonzero(np.isnan(stat))[0]
