@@ -8,7 +8,8 @@ and uncertainty radii.
 previous command without clipping: within the pitch cone ``|v_z| <= slope * |v_h|``, the speed limit, a course
 change of at most ``turn_rad`` and a velocity change of at most ``dv_mps``. The course limit is applied before the
 acceleration limit, so the result lies on the segment between the previous command and a vector within the
-reachable course (and while the course is limited the speed does not grow). The pitch cone is not convex, so the
+reachable course (and while the course is limited the speed grows by at most the squared cosine of the
+remaining course error's share of the acceleration). The pitch cone is not convex, so the
 pitch and acceleration limits are then re-imposed in turn a few times (the excess shrinks quadratically with the
 course change, which is small). When the wanted velocity points backwards it is nearer to brake along the current
 course than to turn at the course-rate limit; the kernel takes whichever ends nearer to the wanted velocity.
@@ -74,10 +75,13 @@ def shape_velocity(
         course_p = math.atan2(py, px)
         turn = _wrap(math.atan2(wy, wx) - course_p)
         if abs(turn) > turn_rad:
-            # turning at the limit: along the reachable course, and no faster than now (speeding up along the old
-            # course would carry the vehicle further the way it no longer wants to go)
+            # turning at the limit: along the reachable course, at the wanted speed's projection on it, and faster
+            # than now only by that share of the acceleration (speeding up along a course far from the wanted one
+            # would carry the vehicle further the way it no longer wants to go; never speeding up while turning
+            # would leave a slow vehicle slow as long as the field keeps turning)
             course = course_p + math.copysign(turn_rad, turn)
-            h_new = min(hw * math.cos(min(abs(turn) - turn_rad, 0.5 * math.pi)), hp)
+            share = math.cos(min(abs(turn) - turn_rad, 0.5 * math.pi))
+            h_new = min(hw * share, hp + dv_mps * share * share)
             wx, wy = h_new * math.cos(course), h_new * math.sin(course)
             wz = min(max(wz, -slope * h_new), slope * h_new)
     # candidate 1: towards the (course-limited) wanted velocity
