@@ -163,9 +163,10 @@ def _static_margin(
     upper: npt.NDArray[np.float64],
     need_m: float,
     fence: npt.NDArray[np.float64],
+    slack_m: float = 0.0,
 ) -> float:
     d, _, _, _ = nearest_static(x, y, z, kinds, params)
-    margin = min(d - need_m, x - lower[0] - fence[0], upper[0] - fence[0] - x)
+    margin = min(d - need_m - slack_m, x - lower[0] - fence[0], upper[0] - fence[0] - x)
     margin = min(margin, y - lower[1] - fence[0], upper[1] - fence[0] - y)
     return min(margin, upper[2] - fence[1] - z, z - lower[2] - fence[2])  # type: ignore[no-any-return]
 
@@ -240,7 +241,10 @@ def _static_one(
             g = max(0.0, 1.0 - dv / speed)
             vx, vy, vz = vx * g, vy * g, vz * g
         x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
-        stat = min(stat, _static_margin(x, y, z, kinds, params, lower, upper, need_m, fence))
+        # between two samples the vehicle comes at most half a step nearer to a solid than at either (the
+        # distance is 1-Lipschitz): a fast escape sampled every dt must not slip past a corner between samples
+        half_step = 0.5 * dt * math.sqrt(vx * vx + vy * vy + vz * vz)
+        stat = min(stat, _static_margin(x, y, z, kinds, params, lower, upper, need_m, fence, half_step))
     return stat
 
 
