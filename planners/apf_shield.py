@@ -6,14 +6,15 @@ Each candidate velocity is rolled out with the vehicle's limits (``apf_kernels``
 the geofence it is flown for ``hold_s`` and then braked to rest (so that a stop stays possible), against the tracks
 it is held for ``horizon_s`` while they move at constant velocity inside a tube that grows with the prediction
 time (``track_grow``). The candidates are the fan around the wanted velocity (rotations, faster, slower, climb,
-descend, stop) and an **escape set** independent of it: twelve courses around the wanted one at four speeds up
-to the speed limit, level, climbing and descending (a sampled velocity obstacle: when the wanted velocity is
-slow, a fan scaled from it holds no way out of a fast mover's path, and hovering is no defence against one).
-The wanted velocity is kept when it is safe; otherwise the safe candidate nearest to it in course and speed
-(preferring the side chosen last); if none is safe, the static-safe one with the largest dynamic margin, else
-the largest static margin. The last tick's escape (``previous``) is a candidate too, preferred while it stays
-safe or nearly the best (commitment: no flip-flop between escapes). The dynamic margins of all candidates are computed first (cheap); the static rollouts
-(the costly part in clutter) only for the candidates in the order they would be chosen, until one passes.
+descend, stop) and an **escape set** independent of it: twelve courses around the wanted one at three speeds up
+to the speed limit, level, and climbing and descending at the two slower ones (a sampled velocity obstacle: when
+the wanted velocity is slow, a fan scaled from it holds no way out of a fast mover's path, and hovering is no
+defence against one). The wanted velocity is kept when it is safe; otherwise the safe candidate nearest to it in
+course and speed (preferring the side chosen last); if none is safe, the static-safe one with the largest dynamic
+margin, else the largest static margin. The last tick's escape (``previous``) is a candidate too, preferred while
+it stays safe or nearly the best (commitment: no flip-flop between escapes). The dynamic margins of all
+candidates are computed first (cheap); the static rollouts (the costly part in clutter) only for the candidates in
+the order they would be chosen, until one passes.
 Pure: arrays in, arrays out.
 """
 
@@ -87,14 +88,22 @@ _ROTATION_SIDES = np.where(np.abs(_ANGLES_DEG) < 180.0, np.sign(_ANGLES_DEG), 0.
 _EXTRA_COSTS = np.array([0.4, 0.3, 0.6, 0.6, 2.5])
 
 _ESCAPE_COURSES_DEG = np.arange(-150.0, 180.0 + 1e-9, 30.0)
-_ESCAPE_SPEEDS = (0.2, 0.45, 0.75, 1.0)  # fractions of the speed limit
-_ESCAPE_CLIMB = (0.0, 0.8, -0.8)  # fractions of the climb slope
+# (fraction of the speed limit, fraction of the climb slope): level at three speeds, climbing and descending at
+# the two slower ones (84 escapes: their rollouts against every near track are the shield's main cost)
+_ESCAPE_RINGS = ((0.45, 0.0), (0.75, 0.0), (1.0, 0.0), (0.45, 0.8), (0.45, -0.8), (0.75, 0.8), (0.75, -0.8))
 _ESCAPE_BASE_COST = 0.5
 _ESCAPE_SPEED_COST = 0.15  # per m/s away from the wanted speed
 _ESCAPE_CLIMB_COST = 0.3
-_FALLBACK_STATIC_TRIES = 24
+_FALLBACK_STATIC_TRIES = 12
 _KEEP_COST = 0.2  # the last tick's escape: preferred to any other alternative while safe ...
 _KEEP_SLACK_M = 0.1  # ... and, when none is safe, while its margin is within this of the best
+
+_REL = np.radians(np.tile(_ESCAPE_COURSES_DEG, len(_ESCAPE_RINGS)))
+_RING_SPEED = np.repeat([r[0] for r in _ESCAPE_RINGS], len(_ESCAPE_COURSES_DEG))
+_RING_CLIMB = np.repeat([r[1] for r in _ESCAPE_RINGS], len(_ESCAPE_COURSES_DEG))
+_REL_COS, _REL_SIN = np.cos(_REL), np.sin(_REL)
+_ESCAPE_SIDES = np.where(np.abs(_REL) < math.pi - 1e-9, np.sign(_REL), 0.0).astype(np.int64)
+_ESCAPE_FIXED_COSTS = _ESCAPE_BASE_COST + np.abs(_REL) + _ESCAPE_CLIMB_COST * (_RING_CLIMB != 0.0)
 
 
 def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
@@ -123,23 +132,20 @@ def _escape_set(
     v_want: Vec, v_prev: Vec, max_speed_mps: float, pitch_slope: float
 ) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
     """Courses every 30 deg around the wanted course (the current one when the wanted velocity is nearly zero),
-    at four speeds, level, climbing and descending; their costs and sides."""
+    at the rings' speeds and climbs; their costs and sides."""
     ref = v_want if math.hypot(float(v_want[0]), float(v_want[1])) > 0.05 else v_prev
-    base = math.atan2(float(ref[1]), float(ref[0])) if math.hypot(float(ref[0]), float(ref[1])) > 1e-6 else 0.0
-    rel = np.radians(_ESCAPE_COURSES_DEG)
-    courses = base + rel
-    speeds = np.asarray(_ESCAPE_SPEEDS) * max_speed_mps
-    climbs = np.asarray(_ESCAPE_CLIMB) * (pitch_slope if math.isfinite(pitch_slope) else 0.0)
-    grid = np.meshgrid(np.arange(len(courses)), speeds, climbs, indexing="ij")
-    c, h, z = grid[0].ravel().astype(np.int64), grid[1].ravel(), grid[2].ravel()
-    rows = np.stack((h * np.cos(courses[c]), h * np.sin(courses[c]), h * z), axis=1)
-    want_speed = norm3(v_want)
-    costs = (
-        _ESCAPE_BASE_COST + np.abs(rel[c]) + _ESCAPE_SPEED_COST * np.abs(np.linalg.norm(rows, axis=1) - want_speed)
-        + _ESCAPE_CLIMB_COST * (z != 0.0)
-    )  # fmt: skip
-    sides = np.where(np.abs(rel[c]) < math.pi - 1e-9, np.sign(rel[c]), 0.0).astype(np.int64)
-    return np.asarray(rows, dtype=np.float64), np.asarray(costs, dtype=np.float64), sides
+    hx, hy = float(ref[0]), float(ref[1])
+    norm = math.hypot(hx, hy)
+    cx, cy = (hx / norm, hy / norm) if norm > 1e-6 else (1.0, 0.0)
+    speed = _RING_SPEED * max_speed_mps
+    rows = np.empty((len(_REL), 3))
+    rows[:, 0] = speed * (_REL_COS * cx - _REL_SIN * cy)
+    rows[:, 1] = speed * (_REL_SIN * cx + _REL_COS * cy)
+    rows[:, 2] = speed * _RING_CLIMB * (pitch_slope if math.isfinite(pitch_slope) else 0.0)
+    costs = _ESCAPE_FIXED_COSTS + _ESCAPE_SPEED_COST * np.abs(
+        np.sqrt(np.einsum("ij,ij->i", rows, rows)) - norm3(v_want)
+    )
+    return rows, costs, _ESCAPE_SIDES
 
 
 def shield(
@@ -192,6 +198,7 @@ def shield(
         margins = np.full((len(cands), 2), np.nan)
         margins[0] = first[0]
         return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=margins)
+    n_fan = len(cands)
     esc, esc_costs, esc_sides = _escape_set(v_want, v_prev, limits.max_speed_mps, limits.pitch_slope)
     cands = np.ascontiguousarray(np.vstack((cands, esc)))
     costs, sides = np.concatenate((costs, esc_costs)), np.concatenate((sides, esc_sides))
@@ -230,13 +237,14 @@ def shield(
             if keep >= 0 and k != keep and dyn[keep] >= dyn[k] - _KEEP_SLACK_M and static_ok(keep):
                 k = keep
             return _choice(cands, k, sides, stat, dyn)
-    # ... else the largest static margin
-    missing = np.nonzero(np.isnan(stat))[0]
+    # ... else the largest static margin (among the fan and those already rolled out: a static rollout of every
+    # escape would cost a millisecond in clutter)
+    missing = np.nonzero(np.isnan(stat[:n_fan]))[0]
     if missing.size:
         stat[missing] = static_margins(*arrays, np.ascontiguousarray(cands[missing]), lim, *rest[1:5], timing)
-    k = int(np.argmax(stat))
+    k = int(np.argmax(np.where(np.isnan(stat), -np.inf, stat)))
     if stat[k] >= 0.0:  # static-safe ones beyond the first tries: the largest dynamic margin among them
-        ok = np.nonzero(stat >= 0.0)[0]
+        ok = np.nonzero(np.where(np.isnan(stat), False, stat >= 0.0))[0]
         k = int(ok[np.argmax(dyn[ok])])
     return _choice(cands, k, sides, stat, dyn)
 
