@@ -87,7 +87,10 @@ def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo"
     # the inflated spheres, then the tracks' own size, then the static world alone (the field avoids the tracks
     # on that path, which is better than holding while they move)
     for spheres in (request.spheres, request.core_spheres, np.zeros((0, 4))):
-        result = plan(_problem(scenario, start, goal, spheres), planner)
+        try:
+            result = plan(_problem(scenario, start, goal, spheres), planner)
+        except ArithmeticError:  # a degenerate corner in the planner's smoothing: try the next, simpler problem
+            continue
         # A corner sharper than max_turn_deg is flyable for the avoider (its speed schedule slows for it); a
         # clearance, bounds or climb violation is not.
         turns_only = result.status is PlanStatus.INFEASIBLE and all(v.startswith("turn") for v in result.violations)

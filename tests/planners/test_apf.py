@@ -529,6 +529,30 @@ def test_replan_resumes_the_current_path_when_the_planner_finds_nothing(monkeypa
     assert replan(walled, result.replan) is None  # the way back to the path crosses a wall: HOLD
 
 
+def test_replan_survives_a_planner_that_raises_on_a_degenerate_problem(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The planner's smoothing divided by a zero-length leg for one re-plan start (avoid-bench, fixture run):
+    that problem counts as failed and the next one (the tracks at their own size, ...) is tried."""
+    import planners.apf_replan as apf_replan
+
+    scenario = free_scenario()
+    real, calls = apf_replan.plan, []
+
+    def flaky(problem: Scenario, planner: str) -> Any:
+        calls.append(len(problem.obstacles))
+        if len(calls) == 1:
+            raise ZeroDivisionError("float division by zero")
+        return real(problem, planner)
+
+    monkeypatch.setattr(apf_replan, "plan", flaky)
+    spheres, core = np.array([[20.0, 10.0, 3.0, 1.0]]), np.array([[20.0, 10.0, 3.0, 0.5]])
+    request = ReplanRequest(
+        start_enu_m=STRAIGHT[0], goal_enu_m=STRAIGHT[-1], spheres=spheres, reason="blocked", core_spheres=core
+    )
+    path = replan(scenario, request)
+    assert path is not None and len(calls) == 2
+    np.testing.assert_allclose(path[[0, -1]], STRAIGHT)
+
+
 def test_replan_from_a_start_wedged_in_a_narrow_gap() -> None:
     """The vehicle 0.49 m from one wall of a 1.02 m gap (r_safe 0.5): the start is pushed to where the plan is
     valid (the gap's middle), and the path begins at the vehicle."""
