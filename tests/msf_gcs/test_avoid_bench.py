@@ -54,10 +54,20 @@ def test_ci_subset_blocking_tier_recovers_by_replanning(subset: tuple[Path, dict
     assert stats["detections_within_3s"] == stats["episodes_detected"] == stats["episodes"], stats
 
 
-def test_ci_subset_static_clearance_on_the_paper_map_and_the_doors(subset: tuple[Path, dict[str, Any]]) -> None:
+def test_ci_subset_static_clearance_of_every_tier(subset: tuple[Path, dict[str, Any]]) -> None:
     _, summary = subset
-    for tier in ("T0", "T6"):  # r_safe 0.5; the target r_safe - 0.05 and the dense maps: see summary.md
-        assert summary["by_tier"][tier]["apf"]["min_static_m"] >= 0.5 - 0.1
+    for tier, by_avoider in summary["by_tier"].items():  # r_safe 0.5; the target r_safe - 0.05: see summary.md
+        least = by_avoider["apf"]["min_static_m"]
+        assert least is None or least >= 0.5 - 0.1, (tier, least)  # None: a tier without static obstacles
+
+
+def test_ci_subset_dense_and_fast_erratic_tiers_collide_rarely(subset: tuple[Path, dict[str, Any]]) -> None:
+    """Not the targets yet (0 on the dense tier, 2 % on the fast erratic ones): at most 2 collisions on the
+    certified episodes of each (8 in all before the shield's escape set, 4 with it)."""
+    _, summary = subset
+    for tier in ("T3", "T4", "T5"):
+        stats = summary["by_tier"][tier]["apf"]
+        assert stats["collisions_certified"] <= 2, (tier, stats)
 
 
 def test_bite_pure_pursuit_collides(tmp_path: Path) -> None:
