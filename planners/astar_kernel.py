@@ -8,13 +8,21 @@ are skipped on pop. The open list is ``heap_kernel``'s array heap (the order of 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
-from planners.search_kernels import expand_grid, expand_virtual, heuristic, padded_position, trace
+from planners.heap_kernel import heap_grow, heap_new, heap_push, pop_min, push_entry
+from planners.nrt_free import njit_no_refcount
+from planners.search_kernels import (
+    CLOSED,
+    OPEN,
+    expand_grid,
+    expand_virtual,
+    heuristic,
+    heuristic_at,
+    padded_position,
+    trace,
+)
 
 __all__ = ["astar_kernel"]
 
@@ -23,17 +31,58 @@ NO_PATH = 1
 BUDGET = 2
 
 
+@njit_no_refcount
+def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c, out_p, pu,
+          pv):  # fmt: skip
+    """Expand node ``u`` and push its improved neighbours; return the heap's new size. Compiled without reference
+    counting (it allocates nothing): numba counts a reference of every array per call and per inlined use, each
+    an atomic operation."""
+    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    n_grid = clearance.shape[0]
+    zero = n_grid - n_grid  # the label offset, typed as the bidirectional search's (one compiled expansion for both)
+    start, goal = n_grid, n_grid + 1
+    if u >= n_grid:
+        count = expand_virtual(
+            u, g, state, zero, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+        )
+        for q in range(count):
+            padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+    else:
+        count = expand_grid(
+            u, g, state, zero, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
+            start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps,
+            scratch, pu, pv,
+        )  # fmt: skip
+    gu = g[u]
+    for q in range(count):
+        v = out_v[q]
+        cost = gu + out_c[q]
+        g[v] = cost
+        state[v] = OPEN
+        parent[v] = u
+        if v == start:
+            h = heuristic(start_pt, goal_pt, delta_goal)
+        elif v == goal:
+            h = heuristic(goal_pt, goal_pt, delta_goal)
+        else:  # scalars, not the row view out_p[q]
+            h = heuristic_at(out_p[q, 0], out_p[q, 1], out_p[q, 2], goal_pt, delta_goal)
+        size = heap_push(heap, size, cost + h, h, v)
+    return size
+
+
 @njit(cache=True, nogil=True)
 def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
-    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
-    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_link, goal_link, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    moves, clearance = grid[2], grid[7]
+    start_nodes, goal_nodes = links[2], links[4]
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
-    g = np.full(n_grid + 2, math.inf)
-    parent = np.empty(n_grid + 2, dtype=np.int64)  # read only where g is finite, so never before it is written
-    closed = np.zeros(n_grid + 2, dtype=np.uint8)
+    # g and parent are read only where state is OPEN or CLOSED, so never before they are written
+    g = np.empty(n_grid + 2)
+    parent = np.empty(n_grid + 2, dtype=np.int64)
+    state = np.zeros(n_grid + 2, dtype=np.uint8)
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)
@@ -41,44 +90,23 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
     pu = np.empty(3)
     pv = np.empty(3)
     g[start] = 0.0
+    state[start] = OPEN
     h0 = heuristic(start_pt, goal_pt, delta_goal)
     heap = heap_new(4 * width)
-    size = heap_push(heap, 0, h0, h0, start)
+    size = push_entry(heap, 0, h0, h0, start)
     expansions = 0
     while size > 0:
-        u, size = heap_pop(heap, size)
-        if closed[u] != 0:
+        u, size = pop_min(heap, size)
+        if state[u] == CLOSED:
             continue
-        closed[u] = 1
+        state[u] = CLOSED
         if u == goal:
             return FOUND, trace(parent, goal, start), expansions
         if expansions >= max_expansions:
             return BUDGET, np.empty(0, dtype=np.int64), expansions
         expansions += 1
-        if u >= n_grid:
-            count = expand_virtual(
-                u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
-            )
-            for q in range(count):
-                padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
-        else:
-            count = expand_grid(
-                u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_link, goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu, pv,
-            )  # fmt: skip
-        if size + count > heap.shape[0]:
+        if size + width > heap.shape[0]:  # room for the pushes first: the step allocates nothing
             heap = heap_grow(heap)
-        gu = g[u]
-        for q in range(count):
-            v = out_v[q]
-            cost = gu + out_c[q]
-            g[v] = cost
-            parent[v] = u
-            if v == start:
-                h = heuristic(start_pt, goal_pt, delta_goal)
-            elif v == goal:
-                h = heuristic(goal_pt, goal_pt, delta_goal)
-            else:
-                h = heuristic(out_p[q], goal_pt, delta_goal)
-            size = heap_push(heap, size, cost + h, h, v)
+        size = _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c,
+                     out_p, pu, pv)  # fmt: skip
     return NO_PATH, np.empty(0, dtype=np.int64), expansions

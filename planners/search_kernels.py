@@ -10,10 +10,11 @@ The A* and bidirectional searches run on the grid grown by a border of never-fre
 a neighbour is ``u + offset`` with one precomputed flat offset per move and no bounds test; their node ids are
 ids of that padded grid (``S = N``, ``G = N + 1`` for its N nodes) and ``search.grid_search`` maps them back.
 
-The hot kernels take plain arrays, not tuples of arrays: passing tuples through the hot calls measured about
-twice as slow. The searches receive three tuples and unpack them once:
+The searches receive three tuples, and each expansion step (compiled without reference counting,
+``planners.nrt_free``: with it, every array passed or unpacked cost an atomic operation, which is what made
+passing tuples through the hot calls measure twice as slow) unpacks them once:
 ``grid = (pshape, pad, moves, offsets, move_len, origin, res, padded clearance)``,
-``links = (start_cost, goal_cost, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
+``links = (start_index, goal_index, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
 """
 
@@ -25,24 +26,36 @@ import numpy as np
 from numba import njit
 
 from planners.geometry import segment_distance
+from planners.nrt_free import njit_no_refcount
 from planners.world_kernels import segment_free
 
 __all__ = [
+    "CLOSED",
+    "OPEN",
+    "UNSEEN",
     "clearance_proves_free",
     "copy3",
     "distance",
     "expand_grid",
     "expand_virtual",
     "heuristic",
+    "heuristic_at",
     "link_nodes",
     "octile",
+    "octile_to",
     "pad_clearance",
     "padded_position",
     "position",
     "trace",
+    "trace_from",
 ]
 
 _EPS = 1e-9
+UNSEEN = 0
+"""Node states of the searches (one uint8 per node, allocated zeroed: no label array has to be filled with
+``inf`` first, which cost 17.6 MB of writes per array on a 200 x 200 x 50 lattice)."""
+OPEN = 1
+CLOSED = 2
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -95,9 +108,15 @@ def distance(a, b):
 def octile(a, b):
     """The 26-neighbourhood grid distance between two points (exact for unobstructed 26-move paths):
     ``d1 + (sqrt 2 - 1) d2 + (sqrt 3 - sqrt 2) d3`` for the sorted absolute coordinate differences."""
-    x = abs(a[0] - b[0])
-    y = abs(a[1] - b[1])
-    z = abs(a[2] - b[2])
+    return octile_to(a[0], a[1], a[2], b)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def octile_to(px, py, pz, b):
+    """``octile`` from the point ``(px, py, pz)``."""
+    x = abs(px - b[0])
+    y = abs(py - b[1])
+    z = abs(pz - b[2])
     hi = max(x, y, z)
     lo = min(x, y, z)
     mid = x + y + z - hi - lo
@@ -113,10 +132,19 @@ def heuristic(p, target, delta):
     link's length. Octile is a norm that equals every unit move's length, so ``octile(v, t) - delta`` bounds
     the cost through any link from below; the larger of two consistent bounds is consistent.
     """
-    e = distance(p, target)
+    return heuristic_at(p[0], p[1], p[2], target, delta)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def heuristic_at(x, y, z, target, delta):
+    """``heuristic`` from the point ``(x, y, z)``."""
+    dx = x - target[0]
+    dy = y - target[1]
+    dz = z - target[2]
+    e = math.sqrt(dx * dx + dy * dy + dz * dz)
     if delta < 0.0:
         return e
-    return max(e, octile(p, target) - delta)
+    return max(e, octile_to(x, y, z, target) - delta)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -138,8 +166,10 @@ def clearance_proves_free(cu, cv, length, r):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _add(v, c, gu, g, closed, out_v, out_c, n):
-    if closed[v] == 0 and gu + c < g[v]:
+def _add(v, c, gu, g, state, base, out_v, out_c, n):
+    """Append ``v`` when it is not closed and the edge improves its label (``g`` is read only where labelled)."""
+    sv = state[base + v]
+    if sv == UNSEEN or (sv == OPEN and gu + c < g[base + v]):
         out_v[n] = v
         out_c[n] = c
         return n + 1
@@ -158,7 +188,7 @@ def _axis_cells(i, d, cells):
     return min(max(lo, 0), cells - 1), min(max(hi, 0), cells - 1)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit_no_refcount
 def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs, scratch):
     """Some obstacle listed in the cells between the move's end nodes comes within ``r`` of the segment.
 
@@ -191,18 +221,20 @@ def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items
 
 
 @njit(cache=True, nogil=True)
-def expand_virtual(u, g, closed, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost):
-    """Neighbours of a virtual node (``S = n_grid`` or ``G = n_grid + 1``) that the edge improves."""
-    gu = g[u]
+def expand_virtual(u, g, state, base, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost,
+                   direct_cost):  # fmt: skip
+    """Neighbours of a virtual node (``S = n_grid`` or ``G = n_grid + 1``) that the edge improves (labels and
+    states of node ``v`` at ``base + v``, as in ``expand_grid``)."""
+    gu = g[base + u]
     n = 0
     if u == n_grid:
         nodes, costs, other = start_nodes, start_cost, n_grid + 1
     else:
         nodes, costs, other = goal_nodes, goal_cost, n_grid
     for q in range(nodes.shape[0]):
-        n = _add(nodes[q], costs[q], gu, g, closed, out_v, out_c, n)
+        n = _add(nodes[q], costs[q], gu, g, state, base, out_v, out_c, n)
     if direct_cost < math.inf:
-        n = _add(other, direct_cost, gu, g, closed, out_v, out_c, n)
+        n = _add(other, direct_cost, gu, g, state, base, out_v, out_c, n)
     return n
 
 
@@ -226,18 +258,22 @@ def pad_clearance(clearance, shape, pad):
     return out
 
 
-@njit(cache=True, nogil=True)
-def expand_grid(u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-                start_link, goal_link, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pu,
-                pv):  # fmt: skip
+@njit_no_refcount
+def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res,
+                clearance, r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds,
+                params, aabbs, stamps, scratch, pu, pv):  # fmt: skip
     """Neighbours of grid node ``u`` (an id of the padded grid, ``pad_clearance``) that the move improves and
     whose move is flyable.
 
     Writes ``(neighbour, edge cost, neighbour position)`` into ``out_v``/``out_c``/``out_p`` and returns their
-    count; ``start_link`` and ``goal_link`` hold each node's edge cost to S and G (``inf`` when not joined), S
-    and G being ``n_grid`` and ``n_grid + 1`` for the ``n_grid`` padded nodes. Tests run cheapest first:
-    neighbour clearance (which rejects the padding), closed, cost improvement, the clearance-field proof, the
-    exact capsule test.
+    count; a node ``u`` joined to S (``n_grid``) or G (``n_grid + 1``) has ``start_index[u] = q + 1`` with the
+    edge cost ``start_cost[q]`` (``goal_index``, ``goal_cost``; 0 when not joined). ``state`` is ``UNSEEN``,
+    ``OPEN`` (``g`` holds its label) or ``CLOSED`` per node; node ``v``'s are at ``base + v`` (the bidirectional
+    search keeps both sides in one array). Tests run cheapest first: neighbour clearance (which rejects the
+    padding), closed, cost improvement, the clearance-field proof, the exact capsule test. Compiled without
+    reference counting (``_nrt=False``: it allocates nothing), as are the move test and the searches' steps:
+    numba counts a reference of every array argument per call and per inlined use, each an atomic operation
+    (gdb: 85.7k on one paper-map4 search of 1275 expansions, 6.8k without).
     """
     n_grid = clearance.shape[0]
     py, pz = pshape[1], pshape[2]
@@ -250,13 +286,16 @@ def expand_grid(u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, 
     pu[1] = origin[1] + j * res
     pu[2] = origin[2] + k * res
     cu = clearance[u]
-    gu = g[u]
+    gu = g[base + u]
     floor = r - _EPS
     n = 0
     for m in range(offsets.shape[0]):
         v = u + offsets[m]
         cv = clearance[v]
-        if cv < floor or closed[v] != 0 or gu + move_len[m] >= g[v]:
+        if cv < floor:
+            continue
+        sv = state[base + v]
+        if sv == CLOSED or (sv == OPEN and gu + move_len[m] >= g[base + v]):
             continue
         di, dj, dk = moves[m, 0], moves[m, 1], moves[m, 2]
         pv[0] = origin[0] + (i + di) * res
@@ -279,10 +318,12 @@ def expand_grid(u, g, closed, out_v, out_c, out_p, pshape, pad, moves, offsets, 
         out_p[n, 1] = pv[1]
         out_p[n, 2] = pv[2]
         n += 1
-    if start_link[u] < math.inf:
-        n = _add(n_grid, start_link[u], gu, g, closed, out_v, out_c, n)
-    if goal_link[u] < math.inf:
-        n = _add(n_grid + 1, goal_link[u], gu, g, closed, out_v, out_c, n)
+    qs = start_index[u]
+    if qs > 0:
+        n = _add(n_grid, start_cost[qs - 1], gu, g, state, base, out_v, out_c, n)
+    qg = goal_index[u]
+    if qg > 0:
+        n = _add(n_grid + 1, goal_cost[qg - 1], gu, g, state, base, out_v, out_c, n)
     return n
 
 
@@ -321,15 +362,21 @@ def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, origin, res, clearance
 @njit(cache=True, nogil=True)
 def trace(parent, last, first):
     """Node ids from ``first`` to ``last`` following ``parent`` links back from ``last``."""
+    return trace_from(parent, 0, last, first)
+
+
+@njit(cache=True, nogil=True)
+def trace_from(parent, base, last, first):
+    """``trace`` with node ``v``'s parent at ``parent[base + v]``."""
     count = 1
     v = last
     while v != first:
-        v = parent[v]
+        v = parent[base + v]
         count += 1
     out = np.empty(count, dtype=np.int64)
     v = last
     for q in range(count - 1, -1, -1):
         out[q] = v
         if q > 0:
-            v = parent[v]
+            v = parent[base + v]
     return out
