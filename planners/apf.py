@@ -107,6 +107,8 @@ class ApfParams:
     dyn_margin_m: float = 0.15
     sigma0_m: float = 0.05
     sigma_growth: float = 0.5
+    report_age_s: float = 0.5  # a track older than this missed a report (dropout): ...
+    stale_growth: float = 0.5  # ... its uncertainty grows faster by this times its speed per second beyond it
     threat_hold_s: float = 2.0
     stale_after_s: float = 0.5
     goal_accept_m: float = 0.25
@@ -149,7 +151,10 @@ class ApfParams:
         for name in ("shield_dynamic", "shield_static", "replan"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
-        non_negative = ("eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth")
+        non_negative = (
+            "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
+            "report_age_s", "stale_growth",
+        )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -284,6 +289,7 @@ class ApfState:
     path_since_s: float = math.nan
     replan_times: tuple[float, ...] = ()
     shield_side: int = 0
+    shield_velocity: Vec | None = None  # the shield's last escape (while it intervenes)
     path_version: int = 0
     shield_interventions: int = 0
     blocked_checked_s: float = -math.inf
@@ -423,7 +429,8 @@ def _seen(tracks: Tracks, t_s: float, p: ApfParams) -> _Seen:
     age = np.maximum(t_s - tracks.t_s, 0.0)
     vel = np.asarray(tracks.vel_enu_mps, dtype=np.float64)
     pos = np.asarray(tracks.pos_enu_m, dtype=np.float64) + vel * age[:, None]
-    sigma = p.sigma0_m + p.sigma_growth * row_norms(vel) * age
+    speed = row_norms(vel)
+    sigma = p.sigma0_m + p.sigma_growth * speed * age + p.stale_growth * speed * np.maximum(age - p.report_age_s, 0.0)
     return _Seen(pos=pos, vel=vel, sigma=sigma, radius=np.asarray(tracks.radius_m, dtype=np.float64))
 
 
@@ -593,9 +600,11 @@ def _shield_limits(world: ApfWorld, lim: _Limits, p: ApfParams) -> ShieldLimits:
 
 
 def _speed(st: ApfState, s_m: float, d_goal: float, vehicle: VehicleLimits, lim: _Limits, p: ApfParams) -> float:
+    # the goal's own stop comes from the distance to it (a vehicle pushed off the path's end, where the guide's
+    # schedule reaches 0, must still be able to fly back to the goal)
     v_ref = min(
         lim.cruise_mps,
-        st.guide.speed_limit_mps(s_m, lim.brake_mps2),
+        st.guide.speed_limit_mps(s_m, lim.brake_mps2, goal=False),
         math.sqrt(2.0 * lim.brake_mps2 * d_goal),
         p.goal_gain * d_goal,
     )
@@ -603,6 +612,29 @@ def _speed(st: ApfState, s_m: float, d_goal: float, vehicle: VehicleLimits, lim:
     if floor > 0.0 and d_goal > floor**2 / (2.0 * lim.brake_mps2) + p.goal_accept_m:
         v_ref = max(v_ref, floor)
     return v_ref
+
+
+def _climbable(v: Vec, tangent: Vec, to_goal: Vec, slope: float) -> Vec:
+    """``v`` (same speed) no steeper than the climb slope: a wanted velocity steeper than that (the carrot right
+    below or above the vehicle) would be flattened to a hover by the limits, and the vehicle would stall there;
+    instead it gains the horizontal speed it needs along the path's horizontal direction (else the goal's)."""
+    vh = math.hypot(float(v[0]), float(v[1]))
+    speed = norm3(v)
+    if speed < 1e-6 or abs(float(v[2])) <= slope * vh + 1e-9:
+        return v
+    for ahead in (tangent, to_goal):
+        h = math.hypot(float(ahead[0]), float(ahead[1]))
+        if h > 1e-3:
+            break
+    else:
+        return v
+    ux, uy = float(ahead[0]) / h, float(ahead[1]) / h
+    need = abs(float(v[2])) / slope
+    # |vh + u x| = need, x >= 0: x = -(vh . u) + sqrt((vh . u)^2 - |vh|^2 + need^2)
+    along = float(v[0]) * ux + float(v[1]) * uy
+    x = -along + math.sqrt(max(along * along - vh * vh + need * need, 0.0))
+    out = np.array([float(v[0]) + ux * x, float(v[1]) + uy * x, float(v[2])])
+    return out * (speed / norm3(out))
 
 
 def _fly(
@@ -650,7 +682,7 @@ def _fly(
     raw = attraction(pos, goal, carrot, p.eta_goal, p.eta_path, p.d1_m) + rep + band
     w = 1.0 - math.exp(-dt / p.filter_tau_s)
     force = w * raw + (1.0 - w) * st.force
-    v_want = _unit(force) * _speed(st, s_m, d_goal, vehicle, lim, p)
+    v_want = _climbable(_unit(force) * _speed(st, s_m, d_goal, vehicle, lim, p), tangent, goal - pos, lim.slope)
     if want_filter is not None:
         v_want = np.asarray(want_filter(pos, vel, v_want, tracks, t_s), dtype=np.float64)
     need = seen.radius + vehicle.radius_m + p.dyn_margin_m + seen.sigma
@@ -667,6 +699,7 @@ def _fly(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
         check_static=p.shield_static and not calm, check_dynamic=p.shield_dynamic, prefer_side=st.shield_side,
+        previous=st.shield_velocity,
     )  # fmt: skip
     v_cmd = shape(
         choice.velocity_enu_mps, v_prev, lim.max_speed_mps, lim.accel_mps2 * dt, lim.yaw_rate_rad_s * dt, lim.slope
@@ -684,6 +717,7 @@ def _fly(
         mode=ApfMode.AVOID if t_s < threat_until else ApfMode.TRACK,
         shield_side=choice.side if intervened and choice.side != 0 else st.shield_side if threat else 0,
         shield_interventions=st.shield_interventions + int(intervened),
+        shield_velocity=choice.velocity_enu_mps.copy() if intervened else None,
         history=_history(st, t_s, s_m, lateral, p),
     )
     if intervened and before.shield_interventions == st.shield_interventions - 1 and before.mode != ApfMode.AVOID:

@@ -2,11 +2,19 @@
 alternatives (PX4 Collision Prevention's guidance angle and ArduPilot BendyRuler's alternating probe, with its
 keep-the-side hysteresis), see ``../shared/design/apf.md``.
 
-Each candidate velocity is rolled out with the vehicle's limits (``apf_kernels.rollout_margins``): against static
-obstacles and the geofence it is flown for ``hold_s`` and then braked to rest (so that a stop stays possible),
-against the tracks it is held for ``horizon_s`` while they move at constant velocity. The wanted velocity is kept
-when it is safe; otherwise the safe candidate nearest to it in angle and speed (preferring the side chosen last);
-if none is safe, the one that is static-safe with the largest dynamic margin, else the largest static margin.
+Each candidate velocity is rolled out with the vehicle's limits (``apf_kernels``): against static obstacles and
+the geofence it is flown for ``hold_s`` and then braked to rest (so that a stop stays possible), against the tracks
+it is held for ``horizon_s`` while they move at constant velocity inside a tube that grows with the prediction
+time (``track_grow``). The candidates are the fan around the wanted velocity (rotations, faster, slower, climb,
+descend, stop) and an **escape set** independent of it: twelve courses around the wanted one at three speeds up
+to the speed limit, level, and climbing and descending at the two slower ones (a sampled velocity obstacle: when
+the wanted velocity is slow, a fan scaled from it holds no way out of a fast mover's path, and hovering is no
+defence against one). The wanted velocity is kept when it is safe; otherwise the safe candidate nearest to it in
+course and speed (preferring the side chosen last); if none is safe, the static-safe one with the largest dynamic
+margin, else the largest static margin. The last tick's escape (``previous``) is a candidate too, preferred while
+it stays safe or nearly the best (commitment: no flip-flop between escapes). The dynamic margins of all
+candidates are computed first (cheap); the static rollouts (the costly part in clutter) only for the candidates in
+the order they would be chosen, until one passes.
 Pure: arrays in, arrays out.
 """
 
@@ -20,9 +28,14 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.apf_field import norm3
+from planners.apf_kernels import dynamic_margins as _dynamic_margins
 from planners.apf_kernels import rollout_margins
+from planners.apf_kernels import static_margins as _static_margins
 
 __all__ = ["ShieldChoice", "ShieldLimits", "candidates", "shield"]
+
+dynamic_margins: Any = _dynamic_margins  # numba dispatchers (called with unpacked argument tuples)
+static_margins: Any = _static_margins
 
 Vec = npt.NDArray[np.float64]
 
@@ -74,6 +87,24 @@ _ROTATION_COSTS = np.abs(np.radians(_ANGLES_DEG))
 _ROTATION_SIDES = np.where(np.abs(_ANGLES_DEG) < 180.0, np.sign(_ANGLES_DEG), 0.0).astype(np.int64)
 _EXTRA_COSTS = np.array([0.4, 0.3, 0.6, 0.6, 2.5])
 
+_ESCAPE_COURSES_DEG = np.arange(-150.0, 180.0 + 1e-9, 30.0)
+# (fraction of the speed limit, fraction of the climb slope): level at three speeds, climbing and descending at
+# the two slower ones (84 escapes: their rollouts against every near track are the shield's main cost)
+_ESCAPE_RINGS = ((0.45, 0.0), (0.75, 0.0), (1.0, 0.0), (0.45, 0.8), (0.45, -0.8), (0.75, 0.8), (0.75, -0.8))
+_ESCAPE_BASE_COST = 0.5
+_ESCAPE_SPEED_COST = 0.15  # per m/s away from the wanted speed
+_ESCAPE_CLIMB_COST = 0.3
+_FALLBACK_STATIC_TRIES = 12
+_KEEP_COST = 0.2  # the last tick's escape: preferred to any other alternative while safe ...
+_KEEP_SLACK_M = 0.1  # ... and, when none is safe, while its margin is within this of the best
+
+_REL = np.radians(np.tile(_ESCAPE_COURSES_DEG, len(_ESCAPE_RINGS)))
+_RING_SPEED = np.repeat([r[0] for r in _ESCAPE_RINGS], len(_ESCAPE_COURSES_DEG))
+_RING_CLIMB = np.repeat([r[1] for r in _ESCAPE_RINGS], len(_ESCAPE_COURSES_DEG))
+_REL_COS, _REL_SIN = np.cos(_REL), np.sin(_REL)
+_ESCAPE_SIDES = np.where(np.abs(_REL) < math.pi - 1e-9, np.sign(_REL), 0.0).astype(np.int64)
+_ESCAPE_FIXED_COSTS = _ESCAPE_BASE_COST + np.abs(_REL) + _ESCAPE_CLIMB_COST * (_RING_CLIMB != 0.0)
+
 
 def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
     """The fan around ``v_want``: rotations about the vertical, faster and slower, climbing and descending, stop.
@@ -97,6 +128,26 @@ def candidates(v_want: Vec, max_speed_mps: float, pitch_slope: float) -> tuple[V
     return rows, costs, sides
 
 
+def _escape_set(
+    v_want: Vec, v_prev: Vec, max_speed_mps: float, pitch_slope: float
+) -> tuple[Vec, Vec, npt.NDArray[np.int64]]:
+    """Courses every 30 deg around the wanted course (the current one when the wanted velocity is nearly zero),
+    at the rings' speeds and climbs; their costs and sides."""
+    ref = v_want if math.hypot(float(v_want[0]), float(v_want[1])) > 0.05 else v_prev
+    hx, hy = float(ref[0]), float(ref[1])
+    norm = math.hypot(hx, hy)
+    cx, cy = (hx / norm, hy / norm) if norm > 1e-6 else (1.0, 0.0)
+    speed = _RING_SPEED * max_speed_mps
+    rows = np.empty((len(_REL), 3))
+    rows[:, 0] = speed * (_REL_COS * cx - _REL_SIN * cy)
+    rows[:, 1] = speed * (_REL_SIN * cx + _REL_COS * cy)
+    rows[:, 2] = speed * _RING_CLIMB * (pitch_slope if math.isfinite(pitch_slope) else 0.0)
+    costs = _ESCAPE_FIXED_COSTS + _ESCAPE_SPEED_COST * np.abs(
+        np.sqrt(np.einsum("ij,ij->i", rows, rows)) - norm3(v_want)
+    )
+    return rows, costs, _ESCAPE_SIDES
+
+
 def shield(
     p: Vec,
     v_prev: Vec,
@@ -114,6 +165,7 @@ def shield(
     check_static: bool,
     check_dynamic: bool,
     prefer_side: int,
+    previous: Vec | None = None,
 ) -> ShieldChoice:
     """Keep ``v_want`` if its rollout is safe, else the best alternative (see the module docstring)."""
     cands, costs, sides = candidates(v_want, limits.max_speed_mps, limits.pitch_slope)
@@ -146,17 +198,58 @@ def shield(
         margins = np.full((len(cands), 2), np.nan)
         margins[0] = first[0]
         return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=margins)
-    margins = rollout_margins(*arrays, np.ascontiguousarray(cands), *rest)
-    if not check_static:
-        margins[:, 0] = np.inf
-    ok = (margins[:, 0] >= 0.0) & (margins[:, 1] >= 0.0)
-    if ok[0]:
-        return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=margins)
-    if np.any(ok):
-        penalty = np.where((prefer_side != 0) & (sides == -prefer_side), 0.4, 0.0)
-        score = np.where(ok, costs + penalty, np.inf)
-        k = int(np.argmin(score))
-    else:
-        score = np.where(margins[:, 0] >= 0.0, margins[:, 1], -1e6 + margins[:, 0])
-        k = int(np.argmax(score))
-    return ShieldChoice(velocity_enu_mps=cands[k], index=k, side=int(sides[k]), margins=margins)
+    n_fan = len(cands)
+    esc, esc_costs, esc_sides = _escape_set(v_want, v_prev, limits.max_speed_mps, limits.pitch_slope)
+    cands = np.ascontiguousarray(np.vstack((cands, esc)))
+    costs, sides = np.concatenate((costs, esc_costs)), np.concatenate((sides, esc_sides))
+    keep = -1
+    if previous is not None and norm3(previous) > 1e-6:
+        # the escape chosen last tick, kept while it stays safe (or nearly the best): an escape re-chosen from
+        # scratch every tick flips between courses, and the vehicle, limited in acceleration and course rate,
+        # never gets going in any of them
+        keep = len(cands)
+        cross = float(v_want[0] * previous[1] - v_want[1] * previous[0])
+        cands = np.ascontiguousarray(np.vstack((cands, previous)))
+        costs = np.concatenate((costs, [_KEEP_COST]))
+        sides = np.concatenate((sides, [int(np.sign(cross))])).astype(np.int64)
+    lim, timing = rest[0], rest[9]
+    dyn = dynamic_margins(*arrays, cands, lim, *rest[5:9], timing)
+    dyn[0] = first[0, 1]
+    stat = np.full(len(cands), np.nan)
+    stat[0] = first[0, 0]
+
+    def static_ok(k: int) -> bool:
+        if not check_static:
+            stat[k] = np.inf
+        elif math.isnan(stat[k]):
+            stat[k] = static_margins(*arrays, cands[k : k + 1], lim, *rest[1:5], timing)[0]
+        return bool(stat[k] >= 0.0)
+
+    penalty = np.where((prefer_side != 0) & (sides == -prefer_side), 0.4, 0.0)
+    safe_dyn = np.nonzero(dyn >= 0.0)[0]
+    for k in safe_dyn[np.argsort(costs[safe_dyn] + penalty[safe_dyn], kind="stable")].tolist():
+        if static_ok(k):
+            return _choice(cands, k, sides, stat, dyn)
+    # nothing safe: the static-safe candidate with the largest dynamic margin (tried in that order) ...
+    order = np.argsort(-dyn, kind="stable")
+    for k in order[:_FALLBACK_STATIC_TRIES].tolist():
+        if static_ok(k):
+            if keep >= 0 and k != keep and dyn[keep] >= dyn[k] - _KEEP_SLACK_M and static_ok(keep):
+                k = keep
+            return _choice(cands, k, sides, stat, dyn)
+    # ... else the largest static margin (among the fan and those already rolled out: a static rollout of every
+    # escape would cost a millisecond in clutter)
+    missing = np.nonzero(np.isnan(stat[:n_fan]))[0]
+    if missing.size:
+        stat[missing] = static_margins(*arrays, np.ascontiguousarray(cands[missing]), lim, *rest[1:5], timing)
+    k = int(np.argmax(np.where(np.isnan(stat), -np.inf, stat)))
+    if stat[k] >= 0.0:  # static-safe ones beyond the first tries: the largest dynamic margin among them
+        ok = np.nonzero(np.where(np.isnan(stat), False, stat >= 0.0))[0]
+        k = int(ok[np.argmax(dyn[ok])])
+    return _choice(cands, k, sides, stat, dyn)
+
+
+def _choice(cands: Vec, k: int, sides: npt.NDArray[np.int64], stat: Vec, dyn: Vec) -> ShieldChoice:
+    return ShieldChoice(
+        velocity_enu_mps=cands[k].copy(), index=k, side=int(sides[k]), margins=np.stack((stat, dyn), axis=1)
+    )
