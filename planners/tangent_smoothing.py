@@ -146,6 +146,8 @@ def _tangent_length(p_prev: Points3, corner: Points3, p_next: Points3, params: S
     leg_out = p_next - corner
     l_in = math.sqrt(float(leg_in @ leg_in))
     l_out = math.sqrt(float(leg_out @ leg_out))
+    if l_in <= 0.0 or l_out <= 0.0:
+        return 0.0
     cos = float(leg_in @ leg_out) / (l_in * l_out)
     alpha = math.pi - math.acos(min(max(cos, -1.0), 1.0))
     return min(float(params.scale_m * alpha**params.lam), l_in / 2, l_out / 2)
@@ -273,6 +275,21 @@ def _assemble(path: Points3, pieces: list[Points3]) -> tuple[Points3, npt.NDArra
     return np.asarray(out), np.asarray(own)
 
 
+_SAME_POINT_M = 1e-9  # points closer than this on every axis are one point
+
+
+def _distinct(path: Points3) -> Points3:
+    """The polyline without repeated points (a corner needs two legs of some length); both ends kept exactly."""
+    if len(path) <= 2:
+        return path
+    step = np.abs(np.diff(path, axis=0)).max(axis=1)
+    keep = np.concatenate([[True], step > _SAME_POINT_M])
+    if not keep[-1]:  # the goal repeats the point kept before it: keep the goal instead (not the start)
+        before = int(np.nonzero(keep[:-1])[0][-1])
+        keep[before], keep[-1] = before == 0, True
+    return path[keep]
+
+
 def smooth_path(path_enu_m: Points3, checker: CollisionChecker, params: SmoothParams) -> Points3:
     """Replace each corner of the polyline by a checked circular fillet; end points are kept exactly.
 
@@ -280,7 +297,7 @@ def smooth_path(path_enu_m: Points3, checker: CollisionChecker, params: SmoothPa
     moves the end of its arc off the leg); a fillet next to a failing segment is put back to its corner until
     every segment is flyable. With every fillet put back this is the input path, so the loop ends.
     """
-    path = np.asarray(path_enu_m, dtype=np.float64)
+    path = _distinct(np.asarray(path_enu_m, dtype=np.float64))
     if len(path) <= 2:
         return path.copy()
     pieces = _pieces(path, checker, params)

@@ -107,6 +107,26 @@ def test_level_turn_fillet_keeps_the_pitch_limit_where_the_planar_one_breaks_it(
     np.testing.assert_array_equal(smoothed[[0, -1]], [p0, p2])
 
 
+def test_repeated_points_are_one_point(empty: CollisionChecker) -> None:
+    """A polyline that repeats a point (a corner, an end) is smoothed as the one without the repeats: a zero-length
+    leg made the level-turn fallback divide by zero (a re-plan of the avoider, avoid-bench)."""
+    doc = worlds.window_wall()
+    doc["obstacles"] = []
+    doc["bounds"]["max"] = [40.0, 40.0, 20.0]
+    doc["vehicle"]["max_pitch_deg"] = 20.0
+    climbing = CollisionChecker(build_world(load_scenario(doc)))
+    climb = math.tan(math.radians(18.0))
+    p0 = np.array([2.0, 2.0, 1.0])
+    p1 = p0 + np.array([12.0, 0.0, 12.0 * climb])
+    p2 = p1 + np.array([6.0, 10.4, 12.0 * climb])  # turning 60 deg: the level-turn fallback (see above)
+    for checker in (empty, climbing):
+        distinct = smooth_path(np.vstack([p0, p1, p2]), checker, SmoothParams())
+        for repeated in ([p0, p0, p1, p2], [p0, p1, p1, p1, p2], [p0, p1, p2, p2]):
+            smoothed = smooth_path(np.vstack(repeated), checker, SmoothParams())
+            assert np.all(np.isfinite(smoothed))
+            np.testing.assert_array_equal(smoothed, distinct)
+
+
 @pytest.fixture(scope="module")
 def blocks() -> CollisionChecker:
     doc = worlds.city_blocks(2)
