@@ -287,7 +287,8 @@ def _distinct(path: Points3) -> Points3:
     if not keep[-1]:  # the goal repeats the point kept before it: keep the goal instead (not the start)
         before = int(np.nonzero(keep[:-1])[0][-1])
         keep[before], keep[-1] = before == 0, True
-    return path[keep]
+    distinct: Points3 = path[keep]
+    return distinct
 
 
 def smooth_path(path_enu_m: Points3, checker: CollisionChecker, params: SmoothParams) -> Points3:
