@@ -27,11 +27,13 @@ __all__ = [
     "Cylinder",
     "DynamicObstacle",
     "Home",
+    "NonFinite",
     "Obstacle",
     "Scenario",
     "Sphere",
     "Traffic",
     "VehicleLimits",
+    "find_non_finite",
     "load_scenario",
     "scenario_to_dict",
 ]
@@ -199,7 +201,7 @@ def _obj(value: object, path: str, required: set[str], optional: set[str]) -> Ma
 def _num(
     value: object, path: str, *, positive: bool = False, non_negative: bool = False, limit: float = MAX_COORD_M
 ) -> float:
-    if isinstance(value, _NonFinite):
+    if isinstance(value, NonFinite):
         raise _fail(path, f"{value.token} is not a finite number")
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _fail(path, f"must be a number, got {type(value).__name__}")
@@ -539,7 +541,7 @@ def _scenario(raw_value: object) -> Scenario:
     )
 
 
-class _NonFinite:
+class NonFinite:
     """What the JSON reader makes of ``NaN``, ``Infinity`` and ``-Infinity`` (not JSON, but Python's ``json``
     accepts them): a marker the field checks report at their path, like any other bad value."""
 
@@ -550,20 +552,30 @@ class _NonFinite:
         return self.token
 
 
-def _first_non_finite(value: object, path: str) -> tuple[str, str] | None:
-    """The field path and token of the first non-finite number in document order (``start[1]``), or None."""
-    stack: list[tuple[str, object]] = [(path, value)]
+def find_non_finite(value: object, path: tuple[str | int, ...] = ()) -> tuple[tuple[str | int, ...], str] | None:
+    """The path (keys and indices) and token of the first non-finite number of a parsed JSON document in document
+    order, or None: a ``NonFinite`` marker (``json.loads(text, parse_constant=NonFinite)``) or a float ``nan`` or
+    ``inf``. The one check of the scenario reader and the API's JSON edge."""
+    stack: list[tuple[tuple[str | int, ...], object]] = [(path, value)]
     while stack:
         where, item = stack.pop()
-        if isinstance(item, _NonFinite):
+        if isinstance(item, NonFinite):
             return where, item.token
         if isinstance(item, float) and not math.isfinite(item):
             return where, repr(item)
         if isinstance(item, Mapping):
-            stack.extend((f"{where}.{k}" if where else str(k), v) for k, v in reversed(list(item.items())))
+            stack.extend(((*where, str(k)), v) for k, v in reversed(list(item.items())))
         elif isinstance(item, list):
-            stack.extend((f"{where}[{i}]", v) for i, v in reversed(list(enumerate(item))))
+            stack.extend(((*where, i), v) for i, v in reversed(list(enumerate(item))))
     return None
+
+
+def _field_path(parts: tuple[str | int, ...]) -> str:
+    """``("start", 1)`` -> ``start[1]``, ``("vehicle", "r_safe_m")`` -> ``vehicle.r_safe_m``."""
+    out = ""
+    for part in parts:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
+    return out
 
 
 def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
@@ -583,15 +595,15 @@ def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
     except OSError as error:
         raise ValueError(f"scenario: cannot read {str(path)!r}: {error.strerror or error}") from None
     try:
-        data = json.loads(text, parse_constant=_NonFinite)
+        data = json.loads(text, parse_constant=NonFinite)
     except json.JSONDecodeError as error:
         raise ValueError(f"scenario: invalid JSON in {str(path)!r} at line {error.lineno}: {error.msg}") from None
     except RecursionError:
         raise ValueError(f"scenario: invalid JSON in {str(path)!r}: nested too deeply") from None
-    bad = _first_non_finite(data, "")
+    bad = find_non_finite(data)
     if bad is not None:
         where, token = bad
-        raise _fail(where or "scenario", f"{token} is not a finite number")  # the API edge says the same
+        raise _fail(_field_path(where) or "scenario", f"{token} is not a finite number")  # the API edge says the same
     return _scenario(data)
 
 

@@ -10,38 +10,16 @@ twice; the body is replayed unchanged for FastAPI's own parsing.
 from __future__ import annotations
 
 import json
-import math
-from typing import Any
 
 from starlette.datastructures import Headers
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from msf_gcs.api.problems import pointer, problem_response
+from planners.scenario import NonFinite, find_non_finite
 
-__all__ = ["JsonEdge", "find_non_finite"]
+__all__ = ["JsonEdge"]
 
 _BODY_METHODS = {"POST", "PUT", "PATCH", "DELETE"}
-
-
-class _NonFinite:
-    def __init__(self, token: str) -> None:
-        self.token = token
-
-
-def find_non_finite(value: Any, path: tuple[str | int, ...] = ()) -> tuple[tuple[str | int, ...], str] | None:
-    """The path and token of the first non-finite number in a parsed document, or None."""
-    stack: list[tuple[tuple[str | int, ...], Any]] = [(path, value)]
-    while stack:
-        where, item = stack.pop()
-        if isinstance(item, _NonFinite):
-            return where, item.token
-        if isinstance(item, float) and not math.isfinite(item):
-            return where, repr(item)
-        if isinstance(item, dict):
-            stack.extend(((*where, k), v) for k, v in reversed(list(item.items())))
-        elif isinstance(item, list):
-            stack.extend(((*where, i), v) for i, v in reversed(list(enumerate(item))))
-    return None
 
 
 def _is_json(content_type: str) -> bool:
@@ -82,7 +60,7 @@ class JsonEdge:
                 await self._reject(scope, receive, send, 415, "unsupported-media-type", detail)
                 return
             try:
-                parsed = json.loads(bytes(body).decode("utf-8"), parse_constant=_NonFinite)
+                parsed = json.loads(bytes(body).decode("utf-8"), parse_constant=NonFinite)
             except (UnicodeDecodeError, json.JSONDecodeError, RecursionError, ValueError) as error:
                 where = (
                     f" at line {error.lineno} column {error.colno}" if isinstance(error, json.JSONDecodeError) else ""
