@@ -22,13 +22,13 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["make_executor"]
+__all__ = ["make_executor", "single_threaded_blas"]
 
 _BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @contextmanager
-def _single_threaded_blas() -> Iterator[None]:
+def single_threaded_blas() -> Iterator[None]:
     """Set the BLAS thread counts to 1 (where unset) while the workers are spawned."""
     added = [name for name in _BLAS_THREADS if name not in os.environ]
     for name in added:
@@ -84,7 +84,7 @@ def make_executor(
     count = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
-    with _single_threaded_blas():
+    with single_threaded_blas():
         pool = ProcessPoolExecutor(
             max_workers=count,
             mp_context=multiprocessing.get_context("spawn"),

@@ -2,7 +2,8 @@
 
 numba's kernels hold the GIL (no ``nogil``), so a plan must never run on the event loop or in its thread pool: it
 would stall every other request and the vehicle links. ``PlanningPool`` takes any ``Executor`` (the local process
-pool of :func:`process_executor`, or a Dask ``Client.get_executor()`` from ``msf_gcs.compute.executors``), bounds
+pool of :func:`process_executor`, a :class:`~msf_gcs.compute.workers.WorkerPool` that the event loop talks to without
+waking a thread, or a Dask ``Client.get_executor()`` from ``msf_gcs.compute.executors``), bounds
 the number of plans in flight (beyond it: :class:`PoolBusy`, answered 503 + Retry-After) and enforces a wall
 deadline. Workers keep parsed scenarios by content hash and are warmed at start (numba cache load, ~0.5 s each).
 """
@@ -12,13 +13,18 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import json
+import math
+import time
 from collections import OrderedDict
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Any
 
-from msf_gcs.compute.executors import make_executor
+import sqlalchemy as sa
+
+from msf_gcs.compute.workers import WorkerPool
 from msf_gcs.plan_file import ScenarioText, plan_to_json
+from msf_gcs.store import EventRow, PlanDocument, Store, canonical_json, open_engine
 from planners import PIPELINES, Scenario, load_scenario, plan
 
 __all__ = [
@@ -30,6 +36,7 @@ __all__ = [
     "PoolTimeout",
     "process_executor",
     "run_plan_job",
+    "shared_db_url",
     "warm_worker",
 ]
 
@@ -45,6 +52,7 @@ _WARM_SCENARIO: dict[str, Any] = {
 _CACHE_SIZE = 64
 _scenarios: OrderedDict[str, tuple[Scenario, ScenarioText]] = OrderedDict()
 """Per worker process, by sha256: the parsed scenario and its part of the plan document, encoded once."""
+_stores: dict[str, Store] = {}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,18 +68,40 @@ class PlanJob:
     """The plan's wall-clock budget (``PipelineParams.budget_s``): a plan over it ends ``budget_exhausted``."""
     max_lattice_nodes: int | None = None
     max_lattice_bytes: int | None = None
+    plan_id: str = ""
+    scenario_id: str = ""
+    db_url: str | None = None
+    """Set by :class:`PlanningPool` on a local pool: the worker stores the plan and its event itself (no thread
+    hand-off in the service), unless it finished after ``deadline_unix_s`` (``time.time()``), when the service has
+    answered 503 and no longer waits for it."""
+    deadline_unix_s: float = math.inf
 
 
 @dataclass(frozen=True, kw_only=True)
 class PlanOutcome:
-    """The ``msf-plan/1`` document (without ``id``) as compact JSON text, serialised in the worker so that the
-    service's event loop never encodes it, and the fields the service needs from it."""
+    """The ``msf-plan/1`` document as compact JSON text, serialised in the worker so that the service's event loop
+    never encodes it, and the fields the service needs from it. ``stored`` is the ``plan.stored`` event when the
+    worker stored the plan (``PlanJob.db_url``): then ``document_json`` is the stored text, with ``id``,
+    ``scenario_id`` and ``created_at`` in front; else it is the document without them, for the service to store."""
 
     document_json: str
     status: str
     length_m: float | None
     total_ms: float
     violations: tuple[str, ...]
+    stored: EventRow | None = None
+
+    def to_store(self, job: PlanJob) -> PlanDocument:
+        return PlanDocument(
+            plan_id=job.plan_id,
+            scenario_id=job.scenario_id,
+            planner=job.planner,
+            params_json=canonical_json(job.params),
+            status=self.status,
+            length_m=self.length_m,
+            total_ms=self.total_ms,
+            document_json=self.document_json,
+        )
 
 
 class NeedScenario(Exception):  # noqa: N818 - a request for the scenario text, not a failure
@@ -118,13 +148,36 @@ def run_plan_job(job: PlanJob) -> PlanOutcome:
         if value is not None and job.planner in PIPELINES
     }
     result = plan(scenario, job.planner, **job.params, **limits)
-    return PlanOutcome(
+    outcome = PlanOutcome(
         document_json=plan_to_json(result, scenario_text, job.params),
         status=result.status.value,
         length_m=result.metrics.length_m if result.metrics else None,
         total_ms=round(float(result.timing_ms.get("total", 0.0)), 3),
         violations=tuple(result.violations),
     )
+    if job.db_url is None or time.time() > job.deadline_unix_s:
+        return outcome
+    text, event = _store(job.db_url).put_plan_document(outcome.to_store(job))
+    return dataclasses.replace(outcome, document_json=text, stored=event)
+
+
+def _store(db_url: str) -> Store:
+    """This worker's store for ``db_url`` (one engine per database, opened at first use)."""
+    found = _stores.get(db_url)
+    if found is None:
+        found = _stores[db_url] = Store(open_engine(db_url))
+    return found
+
+
+def shared_db_url(db_url: str) -> str | None:
+    """``db_url`` if another process on this machine reaches the same database through it (not an in-memory
+    SQLite database), else None."""
+    url = sa.engine.make_url(db_url)
+    if url.get_backend_name() == "sqlite" and (
+        url.database in (None, "", ":memory:") or url.query.get("mode") == "memory"
+    ):
+        return None
+    return db_url
 
 
 def warm_worker() -> None:
@@ -137,17 +190,28 @@ def _ping() -> bool:
 
 
 def process_executor(workers: int) -> Executor:
-    """The local pool: ``workers`` spawned processes, each warmed by :func:`warm_worker` (``make_executor``)."""
-    return make_executor(workers=workers, initializer=warm_worker)
+    """The local pool: a :class:`WorkerPool` of ``workers`` spawned processes, each warmed by :func:`warm_worker`."""
+    return WorkerPool(workers, initializer=warm_worker)
 
 
 class PlanningPool:
     """Bounded, deadline-checked planning on ``executor`` (which the pool owns and shuts down)."""
 
-    def __init__(self, executor: Executor, *, workers: int, queue_bound: int, timeout_s: float = 10.0) -> None:
+    def __init__(
+        self,
+        executor: Executor,
+        *,
+        workers: int,
+        queue_bound: int,
+        timeout_s: float = 10.0,
+        db_url: str | None = None,
+    ) -> None:
         if workers < 1 or queue_bound < 0:
             raise ValueError(f"workers must be >= 1 and queue_bound >= 0, got {workers}, {queue_bound}")
         self._executor = executor
+        self.db_url = shared_db_url(db_url) if db_url is not None and isinstance(executor, WorkerPool) else None
+        """The database the workers store plans in themselves (a local :class:`WorkerPool` only: a remote
+        executor's workers may not reach it), else None: the caller stores ``PlanOutcome.to_store``."""
         self.workers = workers
         self.queue_bound = queue_bound
         self.timeout_s = timeout_s
@@ -185,6 +249,8 @@ class PlanningPool:
     async def _run(self, job: PlanJob) -> PlanOutcome:
         """Send the scenario text with the first jobs of a hash (each worker caches it), then the hash alone; a
         worker without it asks (:class:`NeedScenario`) and gets the job again with the text."""
+        if self.db_url is not None and job.plan_id:
+            job = dataclasses.replace(job, db_url=self.db_url, deadline_unix_s=time.time() + self.timeout_s)
         text = job.scenario_json
         sent = self._sent.get(job.scenario_sha256, 0)
         lean = dataclasses.replace(job, scenario_json=None) if sent >= 2 * self.workers else job
@@ -192,11 +258,15 @@ class PlanningPool:
         if len(self._sent) > 4096:
             self._sent.clear()
         try:
-            return await asyncio.wrap_future(self._executor.submit(run_plan_job, lean))
+            return await self._submit(lean)
         except NeedScenario:
-            return await asyncio.wrap_future(
-                self._executor.submit(run_plan_job, dataclasses.replace(job, scenario_json=text))
-            )
+            return await self._submit(dataclasses.replace(job, scenario_json=text))
+
+    def _submit(self, job: PlanJob) -> asyncio.Future[PlanOutcome]:
+        """On a :class:`WorkerPool` straight from the loop (no thread woken), else through ``Executor.submit``."""
+        if isinstance(self._executor, WorkerPool):
+            return self._executor.run(run_plan_job, job)
+        return asyncio.wrap_future(self._executor.submit(run_plan_job, job))
 
     def shutdown(self) -> None:
         self.ready = False

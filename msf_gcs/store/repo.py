@@ -17,7 +17,7 @@ import sqlalchemy as sa
 from msf_gcs.store.ids import new_id, utc_now
 from msf_gcs.store.tables import api_keys, events, flights, missions, plans, scenarios, telemetry
 
-__all__ = ["ApiKeyRow", "EventRow", "Store", "canonical_json", "sha256_text"]
+__all__ = ["ApiKeyRow", "EventRow", "PlanDocument", "Store", "canonical_json", "sha256_text"]
 
 
 def canonical_json(document: Any) -> str:
@@ -36,6 +36,21 @@ class ApiKeyRow:
     scopes: frozenset[str]
     created_at: str
     revoked_at: str | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanDocument:
+    """A plan to store: its identity, the ``msf-plan/1`` document as compact JSON text (without ``id``), and the
+    columns the list view shows."""
+
+    plan_id: str
+    scenario_id: str
+    planner: str
+    params_json: str
+    status: str
+    length_m: float | None
+    total_ms: float
+    document_json: str
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -141,6 +156,29 @@ class Store:
         with self.engine.begin() as connection:
             connection.execute(plans.insert(), row)  # parameters, not .values(): the compiled insert is reused
             return self._insert_event(connection, kind, payload)
+
+    def put_plan_document(self, plan: PlanDocument) -> tuple[str, EventRow]:
+        """Store a plan made by the planning pool, with its ``plan.stored`` event (one transaction); returns the
+        stored text (``id``, ``scenario_id`` and ``created_at`` in front of the document) and the event. Called by
+        the worker that made the plan (the local pool) or by the service (any other executor)."""
+        created_at = utc_now()
+        head = json.dumps(
+            {"id": plan.plan_id, "scenario_id": plan.scenario_id, "created_at": created_at}, separators=(",", ":")
+        )
+        text = head[:-1] + "," + plan.document_json[1:]  # the worker encoded the plan; prepend our three keys
+        row = {
+            "id": plan.plan_id,
+            "scenario_id": plan.scenario_id,
+            "planner": plan.planner,
+            "params": plan.params_json,
+            "status": plan.status,
+            "body": text,
+            "length_m": plan.length_m,
+            "total_ms": plan.total_ms,
+            "created_at": created_at,
+        }
+        payload = {"plan_id": plan.plan_id, "scenario_id": plan.scenario_id, "status": plan.status}
+        return text, self.put_plan_with_event(row, "plan.stored", payload)
 
     def get_plan(self, plan_id: str) -> dict[str, Any] | None:
         with self.engine.connect() as connection:

@@ -17,10 +17,10 @@ from msf_gcs.api.problems import ApiProblem, problem_responses
 from msf_gcs.api.schemas.plan import PlanList, PlanRequestDoc, PlanRequestIn, PlanSummary
 from msf_gcs.api.services import Services
 from msf_gcs.api.validation import check_scenario
-from msf_gcs.compute import PlanJob, PoolBusy, PoolTimeout
+from msf_gcs.compute import PlanJob, PlanOutcome, PoolBusy, PoolTimeout
 from msf_gcs.mission_json import mission_document
-from msf_gcs.store import canonical_json, sha256_text
-from msf_gcs.store.ids import new_id, utc_now
+from msf_gcs.store import sha256_text
+from msf_gcs.store.ids import new_id
 from planners import PIPELINES
 from vehicle_link import MissionOptions, PlanFileError, plan_from_dict, plan_to_mission, to_qgc_plan_text, to_wpl_text
 
@@ -72,7 +72,9 @@ def _overrides(request: PlanRequestIn) -> dict[str, Any]:
     return overrides
 
 
-async def _plan(services: Services, row: dict[str, Any], planner: str, overrides: dict[str, Any]) -> Any:
+async def _plan(
+    services: Services, row: dict[str, Any], planner: str, overrides: dict[str, Any], plan_id: str
+) -> tuple[PlanJob, PlanOutcome]:
     settings = services.settings
     job = PlanJob(
         scenario_sha256=row["sha256"],
@@ -82,9 +84,11 @@ async def _plan(services: Services, row: dict[str, Any], planner: str, overrides
         budget_s=settings.plan_budget_s,
         max_lattice_nodes=settings.max_lattice_nodes,
         max_lattice_bytes=settings.max_lattice_bytes,
+        plan_id=plan_id,
+        scenario_id=row["id"],
     )
     try:
-        return await services.pool.plan(job)
+        return job, await services.pool.plan(job)
     except PoolBusy as busy:
         retry = str(busy.retry_after_s)
         raise ApiProblem(
@@ -115,27 +119,12 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
     plan_request = model_from(PlanRequestIn, json_body(request))
     overrides = _overrides(plan_request)
     row = await _scenario_row(services, plan_request)
-    outcome = await _plan(services, row, plan_request.planner, overrides)
     plan_id = new_id()
-    created_at = utc_now()
-    head = json.dumps({"id": plan_id, "scenario_id": row["id"], "created_at": created_at}, separators=(",", ":"))
-    text = head[:-1] + "," + outcome.document_json[1:]  # the worker encoded the plan; prepend our three keys
-    stored = await asyncio.to_thread(
-        services.store.put_plan_with_event,
-        {
-            "id": plan_id,
-            "scenario_id": row["id"],
-            "planner": plan_request.planner,
-            "params": canonical_json(overrides),
-            "status": outcome.status,
-            "body": text,
-            "length_m": outcome.length_m,
-            "total_ms": outcome.total_ms,
-            "created_at": created_at,
-        },
-        "plan.stored",
-        {"plan_id": plan_id, "scenario_id": row["id"], "status": outcome.status},
-    )
+    job, outcome = await _plan(services, row, plan_request.planner, overrides, plan_id)
+    if outcome.stored is not None:  # the worker stored it (the local pool)
+        text, stored = outcome.document_json, outcome.stored
+    else:
+        text, stored = await asyncio.to_thread(services.store.put_plan_document, outcome.to_store(job))
     services.events.announce(stored)
     location = f"/v1/plans/{plan_id}"
     if outcome.status != "exact":
