@@ -187,6 +187,12 @@ async def _serve(server: Any, public_url: str | None) -> None:
     while not server.started and not task.done():
         await asyncio.sleep(0.05)
     if server.started:
+        import gc
+
+        # what start-up made lives as long as the process: keep it out of the collector's full passes (with the
+        # libraries loaded, ~250k objects: a full collection measured 370 ms on the loaded 2-core machine, a stall
+        # of the event loop and of every request in flight)
+        gc.freeze()
         host, port = server.servers[0].sockets[0].getsockname()[:2]
         base = public_url or f"http://{host}:{port}"
         print(f"msf-gcs serve: ready at {base} (docs {base}/docs, views {base}/view/plans/ID)", flush=True)

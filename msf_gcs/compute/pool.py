@@ -24,7 +24,7 @@ import sqlalchemy as sa
 
 from msf_gcs.compute.workers import WorkerPool
 from msf_gcs.plan_file import ScenarioText, plan_to_json
-from msf_gcs.store import EventRow, PlanDocument, Store, canonical_json, open_engine
+from msf_gcs.store import EventRow, PlanDocument, Store, canonical_json, open_engine, sha256_text
 from planners import PIPELINES, Scenario, load_scenario, plan
 
 __all__ = [
@@ -90,6 +90,8 @@ class PlanOutcome:
     total_ms: float
     violations: tuple[str, ...]
     stored: EventRow | None = None
+    sha256: str | None = None
+    """The stored text's SHA-256 (its ETag), when the worker stored it."""
 
     def to_store(self, job: PlanJob) -> PlanDocument:
         return PlanDocument(
@@ -158,7 +160,7 @@ def run_plan_job(job: PlanJob) -> PlanOutcome:
     if job.db_url is None or time.time() > job.deadline_unix_s:
         return outcome
     text, event = _store(job.db_url).put_plan_document(outcome.to_store(job))
-    return dataclasses.replace(outcome, document_json=text, stored=event)
+    return dataclasses.replace(outcome, document_json=text, stored=event, sha256=sha256_text(text))
 
 
 def _store(db_url: str) -> Store:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
-import hashlib
 import json
 from typing import Annotated, Any, Literal
 
@@ -61,6 +60,8 @@ async def _scenario_row(services: Services, request: PlanRequestIn) -> dict[str,
 
 def _overrides(request: PlanRequestIn) -> dict[str, Any]:
     overrides = request.params.overrides()
+    if not overrides:  # the registered defaults are valid: no need to build and check a copy per request
+        return overrides
     try:
         dataclasses.replace(PIPELINES[request.planner], **overrides)
     except ValueError as error:
@@ -138,7 +139,7 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
             plan_href=location,
             violations=list(outcome.violations),
         )
-    etag = hashlib.sha256(text.encode()).hexdigest()
+    etag = outcome.sha256 or sha256_text(text)
     return Response(
         text, status_code=201, media_type="application/json", headers={"Location": location, "ETag": f'"{etag}"'}
     )
