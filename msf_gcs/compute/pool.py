@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import gc
 import json
 import math
 import time
@@ -183,8 +184,10 @@ def shared_db_url(db_url: str) -> str | None:
 
 
 def warm_worker() -> None:
-    """Process-pool initializer: load the numba kernels from their cache by planning a tiny scenario."""
+    """Process-pool initializer: load the numba kernels from their cache by planning a tiny scenario; then keep what
+    start-up made (modules, kernels: it lives as long as the worker) out of the collector's later passes."""
     plan(load_scenario(_WARM_SCENARIO), "msf-mtpo")
+    gc.freeze()
 
 
 def _ping() -> bool:
