@@ -188,7 +188,7 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     # the first entries written in place (what a push into an empty heap does: one inlined push less to compile)
     heap_f[0, 0], heap_f[0, 1], heap_f[0, 2] = key_s, 0.0, float(start)
     heap_r[0, 0], heap_r[0, 1], heap_r[0, 2] = key_g, 0.0, float(goal)
-    size_f, size_r = 1, 1
+    size_f = size_r = zero + 1  # typed as m: a literal 1 compiled _clean and pop_min a second time
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:

@@ -37,14 +37,12 @@ def heap_grow(heap):
 
 @njit(cache=True, nogil=True, inline="always")
 def _less(heap, a, k, t, v):
-    """Row ``a`` orders before the entry ``(k, t, v)``."""
+    """Row ``a`` orders before the entry ``(k, t, v)``. Written without branches (``&``, ``|`` of the three
+    comparisons): most keys of a search are equal (the octile bound is exact along many paths), so a branch on
+    them was as often taken as not."""
     ka = heap[a, 0]
-    if ka != k:
-        return ka < k
     ta = heap[a, 1]
-    if ta != t:
-        return ta < t
-    return heap[a, 2] < v
+    return (ka < k) | ((ka == k) & ((ta < t) | ((ta == t) & (heap[a, 2] < v))))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -90,14 +88,19 @@ def heap_pop(heap, size):
         if first >= size:
             break
         best = first
+        bk, bt, bv = heap[first, 0], heap[first, 1], heap[first, 2]
         for c in range(first + 1, min(first + 4, size)):
-            if _less(heap, c, heap[best, 0], heap[best, 1], heap[best, 2]):
-                best = c
-        if not _less(heap, best, k, t, v):
+            ck, ct, cv = heap[c, 0], heap[c, 1], heap[c, 2]
+            better = (ck < bk) | ((ck == bk) & ((ct < bt) | ((ct == bt) & (cv < bv))))
+            best = c if better else best  # selects, not branches (see _less)
+            bk = ck if better else bk
+            bt = ct if better else bt
+            bv = cv if better else bv
+        if not ((bk < k) | ((bk == k) & ((bt < t) | ((bt == t) & (bv < v))))):
             break
-        heap[hole, 0] = heap[best, 0]
-        heap[hole, 1] = heap[best, 1]
-        heap[hole, 2] = heap[best, 2]
+        heap[hole, 0] = bk
+        heap[hole, 1] = bt
+        heap[hole, 2] = bv
         hole = best
     if size > 0:
         heap[hole, 0] = k
