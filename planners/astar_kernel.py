@@ -16,6 +16,7 @@ from planners.nrt_free import njit_no_refcount
 from planners.search_kernels import (
     CLOSED,
     OPEN,
+    UNSEEN,
     expand_grid,
     expand_virtual,
     heuristic,
@@ -73,16 +74,16 @@ def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_p
 
 
 @njit(cache=True, nogil=True)
-def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
-    """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
+def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal, g, parent, state):
+    """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET. ``g``, ``parent`` and
+    ``state`` are work arrays of at least ``N + 2`` entries, of any content (``search.work_arrays``)."""
     moves, clearance = grid[2], grid[7]
     start_nodes, goal_nodes = links[2], links[4]
     n_grid = clearance.shape[0]
     start, goal = n_grid, n_grid + 1
     # g and parent are read only where state is OPEN or CLOSED, so never before they are written
-    g = np.empty(n_grid + 2)
-    parent = np.empty(n_grid + 2, dtype=np.int64)
-    state = np.zeros(n_grid + 2, dtype=np.uint8)
+    for q in range(n_grid + 2):
+        state[q] = UNSEEN
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push, pop_min
+from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
 from planners.nrt_free import njit_no_refcount
 from planners.search_kernels import (
     CLOSED,
@@ -62,7 +62,7 @@ def _distance_to(x, y, z, b):
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _potential(pv, start_pt, goal_pt, delta_start, delta_goal):
     return 0.5 * (heuristic(pv, goal_pt, delta_goal) - heuristic(pv, start_pt, delta_start))
 
@@ -77,7 +77,7 @@ def _quantise(key):
 def _clean(heap, size, state, base):
     """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
     while size > 0 and state[base + np.int64(heap[0, 2])] == CLOSED:
-        _, size = pop_min(heap, size)
+        _, size = heap_pop(heap, size)  # inlined: a call of pop_min is one more kernel to compile
     return size
 
 
@@ -158,8 +158,14 @@ def _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start
 
 
 @njit(cache=True, nogil=True)
-def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal):
-    """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET."""
+def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal, g, parent,
+                         state):  # fmt: skip
+    """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET.
+
+    ``g``, ``parent`` and ``state`` are work arrays of at least ``2 (N + 2)`` entries for the N nodes of the padded
+    grid, of any content (``search.work_arrays``: a thread's searches reuse them; fresh arrays of a large lattice
+    cost more in page faults than the search's first expansions).
+    """
     moves, clearance = grid[2], grid[7]
     start_nodes, goal_nodes = links[2], links[4]
     n_grid = clearance.shape[0]
@@ -169,9 +175,8 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     # are written.
     m = n_grid + 2
     zero = m - m  # the forward side's offset, typed as m is
-    g = np.empty(2 * m)
-    parent = np.empty(2 * m, dtype=np.int64)
-    state = np.zeros(2 * m, dtype=np.uint8)
+    for q in range(2 * m):
+        state[q] = UNSEEN
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
     out_v = np.empty(width, dtype=np.int64)
     out_c = np.empty(width)

@@ -59,8 +59,12 @@ def dp_prune_kernel(points, r, tan_pitch, origin, res, geo, length_slack, max_se
     only when it would improve some ``best[k, j]``.
     """
     n = points.shape[0]
-    best = np.full((n, n), math.inf)
-    prev = np.full((n, n), -1, dtype=np.int64)
+    best = np.empty((n, n))
+    prev = np.empty((n, n), dtype=np.int64)
+    for a in range(n):  # loops, not np.full: see search_kernels.pad_clearance
+        for b in range(n):
+            best[a, b] = math.inf
+            prev[a, b] = -1
     best[0, 0] = 0.0
     for j in range(1, n):
         for i in range(j - 1, -1, -1):

@@ -8,6 +8,7 @@ The radius grows under a tight pitch limit, since a node one layer up must then 
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from enum import Enum
 
@@ -20,7 +21,7 @@ from planners.neighbourhood import NEIGHBOURHOODS, move_set
 from planners.search_kernels import link_nodes, pad_clearance
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
-__all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search"]
+__all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search", "work_arrays"]
 
 # The reach a max_pitch_deg of 0.34 deg needs. Below it (down to the 0.1 deg the reader accepts) the candidates stay
 # bounded (513 x 513 x 4 nodes), and a start or goal between node layers may find no link where a longer one exists.
@@ -30,6 +31,31 @@ MAX_MOVE_CELLS = 16
 move (no bounds tests in the kernels), so the long shallow climb moves of a pitch limit below atan(1/16) = 3.6 deg
 (up to 2**31 cells) would make the padding, not the world, the size of the search; such moves, and moves longer
 than the grid along an axis (they can never join two of its nodes), are left out."""
+
+
+_KEEP_WORK_BYTES = 256 * 1024**2
+"""The work arrays a thread keeps between its searches at most (a 200 x 200 x 50 lattice's take 93 MB)."""
+_work = threading.local()
+
+
+def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[np.float64], ...]:
+    """Work arrays of the grid searches for ``n_padded`` padded nodes: labels ``g``, parents, node states (``sides``
+    blocks of ``n_padded + 2``) and the padded clearance field, of any content.
+
+    A thread keeps the largest it was given, up to ``_KEEP_WORK_BYTES``, for its next search: fresh arrays of a
+    large lattice are fresh pages, each zeroed by the kernel on first touch (on the 200 x 200 x 50 map 20k page
+    faults a plan, a quarter of its time). One set per thread, so two threads planning at once never share.
+    """
+    n = sides * (n_padded + 2)
+    kept = getattr(_work, "arrays", None)
+    if kept is not None and kept[0].shape[0] >= n and kept[3].shape[0] >= n_padded:
+        return kept  # type: ignore[no-any-return]
+    size = max(n, kept[0].shape[0] if kept is not None else 0)
+    padded = max(n_padded, kept[3].shape[0] if kept is not None else 0)
+    arrays = (np.empty(size), np.empty(size, dtype=np.int64), np.empty(size, dtype=np.uint8), np.empty(padded))
+    if 17 * size + 8 * padded <= _KEEP_WORK_BYTES:
+        _work.arrays = arrays
+    return arrays
 
 
 class SearchOutcome(Enum):
@@ -163,8 +189,10 @@ def grid_search(
     pad = max(int(np.max(np.abs(moves))) if len(moves) else 1, 1)
     pshape = w.shape + 2 * pad
     offsets = (moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2]
-    clearance = pad_clearance(w.clearance_m, w.shape, pad)
-    n_padded = clearance.shape[0]
+    n_padded = int(np.prod(pshape))
+    g, parent, state, padded = work_arrays(n_padded, 2 if params.bidirectional else 1)
+    clearance = padded[:n_padded]
+    pad_clearance(w.clearance_m, w.shape, pad, clearance)
     start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
     # ids into the link lists, 1-based (0: not joined); zeroed pages cost nothing until the search touches them
     start_index = np.zeros(n_padded, dtype=np.int32)
@@ -178,7 +206,18 @@ def grid_search(
     delta_goal = _octile_slack(w, goal, goal_nodes) if unit else -1.0
     kernel = bidirectional_kernel if params.bidirectional else astar_kernel
     status, nodes, expansions = kernel(
-        grid, links, checker.geo(), w.r_safe_m, start, goal, np.int64(params.max_expansions), delta_start, delta_goal
+        grid,
+        links,
+        checker.geo(),
+        w.r_safe_m,
+        start,
+        goal,
+        np.int64(params.max_expansions),
+        delta_start,
+        delta_goal,
+        g,
+        parent,
+        state,
     )
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:

@@ -239,8 +239,9 @@ def expand_virtual(u, g, state, base, out_v, out_c, n_grid, start_nodes, start_c
 
 
 @njit(cache=True, nogil=True)
-def pad_clearance(clearance, shape, pad):
-    """The clearance field on the grid grown by ``pad`` nodes on every side, with ``-1`` (never free) there.
+def pad_clearance(clearance, shape, pad, out):
+    """Write into ``out`` (at least the padded grid's size; the rest is left alone) the clearance field on the
+    grid grown by ``pad`` nodes on every side, with ``-1`` (never free) there.
 
     The searches index this padded grid, so a move's neighbour is ``u + offset`` with no bounds test: a move
     of at most ``pad`` cells per axis from an inner node lands inside the padded grid, on a padding node at
@@ -248,14 +249,16 @@ def pad_clearance(clearance, shape, pad):
     """
     nx, ny, nz = shape[0], shape[1], shape[2]
     py, pz = ny + 2 * pad, nz + 2 * pad
-    out = np.full((nx + 2 * pad) * py * pz, -1.0)
+    # loops, not np.full (each signature of numba's array constructors compiles on a fresh checkout, 0.1-0.2 s;
+    # the first plan compiled four of np.full's) nor slice assignments (see copy3)
+    for q in range((nx + 2 * pad) * py * pz):
+        out[q] = -1.0
     for i in range(nx):
         for j in range(ny):
             src = (i * ny + j) * nz
             dst = ((i + pad) * py + j + pad) * pz + pad
-            for k in range(nz):  # a loop, not a slice assignment: see copy3
+            for k in range(nz):
                 out[dst + k] = clearance[src + k]
-    return out
 
 
 @njit_no_refcount

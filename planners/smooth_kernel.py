@@ -101,8 +101,12 @@ def planar_fillets(path, scale_m, lam, arc_step_deg, max_shrinks, r, tan_pitch, 
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
     n = path.shape[0]
     corners = max(n - 2, 0)
-    status = np.full(corners, KEEP_CORNER, dtype=np.int64)
-    bounds = np.zeros(corners + 1, dtype=np.int64)
+    status = np.empty(corners, dtype=np.int64)
+    bounds = np.empty(corners + 1, dtype=np.int64)
+    for c in range(corners):  # loops, not np.full and np.zeros: see search_kernels.pad_clearance
+        status[c] = KEEP_CORNER
+    for c in range(corners + 1):
+        bounds[c] = 0
     most = math.ceil(180.0 / arc_step_deg) + 2
     points = np.empty((corners * most, 3))
     arc = np.empty((most, 3))

@@ -47,7 +47,9 @@ def clearance_field(
     then the other shapes by ``point_distance``.
     """
     nx, ny, nz = shape[0], shape[1], shape[2]
-    out = np.full(nx * ny * nz, math.inf)
+    out = np.empty(nx * ny * nz)
+    for q in range(out.shape[0]):  # a loop, not np.full: see search_kernels.pad_clearance
+        out[q] = math.inf
     lo = np.empty(3, dtype=np.int64)
     hi = np.empty(3, dtype=np.int64)
     dz2 = np.empty(nz)
@@ -122,7 +124,9 @@ def build_broadphase(
     """
     cx, cy, cz = cells[0], cells[1], cells[2]
     n_cells = cx * cy * cz
-    start = np.zeros(n_cells + 1, dtype=np.int64)
+    start = np.empty(n_cells + 1, dtype=np.int64)
+    for c in range(n_cells + 1):  # a loop, not np.zeros: see clearance_field
+        start[c] = 0
     ranges = np.empty((aabbs.shape[0], 6), dtype=np.int64)
     for o in range(aabbs.shape[0]):
         for k in range(3):
