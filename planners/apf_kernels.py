@@ -39,18 +39,18 @@ __all__ = [
 _MIN_COURSE_SPEED = 1e-3  # the simulator's threshold below which a horizontal course is undefined
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _clip_pitch(vx: float, vy: float, vz: float, slope: float) -> float:
     bound = slope * math.hypot(vx, vy)
     return min(max(vz, -bound), bound)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shape_velocity(
     wx: float,
     wy: float,
@@ -110,7 +110,7 @@ def shape_velocity(
     return ax, ay, _clip_pitch(ax, ay, az, slope)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _nearest_one(
     px: float, py: float, pz: float, kind: int, P: npt.NDArray[np.float64], o: int
 ) -> tuple[float, float, float, float]:
@@ -139,7 +139,7 @@ def _nearest_one(
     return math.sqrt(ex * ex + ey * ey + ez * ez), qx, qy, qz
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def nearest_static(
     px: float, py: float, pz: float, kinds: npt.NDArray[np.int64], params: npt.NDArray[np.float64]
 ) -> tuple[float, float, float, float]:
@@ -152,7 +152,7 @@ def nearest_static(
     return best, bx, by, bz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _static_margin(
     x: float,
     y: float,
@@ -171,7 +171,7 @@ def _static_margin(
     return min(margin, upper[2] - fence[1] - z, z - lower[2] - fence[2])  # type: ignore[no-any-return]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _dynamic_one(
     p0: npt.NDArray[np.float64],
     v0: npt.NDArray[np.float64],
@@ -206,7 +206,7 @@ def _dynamic_one(
     return dyn
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _static_one(
     p0: npt.NDArray[np.float64],
     v0: npt.NDArray[np.float64],
@@ -248,7 +248,7 @@ def _static_one(
     return stat
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def dynamic_margins(
     p0: npt.NDArray[np.float64],
     v0: npt.NDArray[np.float64],
@@ -270,7 +270,7 @@ def dynamic_margins(
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def static_margins(
     p0: npt.NDArray[np.float64],
     v0: npt.NDArray[np.float64],
@@ -291,7 +291,7 @@ def static_margins(
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rollout_margins(
     p0: npt.NDArray[np.float64],
     v0: npt.NDArray[np.float64],
@@ -350,7 +350,7 @@ def warm_up() -> None:
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def band_force(
     p: npt.NDArray[np.float64],
     foot: npt.NDArray[np.float64],

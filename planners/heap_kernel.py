@@ -36,16 +36,6 @@ def heap_grow(heap):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _less(heap, a, k, t, v):
-    """Row ``a`` orders before the entry ``(k, t, v)``. Written without branches (``&``, ``|`` of the three
-    comparisons): most keys of a search are equal (the octile bound is exact along many paths), so a branch on
-    them was as often taken as not."""
-    ka = heap[a, 0]
-    ta = heap[a, 1]
-    return (ka < k) | ((ka == k) & ((ta < t) | ((ta == t) & (heap[a, 2] < v))))
-
-
-@njit(cache=True, nogil=True, inline="always")
 def _after(heap, a, k, t, v):
     """Row ``a`` orders after the entry ``(k, t, v)``."""
     ka = heap[a, 0]
@@ -92,7 +82,9 @@ def heap_pop(heap, size):
         for c in range(first + 1, min(first + 4, size)):
             ck, ct, cv = heap[c, 0], heap[c, 1], heap[c, 2]
             better = (ck < bk) | ((ck == bk) & ((ct < bt) | ((ct == bt) & (cv < bv))))
-            best = c if better else best  # selects, not branches (see _less)
+            # selects, not branches: most keys of a search are equal (the octile bound is exact along many
+            # paths), so a branch on the comparison was as often taken as not
+            best = c if better else best
             bk = ck if better else bk
             bt = ct if better else bt
             bv = cv if better else bv

@@ -34,7 +34,7 @@ than the grid along an axis (they can never join two of its nodes), are left out
 
 
 _KEEP_WORK_BYTES = 256 * 1024**2
-"""The work arrays a thread keeps between its searches at most (a 200 x 200 x 50 lattice's take 93 MB)."""
+"""The work arrays a thread keeps between its searches at most (a 200 x 200 x 50 lattice's take 89 MB)."""
 _work = threading.local()
 
 

@@ -35,7 +35,7 @@ BUDGET = 2
 _UNKNOWN, _FREE, _BLOCKED = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def distance_to_goal(shape, clearance, r_safe, res, goal_node):
     """Dijkstra distance (m) from every node to ``goal_node`` over the 26-neighbour graph of nodes that keep
     ``r_safe`` (node clearance only: a heuristic, not a check); ``inf`` where the goal is not reachable."""
@@ -66,7 +66,7 @@ def distance_to_goal(shape, clearance, r_safe, res, goal_node):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def step_distance(ax, ay, az, bx, by, bz, q0, q1, n, k, max_step):
     """Lower bound of the centre distance between the vehicle (straight from a to b) and obstacle ``k`` (from
     ``q0[n, k]`` to ``q1[n, k]``, displacement at most ``max_step[k]``) over one time step."""
@@ -83,7 +83,7 @@ def step_distance(ax, ay, az, bx, by, bz, q0, q1, n, k, max_step):
     return math.sqrt(dx * dx + dy * dy + dz * dz) - wobble
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _node_xyz(node, ny, nz, origin, res):
     return (
         origin[0] + (node // (ny * nz)) * res,
@@ -92,7 +92,7 @@ def _node_xyz(node, ny, nz, origin, res):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _dynamic_clear(ax, ay, az, bx, by, bz, obs, n, near, count, radius, max_step, r_safe):
     """Smallest conservative surface distance to the listed obstacles over step ``n`` (``inf`` if none)."""
     best = math.inf
@@ -104,7 +104,7 @@ def _dynamic_clear(ax, ay, az, bx, by, bz, obs, n, near, count, radius, max_step
     return best
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _h(node, dist_goal, origin, res, ny, nz, goal_pt, max_speed_step):
     """Steps to go at the lattice's top speed along the static distance-to-goal (Euclidean where unreachable)."""
     d = dist_goal[node]
@@ -114,7 +114,7 @@ def _h(node, dist_goal, origin, res, ny, nz, goal_pt, max_speed_step):
     return d / max_speed_step
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _trace(parent, key):
     out = []
     while key >= 0:
@@ -126,7 +126,7 @@ def _trace(parent, key):
     return result
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _capsule(ax, ay, az, bx, by, bz, r, geo_args):
     g_origin, g_res, cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch, pa, pb = geo_args
     pa[0], pa[1], pa[2] = ax, ay, az
@@ -136,7 +136,7 @@ def _capsule(ax, ay, az, bx, by, bz, r, geo_args):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _static_move_ok(a_node, w, b_node, ax, ay, az, bx, by, bz, length, clearance, r_first, r_need, cache, n_vel,
                     geo_args):  # fmt: skip
     """Is the segment a -> b (velocity ``w`` from node ``a_node``) clear: its first half by ``r_first`` (``r_safe``
@@ -154,7 +154,7 @@ def _static_move_ok(a_node, w, b_node, ax, ay, az, bx, by, bz, length, clearance
     return ok
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kinodynamic_astar(lattice, velocities, obstacles, geo_args, start_node, goal_pt, r_safe, r_need, horizon,
                       weight, max_expansions):  # fmt: skip
     """Weighted A* over states ``(step n, velocity w, node)``: one step of ``dt`` moves by the velocity's cells,

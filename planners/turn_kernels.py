@@ -39,7 +39,7 @@ BUDGET = 2
 _EPS = 1e-9
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _node_xyz(v, shape, origin, res, out):
     ny, nz = shape[1], shape[2]
     out[0] = origin[0] + (v // (ny * nz)) * res
@@ -47,7 +47,7 @@ def _node_xyz(v, shape, origin, res, out):
     out[2] = origin[2] + (v % nz) * res
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _turn_within(ax, ay, az, bx, by, bz, cos_max):
     """The angle between two non-zero vectors is at most the limit whose cosine is ``cos_max``."""
     na = math.sqrt(ax * ax + ay * ay + az * az)
@@ -57,7 +57,7 @@ def _turn_within(ax, ay, az, bx, by, bz, cos_max):
     return (ax * bx + ay * by + az * bz) / (na * nb) >= cos_max - 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _move_free(v, m, w, pu, pv, cache, clearance, move_len, r, tan_pitch, origin, res, geo):
     """The move m from node v to node w is free (cached per (node, move))."""
     key = v * move_len.shape[0] + m
@@ -69,7 +69,7 @@ def _move_free(v, m, w, pu, pv, cache, clearance, move_len, r, tan_pitch, origin
     return cache[key] == 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _push(heap, g, parent, s, cost, from_state, h):
     if cost < g[s] - 1e-12:
         g[s] = cost
@@ -77,7 +77,7 @@ def _push(heap, g, parent, s, cost, from_state, h):
         heapq.heappush(heap, (cost + h, h, s))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _trace(parent, goal_state):
     count = 0
     s = parent[goal_state]
@@ -92,7 +92,7 @@ def _trace(parent, goal_state):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max, start_pt,
             goal_pt, pu, pv, h_node):  # fmt: skip
     """Relax the successors of state s (its moves within the turn limit, and the goal link)."""
@@ -135,7 +135,7 @@ def _expand(s, g, parent, closed, heap, cache, grid, links, geo, r, tan_pitch, t
         _push(heap, g, parent, goal_state, g[s] + goal_link[v], s, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max, start_pt, goal_pt, max_expansions,
                        h_node):  # fmt: skip
     """Return ``(status, states on the path, expansions)``; the state list excludes the exact start and goal
@@ -174,7 +174,7 @@ def turn_search_kernel(grid, links, geo, r, tan_pitch, turn_ok, link_ok, cos_max
     return NO_PATH, np.empty(0, dtype=np.int64), expansions
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def goal_distance_kernel(grid, goal_link, geo, r, tan_pitch):
     """Shortest distance (m) from every grid node to the exact goal over the moves and the goal links, without
     the turn limit (``inf`` where the goal is out of reach). The move set is symmetric and a move's validity does
@@ -214,14 +214,14 @@ def goal_distance_kernel(grid, goal_link, geo, r, tan_pitch):
     return dist
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _seg_len(points, i, j):
     return math.sqrt(
         (points[j, 0] - points[i, 0]) ** 2 + (points[j, 1] - points[i, 1]) ** 2 + (points[j, 2] - points[i, 2]) ** 2
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _corner_ok(points, i, j, k, cos_max):
     return _turn_within(
         points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2],
@@ -229,7 +229,7 @@ def _corner_ok(points, i, j, k, cos_max):
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _seen(vis, points, i, j, r, tan_pitch, origin, res, geo):
     """Visibility of the candidate pair (i, j), tested once; consecutive candidates are the input's own legs."""
     if j == i + 1:
@@ -239,14 +239,14 @@ def _seen(vis, points, i, j, r, tan_pitch, origin, res, geo):
     return vis[i, j] == 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _better(segs_a, len_a, segs_b, len_b, by_segments):
     if by_segments:
         return segs_a < segs_b or (segs_a == segs_b and len_a < len_b - 1e-12)
     return len_a < len_b - 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _turn_dp(points, vis, r, tan_pitch, origin, res, geo, cos_max, by_segments):
     """Best sub-polyline over states (i, j) = "last segment i -> j", every corner within the turn limit.
 
@@ -293,7 +293,7 @@ def _turn_dp(points, vis, r, tan_pitch, origin, res, geo, cos_max, by_segments):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def turn_dp_kernel(points, r, tan_pitch, origin, res, geo, cos_max, length_slack):
     """Indices of the flyable sub-polyline whose every corner turns by at most the limit: the fewest segments
     when that path is at most ``1 + length_slack`` times as long as the shortest such path, else the shortest.
@@ -313,7 +313,7 @@ def turn_dp_kernel(points, r, tan_pitch, origin, res, geo, cos_max, length_slack
     return fewest if total_f <= total_s * (1.0 + length_slack) + 1e-9 else shortest
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _corner_ok_at(points, i, u, cos_max):
     """The corners at i - 1, i and i + 1 stay within the limit when vertex i moves to ``u``."""
     n = points.shape[0]
@@ -326,7 +326,7 @@ def _corner_ok_at(points, i, u, cos_max):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _slide_one(points, i, target, r, tan_pitch, origin, res, geo, cos_max, iterations):
     """Move vertex i towards ``target`` by the largest bisected fraction that keeps its two segments flyable and
     the three corners around it within the turn limit; return the distance moved."""
@@ -350,7 +350,7 @@ def _slide_one(points, i, target, r, tan_pitch, origin, res, geo, cos_max, itera
     return lo * math.sqrt(np.sum((target - v) ** 2))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def turn_slide_kernel(points, r, tan_pitch, origin, res, geo, cos_max, passes, iterations):
     """``prune_kernel.slide_kernel`` with the turn limit: each interior vertex moves towards the chord of its
     neighbours, then along each leg, only as far as every segment stays flyable and every corner within the

@@ -26,7 +26,7 @@ NO_PATH = 1
 BUDGET = 2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _turn(dirs, u, dx, dy, dz, length):
     """Heading change (rad) from u's incoming move to the move (dx, dy, dz); 0 at the start."""
     if dirs[u, 0] == 0.0 and dirs[u, 1] == 0.0 and dirs[u, 2] == 0.0:
@@ -35,7 +35,7 @@ def _turn(dirs, u, dx, dy, dz, length):
     return math.acos(min(max(c, -1.0), 1.0))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def improved_astar_kernel(grid, links, geo, r, start_pt, goal_pt, weights, max_turn_rad, max_expansions):
     """Return ``(status, node ids S..G, expansions)``. ``weights = (eps, beta, d_p, gamma)``; ``grid`` is
     ``(shape, moves, move_len, origin, res, clearance, penalty_clearance)``."""

@@ -22,7 +22,7 @@ NO_PATH = 1
 BUDGET = 2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _successors(u, n_grid, shape, moves, clearance, r, start_nodes, goal_link, direct_ok, out):
     """Grid or virtual neighbours of ``u`` (links of S and to G included); returns their count."""
     S, G = n_grid, n_grid + 1
@@ -53,7 +53,7 @@ def _successors(u, n_grid, shape, moves, clearance, r, start_nodes, goal_link, d
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def theta_star_kernel(grid, links, geo, r, tan_pitch, start_pt, goal_pt, lazy, max_expansions):
     """Return ``(status, node ids S..G, expansions)``.
 
@@ -123,13 +123,13 @@ def theta_star_kernel(grid, links, geo, r, tan_pitch, start_pt, goal_pt, lazy, m
     return NO_PATH, np.empty(0, dtype=np.int64), expansions
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _reachable(u, v, g, pb, pc, r, tan_pitch, origin, res, geo):
     """Lazy Theta* only generates v through a flyable move u -> v, so a repair can always fall back to u."""
     return visible(pb, pc, r, tan_pitch, origin, res, geo)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _repair(u, g, parent, closed, n_grid, shape, moves, clearance, r, start_nodes, start_is_linked, goal_link,
             direct_ok, origin, res, start_pt, goal_pt, geo, tan_pitch, out, pu, pn):  # fmt: skip
     """Lazy Theta*'s SetVertex: the parent does not see u, so take the best closed neighbour that does."""
@@ -150,7 +150,7 @@ def _repair(u, g, parent, closed, n_grid, shape, moves, clearance, r, start_node
         _try(u, n_grid, g, parent, n_grid, shape, origin, res, start_pt, goal_pt, geo, r, tan_pitch, pu, pn)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _try(u, n, g, parent, n_grid, shape, origin, res, start_pt, goal_pt, geo, r, tan_pitch, pu, pn):
     position(n, n_grid, shape, origin, res, start_pt, goal_pt, pn)
     cost = g[n] + distance(pn, pu)

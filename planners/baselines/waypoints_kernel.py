@@ -10,7 +10,7 @@ from numba import njit
 __all__ = ["sampled_clearance"]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _trilinear(x, y, z, origin, step, values):
     nx, ny, nz = values.shape
     fx = min(max((x - origin[0]) / step, 0.0), nx - 1.0)
@@ -29,7 +29,7 @@ def _trilinear(x, y, z, origin, step, values):
     return c0 * (1 - tz) + c1 * tz
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def sampled_clearance(paths, origin, step, values, band, sample_m):
     """Per polyline of ``(P, n, 3)``: ``integral max(0, band - d) ds`` and ``min d`` over samples about every
     ``sample_m`` along each leg (both end points included), ``d`` interpolated in the ``values`` grid."""

@@ -177,3 +177,41 @@ def test_link_kernel_matches_the_numpy_links(seed: int, max_pitch_deg: float) ->
         got, want = _links(checker, point, moves), _links_numpy(checker, point, moves)
         assert np.array_equal(got[0], want[0])
         assert np.array_equal(got[1], want[1])
+
+
+@pytest.mark.parametrize("bidirectional", [False, True], ids=["astar", "bidirectional"])
+def test_reused_work_arrays_give_the_fresh_result(bidirectional: bool) -> None:
+    """A thread's searches reuse their work arrays (``search.work_arrays``): a search after others on a larger and a
+    smaller lattice, in the same thread, returns exactly what it returns in a new thread with fresh arrays."""
+    import threading
+
+    from planners.search import work_arrays
+
+    params = SearchParams(bidirectional=bidirectional)
+    cases = [load_scenario(_small_world(seed)) for seed in (3, 4)]
+    large = load_scenario(worlds.cylinder_forest(0))
+
+    def run(scenario: Any) -> tuple[SearchOutcome, np.ndarray, int]:
+        checker = CollisionChecker(build_world(scenario))
+        start, goal = np.asarray(scenario.start_enu_m), np.asarray(scenario.goal_enu_m)
+        found = grid_search(checker, start, goal, params)
+        return found.outcome, found.path_enu_m, found.expansions
+
+    fresh: list[tuple[SearchOutcome, np.ndarray, int]] = []
+    for scenario in cases:  # each in a new thread: fresh arrays
+        thread = threading.Thread(target=lambda s=scenario: fresh.append(run(s)))
+        thread.start()
+        thread.join()
+    run(large)  # leaves labels, parents and states of another lattice in this thread's arrays
+    kept = work_arrays(1, 1)
+    reused = [run(s) for s in cases]
+    assert work_arrays(1, 1)[0] is kept[0]  # the same arrays, not new ones
+    for (o1, p1, e1), (o2, p2, e2) in zip(fresh, reused, strict=True):
+        assert o1 is o2 is SearchOutcome.FOUND
+        assert e1 == e2
+        np.testing.assert_array_equal(p1, p2)
+    other: list[np.ndarray] = []
+    thread = threading.Thread(target=lambda: other.append(work_arrays(1, 1)[0]))
+    thread.start()
+    thread.join()
+    assert other[0] is not kept[0]  # one set per thread
