@@ -2,8 +2,11 @@
 
 Simulation time advances in fixed ticks (``tick_hz``, default 100 Hz); the wall clock is only used to pace them:
 tick ``k`` is due at ``start + k * dt / speedup``. If the machine falls behind, the loop runs ticks back to back
-(simulation time stretches, behaviour in simulation time is unchanged). Every vehicle timer and every
-``time_boot_ms`` is in simulation time.
+to catch up, but never more than ``MAX_CATCH_UP_S`` of simulation time: beyond that the schedule slips and
+simulation time stretches (as Gazebo's real-time factor drops under load). A burst of simulated seconds would
+be a span in which no client can answer (at ``--speedup 10``, 0.1 s of wall time is a second of flight: an
+offboard-loss failsafe the ground could not prevent). Every vehicle timer and every ``time_boot_ms`` is in
+simulation time.
 """
 
 from __future__ import annotations
@@ -23,11 +26,25 @@ from sim.messages import Outgoing
 from sim.scenario import SimScenario
 from sim.transport import Endpoint, LinkSpec, Listener, open_link
 
-__all__ = ["DEFAULT_LINKS", "Simulator", "json_line"]
+__all__ = ["DEFAULT_LINKS", "MAX_CATCH_UP_S", "Simulator", "json_line", "pace"]
 
 log = logging.getLogger(__name__)
 
 DEFAULT_LINKS = ("udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540")  # like PX4 SITL: GCS and offboard API
+MAX_CATCH_UP_S = 0.05  # simulation time run back to back after a stall, at most (5 ticks at 100 Hz)
+
+
+def pace(due_wall_s: float, now_wall_s: float, speedup: float) -> tuple[float, float]:
+    """(how long to wait before the next tick, how far to slip the schedule), both in wall seconds.
+
+    ``due_wall_s`` is when the next tick is due on the schedule. A loop behind its schedule by more than
+    ``MAX_CATCH_UP_S`` of simulation time slips the schedule so that it is exactly that far behind.
+    """
+    delay = due_wall_s - now_wall_s
+    if delay >= 0.0:
+        return delay, 0.0
+    allowed = MAX_CATCH_UP_S / speedup
+    return 0.0, max(0.0, -delay - allowed)
 
 
 def _finite(value: Any) -> Any:
@@ -143,12 +160,10 @@ class Simulator:
             if duration_s is not None and ap.t_s - start_sim >= duration_s - 1e-9:
                 break
             self.tick()
-            due = start_wall + (ap.t_s - start_sim) / self.speedup
-            delay = due - time.monotonic()
+            delay, slip = pace(start_wall + (ap.t_s - start_sim) / self.speedup, time.monotonic(), self.speedup)
+            start_wall += slip
             if delay > 0:
                 self.stop_event.wait(delay)
-            elif delay < -1.0:
-                start_wall += -delay - 1.0  # far behind: do not try to catch up in a burst
 
     def stop(self) -> None:
         self.stop_event.set()
