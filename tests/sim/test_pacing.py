@@ -12,7 +12,9 @@ from tests.sim.helpers import scenario
 
 
 def test_on_schedule_waits_for_the_next_tick() -> None:
-    assert pace(10.004, 10.0, speedup=1.0) == (pytest.approx(0.004), 0.0)
+    delay, slip = pace(10.004, 10.0, speedup=1.0)
+    assert delay == pytest.approx(0.004)
+    assert slip == 0.0
 
 
 def test_a_small_lag_is_caught_up_without_slipping() -> None:
@@ -46,7 +48,8 @@ class _Stalling(Simulator):
 
 def test_after_a_stall_the_simulator_does_not_run_seconds_of_flight_in_a_burst() -> None:
     # 0.3 s of wall stall at --speedup 10 is 3 s of flight; the old loop ran all of it back to back.
-    with _Stalling(stall_at_s=0.5, stall_s=0.3, speedup=10.0) as sim:
+    sim = _Stalling(stall_at_s=0.5, stall_s=0.3, speedup=10.0)
+    with sim:
         sim.run(duration_s=1.5)
     stall_end_wall, stall_sim = next((w, t) for w, t in sim.ticks if t >= 0.5 - 1e-9)
     window_s = 0.005  # wall seconds just after the stall
