@@ -127,9 +127,11 @@ class ApfAvoider:
     * ``"process"`` / ``"thread"`` (real-time flight: ``msf-gcs fly``, the service's offboard flights): the
       request goes to a worker (one spawned process, or one thread) and the control tick returns at once; the
       avoider keeps stepping (it brakes in REPLAN while it waits, or HOLDs, or keeps flying) and the result is
-      applied in the first tick after it arrives. A process is the default for real time: parts of the planner
-      hold the GIL (``benchmarks/replan_worker.py``: a 5 ms ticker was up to 550 ms late beside a re-plan thread,
-      20 ms beside a re-plan process, 14 ms with nothing running, on the loaded 2-core machine).
+      applied in the first tick after it arrives, but not before ``replan_latency_s`` of vehicle time after the
+      request (a deadline: a result ready early waits for it, so that the flight does not depend on how fast
+      the machine was whenever the re-plan takes less than that). A process is the default for real time: parts
+      of the planner hold the GIL (``benchmarks/replan_worker.py``: a 5 ms ticker was up to 550 ms late beside a
+      re-plan thread, 20 ms beside a re-plan process, 14 ms with nothing running, on the loaded 2-core machine).
 
     Applying a result keeps the state machine's semantics: a result is applied only when the avoider has waited
     for it ever since the request (STUCK, REPLAN, or HOLD after a failed re-plan); a result arriving after the
@@ -273,6 +275,8 @@ class ApfAvoider:
                 return
             path = pending.path
         elif pending.future.done():
+            if t_s + 1e-9 < pending.requested_s + self.replan_latency_s:
+                return  # ready early: applied at its deadline, as the lockstep harness applies it
             try:
                 path, pending.ms = pending.future.result()
             except Exception as error:  # a planner bug is a failed re-plan (HOLD, retried), not a dead flight

@@ -194,6 +194,32 @@ def test_thread_replan_keeps_ticking_and_applies_the_result(
     assert avoider.stats.replan_wait_s[0] >= 1.0
 
 
+def test_thread_replan_ready_early_waits_for_its_deadline(
+    episode: tuple[dict[str, Any], dict[str, Any]], flight_plan: FlightPlan, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    finished = threading.Event()
+
+    def quick(scenario: Any, request: Any) -> Any:
+        path = real_replan(scenario, request)
+        if request.reason != "warm-up":
+            finished.set()
+        return path
+
+    monkeypatch.setattr(avoiders, "replan", quick)
+    avoider = ApfAvoider(flight_plan, AVOIDERS["apf"], replans="thread", replan_latency_s=0.5)
+
+    def observe(ap: Autopilot) -> bool:
+        if avoider.replan_pending:
+            finished.wait(30.0)  # the worker is done long before its deadline of simulated time
+        return False
+
+    controller = _fly(episode, flight_plan, avoider, observe=observe)
+    assert controller.outcome is not None and controller.outcome.code == 0, controller.outcome
+    assert finished.is_set() and avoider.stats.replan_wait_s
+    period = 0.05
+    assert 0.5 - 1e-9 <= avoider.stats.replan_wait_s[0] <= 0.5 + period + 1e-6, avoider.stats.replan_wait_s
+
+
 def test_thread_replan_failure_takes_the_failure_path_and_retries(
     episode: tuple[dict[str, Any], dict[str, Any]], flight_plan: FlightPlan, monkeypatch: pytest.MonkeyPatch
 ) -> None:
