@@ -14,6 +14,11 @@ whether they agree, the UDP setpoint stream in vehicle time (rate, longest gap, 
 vehicle's failsafes and clamps, the re-plans and how long each took from request to applied result (vehicle
 seconds: at ``--speedup 10`` a re-plan of 50 ms of wall time is 0.5 s of flight). Then the tally against the
 issue's target: same outcomes, rate within +-5 %, no gap over 3 periods, no failsafe.
+
+``--replan-latency S`` applies every re-plan S seconds of vehicle time after its request on both sides: the
+lockstep harness computes it at once and applies it then, the UDP flight's worker result waits for that
+deadline (``msf-gcs fly --replan-latency``). Whenever a re-plan takes less than S of vehicle time (at
+``--speedup 10``, S / 10 of wall time), both flights follow the same path from the same tick.
 """
 
 from __future__ import annotations
@@ -79,7 +84,12 @@ async def _fly(controller: FlightController, port: int) -> tuple[FlightControlle
 
 
 def udp_episode(
-    suite: Path, entry: dict[str, Any], manifest: dict[str, Any], speedup: float, replans: str
+    suite: Path,
+    entry: dict[str, Any],
+    manifest: dict[str, Any],
+    speedup: float,
+    replans: str,
+    replan_latency_s: float = 0.0,
 ) -> dict[str, Any]:
     path = suite / entry["file"]
     scenario = load_scenario(path)
@@ -92,7 +102,8 @@ def udp_episode(
     with tempfile.TemporaryDirectory() as folder:
         log = Path(folder) / "sim.jsonl"
         # the avoider (and its re-plan worker) before the simulator: its clock, and the movers, start at once
-        controller = FlightController(flight_plan, make_avoider("apf", flight_plan, replans=replans), config)
+        avoider = make_avoider("apf", flight_plan, replans=replans, replan_latency_s=replan_latency_s)
+        controller = FlightController(flight_plan, avoider, config)
         process, port = _start_sim(path, log, speedup)
         try:
             controller, seen = asyncio.run(_fly(controller, port))
@@ -179,6 +190,12 @@ def main() -> None:
     parser.add_argument("--speedup", type=float, default=10.0)
     parser.add_argument("--replans", choices=["process", "thread", "sync"], default="process")
     parser.add_argument("--lockstep-replan-latency", type=float, default=0.0)
+    parser.add_argument(
+        "--replan-latency",
+        type=float,
+        help="S: re-plans applied S s of vehicle time after the request on both sides (the lockstep harness's "
+        "latency and the UDP flight's deadline)",
+    )
     parser.add_argument("--out", help="append one JSON line per episode here")
     parser.add_argument("--skip", type=int, default=0, help="skip the first K chosen episodes (resume)")
     args = parser.parse_args()
@@ -188,12 +205,14 @@ def main() -> None:
     sink = Path(args.out).open("a", encoding="utf-8") if args.out else None  # noqa: SIM115
     rows = []
     rate = 20.0
+    if args.replan_latency is not None:
+        args.lockstep_replan_latency = args.replan_latency
     for entry in chosen:
         lock = run_episode(
             suite, entry, manifest, "apf", stop_on_collision=False, replan_latency_s=args.lockstep_replan_latency
         ).row
         started = time.perf_counter()
-        udp = udp_episode(suite, entry, manifest, args.speedup, args.replans)
+        udp = udp_episode(suite, entry, manifest, args.speedup, args.replans, args.replan_latency or 0.0)
         row = {
             "index": entry["index"],
             "tier": entry["tier"],

@@ -56,6 +56,14 @@ def register(sub: Any) -> None:
         help="where re-plans run: a worker process (default) or thread, the setpoints streaming meanwhile; or "
         "sync, inside the control tick (the stream pauses for each)",
     )
+    parser.add_argument(
+        "--replan-latency",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="apply no re-plan sooner than S s of vehicle time after its request (a deadline: the flight then "
+        "does not depend on how fast a re-plan was, as with avoid-bench --replan-latency S) (0: on arrival)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -110,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
         config = FlightConfig(
             rate_hz=args.rate_hz, connect_timeout_s=args.timeout_s, hold_timeout_s=args.hold_timeout_s
         )
-        avoider = make_avoider(args.avoider, plan)  # checked now; its re-plan worker once the rest is valid
+        # checked now; its re-plan worker once the rest is valid
+        avoider = make_avoider(args.avoider, plan, replan_latency_s=args.replan_latency)
     except ValueError as error:
         fail(str(error))
         return _INVALID
@@ -123,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         fail(f"--vehicle: {error}")
         return _INVALID
     if args.replans != "sync":
-        avoider = make_avoider(args.avoider, plan, replans=args.replans)  # the worker starts (seconds)
+        # the worker starts (seconds)
+        avoider = make_avoider(args.avoider, plan, replans=args.replans, replan_latency_s=args.replan_latency)
     log_file = Path(args.log).open("w", encoding="utf-8") if args.log else None  # noqa: SIM115
     try:
         controller = FlightController(plan, avoider, config)

@@ -116,6 +116,8 @@ def test_fly_refuses_a_plan_that_is_not_exact(paper_plan: Path, tmp_path: Path) 
     [
         (["--rate-hz", "10"], "--rate-hz"),
         (["--avoider", "magnet"], "--avoider"),
+        (["--replan-latency", "-0.1"], "--replan-latency"),
+        (["--replan-latency", "nan"], "--replan-latency"),
         (["--vehicle", "carrier-pigeon:1"], "--vehicle"),
     ],
 )
