@@ -28,6 +28,9 @@ __all__ = [
 ]
 
 _EPS = 1e-9
+_LOCAL_ORDER_CELLS = 1 << 20
+"""Broad phases of more cells than this (8 MB of list starts) are filled in an order of locality
+(``build_broadphase``)."""
 
 
 @njit(cache=True, nogil=True)
@@ -116,24 +119,49 @@ def build_broadphase(
     aabbs: npt.NDArray[np.float64],
     grow_m: float,
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int32]]:
-    """CSR lists ``(cell_start, cell_items)`` of the obstacles whose grown box touches each cell.
+    """CSR lists ``(cell_start, cell_items)`` of the obstacles whose grown box touches each cell, each list in
+    ascending obstacle order.
 
     Counts, prefix sums and fill cursors share one array (each cell's cursor runs from its start to the next
     cell's, then the array shifts back by one): on a 200 x 200 x 50 lattice the separate arrays cost 16 MB of
-    fresh pages each.
+    fresh pages each. The obstacles are visited in the order of their first cell in x and y (a counting sort),
+    so that consecutive ones touch neighbouring columns of that array, not random places in it, when it is much
+    larger than the caches (``_LOCAL_ORDER_CELLS``; on the 200 x 200 x 50 map with 8000 obstacles, 4.3 M list
+    entries, 15 % less time); each cell's list is then sorted back into obstacle order (on paper-map5 that pass
+    alone cost as much as the sort saves).
     """
     cx, cy, cz = cells[0], cells[1], cells[2]
     n_cells = cx * cy * cz
+    n = aabbs.shape[0]
     start = np.empty(n_cells + 1, dtype=np.int64)
-    for c in range(n_cells + 1):  # a loop, not np.zeros: see clearance_field
+    for c in range(n_cells + 1):  # a loop, not np.zeros: see search_kernels.pad_clearance
         start[c] = 0
-    ranges = np.empty((aabbs.shape[0], 6), dtype=np.int64)
-    for o in range(aabbs.shape[0]):
+    ranges = np.empty((n, 6), dtype=np.int64)
+    for o in range(n):
         for k in range(3):
             lo = math.floor((aabbs[o, k] - grow_m - origin[k]) / res)
             hi = math.floor((aabbs[o, k + 3] + grow_m - origin[k]) / res)
             ranges[o, k] = min(max(lo, 0), cells[k] - 1)
             ranges[o, k + 3] = min(max(hi, 0), cells[k] - 1)
+    order = np.empty(n, dtype=np.int64)
+    local = n_cells > _LOCAL_ORDER_CELLS
+    if local:  # a counting sort by the first (x, y) cell
+        slab = np.empty(cx * cy + 1, dtype=np.int64)
+        for i in range(cx * cy + 1):
+            slab[i] = 0
+        for o in range(n):
+            slab[ranges[o, 0] * cy + ranges[o, 1] + 1] += 1
+        for i in range(1, cx * cy + 1):
+            slab[i] += slab[i - 1]
+        for o in range(n):
+            first = ranges[o, 0] * cy + ranges[o, 1]
+            order[slab[first]] = o
+            slab[first] += 1
+    else:
+        for o in range(n):
+            order[o] = o
+    for q in range(n):
+        o = order[q]
         for i in range(ranges[o, 0], ranges[o, 3] + 1):
             for j in range(ranges[o, 1], ranges[o, 4] + 1):
                 base = (i * cy + j) * cz + 1
@@ -142,7 +170,8 @@ def build_broadphase(
     for c in range(1, n_cells + 1):
         start[c] += start[c - 1]
     items = np.empty(start[n_cells], dtype=np.int32)
-    for o in range(aabbs.shape[0]):  # start[c] is cell c's fill cursor here
+    for q in range(n):  # start[c] is cell c's fill cursor here
+        o = order[q]
         for i in range(ranges[o, 0], ranges[o, 3] + 1):
             for j in range(ranges[o, 1], ranges[o, 4] + 1):
                 base = (i * cy + j) * cz
@@ -153,6 +182,14 @@ def build_broadphase(
     for c in range(n_cells, 0, -1):  # each cursor ended at the next cell's start
         start[c] = start[c - 1]
     start[0] = 0
+    for c in range(n_cells if local else 0):  # insertion sort of each (short) list into obstacle order
+        for q in range(start[c] + 1, start[c + 1]):
+            v = items[q]
+            p = q - 1
+            while p >= start[c] and items[p] > v:
+                items[p + 1] = items[p]
+                p -= 1
+            items[p + 1] = v
     return start, items
 
 

@@ -113,3 +113,30 @@ def test_broadphase_lists_every_obstacle_whose_grown_box_touches_the_cell(seed: 
                 idx = np.array([i, j, k])
                 expected = np.nonzero(np.all((lo <= idx) & (idx <= hi), axis=1))[0]
                 np.testing.assert_array_equal(cell_items[cell_start[c] : cell_start[c + 1]], expected)
+
+
+def test_broadphase_of_many_cells_lists_in_obstacle_order() -> None:
+    """Above ``_LOCAL_ORDER_CELLS`` cells the broad phase fills its lists in an order of locality and sorts them
+    back: the same lists, in obstacle order, as a listing of each obstacle's cells."""
+    from planners.world_kernels import _LOCAL_ORDER_CELLS
+
+    rng = np.random.default_rng(5)
+    cells = np.array([130, 120, 70], dtype=np.int64)
+    assert np.prod(cells) > _LOCAL_ORDER_CELLS
+    origin, res, grow = np.zeros(3), 1.0, 0.5
+    low = rng.uniform([0, 0, 0], [130, 120, 70], size=(400, 3))
+    aabbs = np.concatenate([low, low + rng.uniform(0.0, 4.0, size=(400, 3))], axis=1)
+    cell_start, cell_items = build_broadphase(origin, res, cells, aabbs, grow)
+    lo = np.clip(np.floor((aabbs[:, :3] - grow - origin) / res), 0, cells - 1).astype(np.int64)
+    hi = np.clip(np.floor((aabbs[:, 3:] + grow - origin) / res), 0, cells - 1).astype(np.int64)
+    pairs = []
+    for o in range(len(aabbs)):
+        axes = [np.arange(lo[o, k], hi[o, k] + 1) for k in range(3)]
+        i, j, k = np.meshgrid(*axes, indexing="ij")
+        flat = ((i * cells[1] + j) * cells[2] + k).ravel()
+        pairs.append(np.stack([flat, np.full(flat.shape, o)], axis=1))
+    both = np.concatenate(pairs)
+    both = both[np.lexsort((both[:, 1], both[:, 0]))]  # by cell, then by obstacle
+    counts = np.bincount(both[:, 0], minlength=int(np.prod(cells)))
+    np.testing.assert_array_equal(cell_start, np.concatenate([[0], np.cumsum(counts)]))
+    np.testing.assert_array_equal(cell_items, both[:, 1])
