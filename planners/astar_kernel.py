@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, heap_push, pop_min, push_entry
+from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, insert_entry, take_entry
 from planners.nrt_free import njit_no_refcount
 from planners.search_kernels import (
     CLOSED,
@@ -33,8 +33,8 @@ BUDGET = 2
 
 
 @njit_no_refcount
-def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c, out_p, pu,
-          pv):  # fmt: skip
+def _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c, out_p,
+          pu, pv):  # fmt: skip
     """Expand node ``u`` and push its improved neighbours; return the heap's new size. Compiled without reference
     counting (it allocates nothing): numba counts a reference of every array per call and per inlined use, each
     an atomic operation."""
@@ -61,6 +61,7 @@ def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_p
         v = out_v[q]
         cost = gu + out_c[q]
         g[v] = cost
+        was_open = state[v] == OPEN
         state[v] = OPEN
         parent[v] = u
         if v == start:
@@ -69,14 +70,19 @@ def _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_p
             h = heuristic(goal_pt, goal_pt, delta_goal)
         else:  # scalars, not the row view out_p[q]
             h = heuristic_at(out_p[q, 0], out_p[q, 1], out_p[q, 2], goal_pt, delta_goal)
-        size = heap_push(heap, size, cost + h, h, v)
+        if was_open:  # a lower label: its entry moves up (``heap_kernel.heap_lower``)
+            heap_lower(heap, cost + h, h, v, pos, zero)
+        else:
+            size = heap_insert(heap, size, cost + h, h, v, pos, zero)
     return size
 
 
 @njit(cache=True, nogil=True)
-def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal, g, parent, state):
-    """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET. ``g``, ``parent`` and
-    ``state`` are work arrays of at least ``N + 2`` entries, of any content (``search.work_arrays``)."""
+def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal, g, parent, state,
+                 pos):  # fmt: skip
+    """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET. ``g``, ``parent``,
+    ``state`` and ``pos`` (the heap rows of the nodes) are work arrays of at least ``N + 2`` entries, of any
+    content (``search.work_arrays``)."""
     moves, clearance = grid[2], grid[7]
     start_nodes, goal_nodes = links[2], links[4]
     n_grid = clearance.shape[0]
@@ -94,11 +100,12 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
     state[start] = OPEN
     h0 = heuristic(start_pt, goal_pt, delta_goal)
     heap = heap_new(4 * width)
-    size = push_entry(heap, 0, h0, h0, start)
+    base = n_grid - n_grid  # pos offset, typed as n_grid (a literal 0 compiles the heap calls again)
+    size = insert_entry(heap, base, h0, h0, start, pos, base)
     expansions = 0
     while size > 0:
-        u, size = pop_min(heap, size)
-        if state[u] == CLOSED:
+        u, size = take_entry(heap, size, pos, base)
+        if state[u] == CLOSED:  # a guard: an improved node's entry is lowered, not pushed again
             continue
         state[u] = CLOSED
         if u == goal:
@@ -108,6 +115,6 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
         expansions += 1
         if size + width > heap.shape[0]:  # room for the pushes first: the step allocates nothing
             heap = heap_grow(heap)
-        size = _step(heap, size, u, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c,
-                     out_p, pu, pv)  # fmt: skip
+        size = _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v,
+                     out_c, out_p, pu, pv)  # fmt: skip
     return NO_PATH, np.empty(0, dtype=np.int64), expansions

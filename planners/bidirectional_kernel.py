@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
+from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take
 from planners.nrt_free import njit_no_refcount
 from planners.search_kernels import (
     CLOSED,
@@ -74,10 +74,11 @@ def _quantise(key):
 
 
 @njit_no_refcount
-def _clean(heap, size, state, base):
-    """Drop stale entries (closed nodes) from the top of a heap; return the new size."""
+def _clean(heap, size, state, pos, base):
+    """Drop entries of closed nodes from the top of a heap (there are none: a closed node is never pushed, and an
+    improved one's entry is lowered, not pushed again; a guard); return the new size."""
     while size > 0 and state[base + np.int64(heap[0, 2])] == CLOSED:
-        _, size = heap_pop(heap, size)  # inlined: a call of pop_min is one more kernel to compile
+        _, size = heap_take(heap, size, pos, base)
     return size
 
 
@@ -96,8 +97,8 @@ def _join(parent, m, meet, start, goal):
 
 
 @njit_no_refcount
-def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid, start_pt,
-           goal_pt, delta_start, delta_goal):  # fmt: skip
+def _relax(heap, size, g, state, parent, pos, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid,
+           start_pt, goal_pt, delta_start, delta_goal):  # fmt: skip
     """Label the improved neighbours of ``u`` on one side (its nodes at ``bs + v`` of ``g``, ``state`` and
     ``parent``; the other side's at ``bo + v``), push them, and update the meeting state ``[mu, meet,
     meet_detour]`` where the other side has labelled them too; return the heap's new size."""
@@ -106,6 +107,7 @@ def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, 
         v = out_v[q]
         cost = gu + out_c[q]
         g[bs + v] = cost
+        was_open = state[bs + v] == OPEN
         state[bs + v] = OPEN
         parent[bs + v] = u
         if v == n_grid:
@@ -119,7 +121,11 @@ def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, 
         hs = _bound(es, x, y, z, start_pt, delta_start)
         ht = _bound(et, x, y, z, goal_pt, delta_goal)
         detour = es + et
-        size = heap_push(heap, size, _quantise(cost + sign * 0.5 * (ht - hs)), ht if sign > 0 else hs, v)
+        key = _quantise(cost + sign * 0.5 * (ht - hs))
+        if was_open:  # a lower label: its entry moves up (``heap_kernel.heap_lower``)
+            heap_lower(heap, key, ht if sign > 0 else hs, v, pos, bs)
+        else:
+            size = heap_insert(heap, size, key, ht if sign > 0 else hs, v, pos, bs)
         if state[bo + v] != UNSEEN:
             through = cost + g[bo + v]
             mu = meet_state[0]
@@ -131,15 +137,15 @@ def _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, 
 
 
 @njit_no_refcount
-def _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_start, delta_goal,
-          meet_state, out_v, out_c, out_p, pu, pv):  # fmt: skip
+def _step(heap, size, bs, bo, sign, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_start,
+          delta_goal, meet_state, out_v, out_c, out_p, pu, pv):  # fmt: skip
     """One expansion on the side whose heap is given (forward: ``bs = 0``, ``bo = m``, ``sign = 1``): pop,
     close, expand, relax; return the heap's new size. The heap has room for the pushes."""
     pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
     cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
     start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
-    u, size = heap_pop(heap, size)
+    u, size = heap_take(heap, size, pos, bs)
     state[bs + u] = CLOSED
     if u >= n_grid:
         count = expand_virtual(
@@ -153,18 +159,19 @@ def _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start
             r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs,
             stamps, scratch, pu, pv,
         )  # fmt: skip
-    return _relax(heap, size, g, state, parent, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid,
+    return _relax(heap, size, g, state, parent, pos, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid,
                   start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
 def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal, g, parent,
-                         state):  # fmt: skip
+                         state, pos):  # fmt: skip
     """Return ``(status, node ids S..G, expansions)``; status FOUND, NO_PATH or BUDGET.
 
-    ``g``, ``parent`` and ``state`` are work arrays of at least ``2 (N + 2)`` entries for the N nodes of the padded
-    grid, of any content (``search.work_arrays``: a thread's searches reuse them; fresh arrays of a large lattice
-    cost more in page faults than the search's first expansions).
+    ``g``, ``parent``, ``state`` and ``pos`` (the heaps' rows of their nodes) are work arrays of at least
+    ``2 (N + 2)`` entries for the N nodes of the padded grid, of any content (``search.work_arrays``: a thread's
+    searches reuse them; fresh arrays of a large lattice cost more in page faults than the search's first
+    expansions).
     """
     moves, clearance = grid[2], grid[7]
     start_nodes, goal_nodes = links[2], links[4]
@@ -193,12 +200,14 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     # the first entries written in place (what a push into an empty heap does: one inlined push less to compile)
     heap_f[0, 0], heap_f[0, 1], heap_f[0, 2] = key_s, 0.0, float(start)
     heap_r[0, 0], heap_r[0, 1], heap_r[0, 2] = key_g, 0.0, float(goal)
+    pos[start] = 0
+    pos[m + goal] = 0
     size_f = size_r = zero + 1  # typed as m: a literal 1 compiled _clean and pop_min a second time
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:
-        size_f = _clean(heap_f, size_f, state, zero)
-        size_r = _clean(heap_r, size_r, state, m)
+        size_f = _clean(heap_f, size_f, state, pos, zero)
+        size_r = _clean(heap_r, size_r, state, pos, m)
         if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
             break
         if expansions >= max_expansions:
@@ -213,8 +222,8 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
             if size_r + width > heap_r.shape[0]:
                 heap_r = heap_grow(heap_r)
             heap, size, bs, bo, sign = heap_r, size_r, m, zero, -1.0
-        size = _step(heap, size, bs, bo, sign, g, state, parent, grid, links, geo, r, start_pt, goal_pt, delta_start,
-                     delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
+        size = _step(heap, size, bs, bo, sign, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt,
+                     delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
         if bs == zero:
             size_f = size
         else:

@@ -15,7 +15,19 @@ from numba import njit
 
 from planners.nrt_free import njit_no_refcount
 
-__all__ = ["heap_grow", "heap_new", "heap_pop", "heap_push", "pop_min", "push_entry"]
+__all__ = [
+    "heap_grow",
+    "heap_insert",
+    "heap_lower",
+    "heap_new",
+    "heap_pop",
+    "heap_push",
+    "heap_take",
+    "insert_entry",
+    "pop_min",
+    "push_entry",
+    "take_entry",
+]
 
 
 @njit(cache=True, nogil=True)
@@ -112,3 +124,87 @@ def pop_min(heap, size):
 def push_entry(heap, size, key, tie, node):
     """``heap_push`` as a call without reference counting (see ``pop_min``)."""
     return heap_push(heap, size, key, tie, node)
+
+
+# Indexed variants: ``pos[base + node]`` holds each entry's row, so that a node's entry is lowered in place when a
+# search improves its label (``heap_lower``) instead of pushed again. The heap then holds one entry per open node
+# and no stale ones: on paper-map5 the bidirectional search pushed 13.4k entries and popped 4.6k, 1.3k of them
+# stale. The live entries pop in the same order as with stale ones (the order is total), so the search is the
+# same; ``pos`` is read only for nodes in the heap.
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sift_up(heap, hole, key, tie, v, pos, base):
+    while hole > 0:
+        up = (hole - 1) >> 2
+        if not _after(heap, up, key, tie, v):
+            break
+        heap[hole, 0] = heap[up, 0]
+        heap[hole, 1] = heap[up, 1]
+        heap[hole, 2] = heap[up, 2]
+        pos[base + np.int64(heap[hole, 2])] = hole
+        hole = up
+    heap[hole, 0] = key
+    heap[hole, 1] = tie
+    heap[hole, 2] = v
+    pos[base + np.int64(v)] = hole
+
+
+@njit(cache=True, nogil=True, inline="always")
+def heap_insert(heap, size, key, tie, node, pos, base):
+    """``heap_push`` of a node not in the heap, keeping ``pos``; return the new size."""
+    _sift_up(heap, size, key, tie, float(node), pos, base)
+    return size + 1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def heap_lower(heap, key, tie, node, pos, base):
+    """Give the entry of ``node`` (in the heap) the key ``(key, tie)``, which orders no later than its own."""
+    _sift_up(heap, pos[base + node], key, tie, float(node), pos, base)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def heap_take(heap, size, pos, base):
+    """``heap_pop`` keeping ``pos``; return the node and the new size."""
+    top = np.int64(heap[0, 2])
+    size -= 1
+    k, t, v = heap[size, 0], heap[size, 1], heap[size, 2]
+    hole = 0
+    while True:
+        first = 4 * hole + 1
+        if first >= size:
+            break
+        best = first
+        bk, bt, bv = heap[first, 0], heap[first, 1], heap[first, 2]
+        for c in range(first + 1, min(first + 4, size)):
+            ck, ct, cv = heap[c, 0], heap[c, 1], heap[c, 2]
+            better = (ck < bk) | ((ck == bk) & ((ct < bt) | ((ct == bt) & (cv < bv))))
+            best = c if better else best  # selects, not branches: see heap_pop
+            bk = ck if better else bk
+            bt = ct if better else bt
+            bv = cv if better else bv
+        if not ((bk < k) | ((bk == k) & ((bt < t) | ((bt == t) & (bv < v))))):
+            break
+        heap[hole, 0] = bk
+        heap[hole, 1] = bt
+        heap[hole, 2] = bv
+        pos[base + np.int64(bv)] = hole
+        hole = best
+    if size > 0:
+        heap[hole, 0] = k
+        heap[hole, 1] = t
+        heap[hole, 2] = v
+        pos[base + np.int64(v)] = hole
+    return top, size
+
+
+@njit_no_refcount
+def take_entry(heap, size, pos, base):
+    """``heap_take`` as a call without reference counting (see ``pop_min``)."""
+    return heap_take(heap, size, pos, base)
+
+
+@njit_no_refcount
+def insert_entry(heap, size, key, tie, node, pos, base):
+    """``heap_insert`` as a call without reference counting (see ``pop_min``)."""
+    return heap_insert(heap, size, key, tie, node, pos, base)

@@ -34,13 +34,13 @@ than the grid along an axis (they can never join two of its nodes), are left out
 
 
 _KEEP_WORK_BYTES = 256 * 1024**2
-"""The work arrays a thread keeps between its searches at most (a 200 x 200 x 50 lattice's take 89 MB)."""
+"""The work arrays a thread keeps between its searches at most (a 200 x 200 x 50 lattice's take 123 MB)."""
 _work = threading.local()
 
 
 def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[np.float64], ...]:
     """Work arrays of the grid searches for ``n_padded`` padded nodes: labels ``g``, parents, node states (``sides``
-    blocks of ``n_padded + 2``) and the padded clearance field, of any content.
+    blocks of ``n_padded + 2``), the padded clearance field and the heap rows of the nodes, of any content.
 
     A thread keeps the largest it was given, up to ``_KEEP_WORK_BYTES``, for its next search: fresh arrays of a
     large lattice are fresh pages, each zeroed by the kernel on first touch (on the 200 x 200 x 50 map 20k page
@@ -52,8 +52,14 @@ def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[np.float64], ...
         return kept  # type: ignore[no-any-return]
     size = max(n, kept[0].shape[0] if kept is not None else 0)
     padded = max(n_padded, kept[3].shape[0] if kept is not None else 0)
-    arrays = (np.empty(size), np.empty(size, dtype=np.int64), np.empty(size, dtype=np.uint8), np.empty(padded))
-    if 17 * size + 8 * padded <= _KEEP_WORK_BYTES:
+    arrays = (
+        np.empty(size),
+        np.empty(size, dtype=np.int64),
+        np.empty(size, dtype=np.uint8),
+        np.empty(padded),
+        np.empty(size, dtype=np.int64),
+    )
+    if 25 * size + 8 * padded <= _KEEP_WORK_BYTES:
         _work.arrays = arrays
     return arrays
 
@@ -190,7 +196,7 @@ def grid_search(
     pshape = w.shape + 2 * pad
     offsets = (moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2]
     n_padded = int(np.prod(pshape))
-    g, parent, state, padded = work_arrays(n_padded, 2 if params.bidirectional else 1)
+    g, parent, state, padded, pos = work_arrays(n_padded, 2 if params.bidirectional else 1)
     clearance = padded[:n_padded]
     pad_clearance(w.clearance_m, w.shape, pad, clearance)
     start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
@@ -218,6 +224,7 @@ def grid_search(
         g,
         parent,
         state,
+        pos,
     )
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:

@@ -50,3 +50,50 @@ def test_grow_keeps_entries() -> None:
         got, size = heap_pop(heap, size)
         order.append(got)
     assert order == list(np.arange(15, -1, -1))
+
+
+# (operation, node, key, tie): insert or lower a node's entry, or pop; keys from a few values (ties are common)
+_indexed_ops = st.lists(
+    st.tuples(
+        st.sampled_from(["insert", "pop"]),
+        st.integers(0, 40),
+        st.sampled_from([0.0, 0.5, 1.0, 1.5, 2.0]),
+        st.sampled_from([0.0, 1.0, 2.0]),
+    ),
+    max_size=300,
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(_indexed_ops, st.sampled_from([0, 7]))
+def test_indexed_heap_pops_what_stale_entries_would(ops: list[tuple[str, int, float, float]], base: int) -> None:
+    """``heap_insert``/``heap_lower``/``heap_take`` (an improved node's entry lowered in place) pop the live entries
+    in the order of a heap that pushes the improved entry again and skips the stale one, and keep ``pos``."""
+    from planners.heap_kernel import heap_insert, heap_lower, heap_take
+
+    heap = heap_new(64)
+    pos = np.full(base + 41, -1, dtype=np.int64)
+    size = 0
+    reference: list[tuple[float, float, int]] = []
+    best: dict[int, tuple[float, float]] = {}  # the live entry of each node in the heap
+    for op, node, key, tie in ops:
+        if op == "insert":
+            if node in best:
+                if (key, tie) > best[node]:
+                    continue  # only lower: what a search does
+                heap_lower(heap, key, tie, node, pos, base)
+            else:
+                size = heap_insert(heap, size, key, tie, node, pos, base)
+            best[node] = (key, tie)
+            heapq.heappush(reference, (key, tie, node))
+        elif size > 0:
+            got, size = heap_take(heap, size, pos, base)
+            while True:  # the reference skips stale entries
+                k, t, v = heapq.heappop(reference)
+                if best.get(v) == (k, t):
+                    break
+            assert got == v
+            del best[v]
+        for v in best:  # every node in the heap sits where pos says
+            assert heap[pos[base + v], 2] == v
+    assert size == len(best)
