@@ -126,7 +126,6 @@ def _lifespan(
             workers=settings.workers,
             queue_bound=settings.queue_bound,
             timeout_s=settings.plan_timeout_s,
-            db_url=settings.db_url,
         )
         brokered = BrokeredMissions()
         gateway = build_gateway(settings, executor, brokered) if settings.gcs else None

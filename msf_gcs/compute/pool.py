@@ -14,18 +14,14 @@ import asyncio
 import dataclasses
 import gc
 import json
-import math
-import time
 from collections import OrderedDict
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Any
 
-import sqlalchemy as sa
-
 from msf_gcs.compute.workers import WorkerPool
 from msf_gcs.plan_file import ScenarioText, plan_to_json
-from msf_gcs.store import EventRow, PlanDocument, Store, canonical_json, open_engine, sha256_text
+from msf_gcs.store import PlanDocument, canonical_json
 from planners import PIPELINES, Scenario, load_scenario, plan
 
 __all__ = [
@@ -37,7 +33,6 @@ __all__ = [
     "PoolTimeout",
     "process_executor",
     "run_plan_job",
-    "shared_db_url",
     "warm_worker",
 ]
 
@@ -53,7 +48,6 @@ _WARM_SCENARIO: dict[str, Any] = {
 _CACHE_SIZE = 64
 _scenarios: OrderedDict[str, tuple[Scenario, ScenarioText]] = OrderedDict()
 """Per worker process, by sha256: the parsed scenario and its part of the plan document, encoded once."""
-_stores: dict[str, Store] = {}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,30 +65,21 @@ class PlanJob:
     max_lattice_bytes: int | None = None
     plan_id: str = ""
     scenario_id: str = ""
-    db_url: str | None = None
-    """Set by :class:`PlanningPool` on a local pool: the worker stores the plan and its event itself (no thread
-    hand-off in the service), unless it finished after ``deadline_unix_s`` (``time.time()``), when the service has
-    answered 503 and no longer waits for it."""
-    deadline_unix_s: float = math.inf
 
 
 @dataclass(frozen=True, kw_only=True)
 class PlanOutcome:
-    """The ``msf-plan/1`` document as compact JSON text, serialised in the worker so that the service's event loop
-    never encodes it, and the fields the service needs from it. ``stored`` is the ``plan.stored`` event when the
-    worker stored the plan (``PlanJob.db_url``): then ``document_json`` is the stored text, with ``id``,
-    ``scenario_id`` and ``created_at`` in front; else it is the document without them, for the service to store."""
+    """The ``msf-plan/1`` document (without ``id``) as compact JSON text, serialised in the worker so that the
+    service's event loop never encodes it, and the fields the service needs from it."""
 
     document_json: str
     status: str
     length_m: float | None
     total_ms: float
     violations: tuple[str, ...]
-    stored: EventRow | None = None
-    sha256: str | None = None
-    """The stored text's SHA-256 (its ETag), when the worker stored it."""
 
     def to_store(self, job: PlanJob) -> PlanDocument:
+        """What ``Store.put_plan_document`` stores for this outcome of ``job``."""
         return PlanDocument(
             plan_id=job.plan_id,
             scenario_id=job.scenario_id,
@@ -151,36 +136,13 @@ def run_plan_job(job: PlanJob) -> PlanOutcome:
         if value is not None and job.planner in PIPELINES
     }
     result = plan(scenario, job.planner, **job.params, **limits)
-    outcome = PlanOutcome(
+    return PlanOutcome(
         document_json=plan_to_json(result, scenario_text, job.params),
         status=result.status.value,
         length_m=result.metrics.length_m if result.metrics else None,
         total_ms=round(float(result.timing_ms.get("total", 0.0)), 3),
         violations=tuple(result.violations),
     )
-    if job.db_url is None or time.time() > job.deadline_unix_s:
-        return outcome
-    text, event = _store(job.db_url).put_plan_document(outcome.to_store(job))
-    return dataclasses.replace(outcome, document_json=text, stored=event, sha256=sha256_text(text))
-
-
-def _store(db_url: str) -> Store:
-    """This worker's store for ``db_url`` (one engine per database, opened at first use)."""
-    found = _stores.get(db_url)
-    if found is None:
-        found = _stores[db_url] = Store(open_engine(db_url))
-    return found
-
-
-def shared_db_url(db_url: str) -> str | None:
-    """``db_url`` if another process on this machine reaches the same database through it (not an in-memory
-    SQLite database), else None."""
-    url = sa.engine.make_url(db_url)
-    if url.get_backend_name() == "sqlite" and (
-        url.database in (None, "", ":memory:") or url.query.get("mode") == "memory"
-    ):
-        return None
-    return db_url
 
 
 def warm_worker() -> None:
@@ -209,14 +171,10 @@ class PlanningPool:
         workers: int,
         queue_bound: int,
         timeout_s: float = 10.0,
-        db_url: str | None = None,
     ) -> None:
         if workers < 1 or queue_bound < 0:
             raise ValueError(f"workers must be >= 1 and queue_bound >= 0, got {workers}, {queue_bound}")
         self._executor = executor
-        self.db_url = shared_db_url(db_url) if db_url is not None and isinstance(executor, WorkerPool) else None
-        """The database the workers store plans in themselves (a local :class:`WorkerPool` only: a remote
-        executor's workers may not reach it), else None: the caller stores ``PlanOutcome.to_store``."""
         self.workers = workers
         self.queue_bound = queue_bound
         self.timeout_s = timeout_s
@@ -254,8 +212,6 @@ class PlanningPool:
     async def _run(self, job: PlanJob) -> PlanOutcome:
         """Send the scenario text with the first jobs of a hash (each worker caches it), then the hash alone; a
         worker without it asks (:class:`NeedScenario`) and gets the job again with the text."""
-        if self.db_url is not None and job.plan_id:
-            job = dataclasses.replace(job, db_url=self.db_url, deadline_unix_s=time.time() + self.timeout_s)
         text = job.scenario_json
         sent = self._sent.get(job.scenario_sha256, 0)
         lean = dataclasses.replace(job, scenario_json=None) if sent >= 2 * self.workers else job

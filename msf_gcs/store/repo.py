@@ -159,8 +159,7 @@ class Store:
 
     def put_plan_document(self, plan: PlanDocument) -> tuple[str, EventRow]:
         """Store a plan made by the planning pool, with its ``plan.stored`` event (one transaction); returns the
-        stored text (``id``, ``scenario_id`` and ``created_at`` in front of the document) and the event. Called by
-        the worker that made the plan (the local pool) or by the service (any other executor)."""
+        stored text (``id``, ``scenario_id`` and ``created_at`` in front of the document) and the event."""
         created_at = utc_now()
         head = json.dumps(
             {"id": plan.plan_id, "scenario_id": plan.scenario_id, "created_at": created_at}, separators=(",", ":")

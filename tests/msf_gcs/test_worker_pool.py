@@ -1,11 +1,9 @@
 """``WorkerPool``: jobs and their failures come back through the event loop, each worker holds at most ``depth`` jobs
-(the rest wait in the pool), a worker that dies fails its jobs and is replaced, and ``shutdown`` fails what is left.
-The planning workers store their plans themselves, except past the service's deadline."""
+(the rest wait in the pool), a worker that dies fails its jobs and is replaced, and ``shutdown`` fails what is left."""
 
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 import os
 import pickle
 import time
@@ -14,10 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from msf_gcs.compute.pool import PlanJob, run_plan_job, shared_db_url
 from msf_gcs.compute.workers import WorkerPool
-from msf_gcs.store import Store, canonical_json, migrate, open_engine, sha256_text
-from tests.msf_gcs.api.helpers import scenario_doc
 
 
 def _fail(text: str) -> None:
@@ -111,21 +106,3 @@ def test_first_use_must_be_on_an_event_loop() -> None:
             pool.submit(abs, 1)
     finally:
         pool.shutdown(wait=False)
-
-
-def test_the_worker_stores_its_plan_unless_past_the_deadline(tmp_path: Path) -> None:
-    url = f"sqlite:///{tmp_path / 'w.db'}"
-    engine = open_engine(url)
-    migrate(engine)
-    store = Store(engine)
-    row, _ = store.put_scenario(scenario_doc("paper-map1"))
-    text = canonical_json(scenario_doc("paper-map1"))
-    job = PlanJob(
-        scenario_sha256=sha256_text(text), scenario_json=text, planner="astar", scenario_id=row["id"], db_url=url
-    )
-    stored = run_plan_job(dataclasses.replace(job, plan_id="P1"))
-    assert stored.stored is not None and stored.stored.payload["plan_id"] == "P1"
-    assert store.get_plan("P1")["body"] == stored.document_json  # type: ignore[index]
-    late = run_plan_job(dataclasses.replace(job, plan_id="P2", deadline_unix_s=0.0))
-    assert late.stored is None and store.get_plan("P2") is None
-    assert shared_db_url("sqlite://") is None and shared_db_url(url) == url

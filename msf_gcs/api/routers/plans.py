@@ -122,10 +122,7 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
     row = await _scenario_row(services, plan_request)
     plan_id = new_id()
     job, outcome = await _plan(services, row, plan_request.planner, overrides, plan_id)
-    if outcome.stored is not None:  # the worker stored it (the local pool)
-        text, stored = outcome.document_json, outcome.stored
-    else:
-        text, stored = await asyncio.to_thread(services.store.put_plan_document, outcome.to_store(job))
+    text, stored = await asyncio.to_thread(services.store.put_plan_document, outcome.to_store(job))
     services.events.announce(stored)
     location = f"/v1/plans/{plan_id}"
     if outcome.status != "exact":
@@ -139,7 +136,7 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
             plan_href=location,
             violations=list(outcome.violations),
         )
-    etag = outcome.sha256 or sha256_text(text)
+    etag = sha256_text(text)
     return Response(
         text, status_code=201, media_type="application/json", headers={"Location": location, "ETag": f'"{etag}"'}
     )
