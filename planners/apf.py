@@ -110,6 +110,7 @@ class ApfParams:
     report_age_s: float = 0.5  # a track older than this missed a report (dropout): ...
     stale_growth: float = 0.5  # ... its uncertainty grows faster by this times its speed per second beyond it
     threat_hold_s: float = 2.0
+    follow_tol_mps: float = 0.25  # the command counts as the vehicle's velocity while within this of it
     stale_after_s: float = 0.5
     goal_accept_m: float = 0.25
     done_speed_mps: float = 0.2
@@ -167,7 +168,7 @@ class ApfParams:
             "blocking_max_speed_mps", "overtake_cos", "overtake_frac",
             "replan_interval_s",
             "replan_inflate_cap_m", "replan_near_m", "hold_retry_s", "carrot_time_s", "shield_hold_s", "calm_offset_m",
-            "tangent_time_s",
+            "tangent_time_s", "follow_tol_mps",
         )  # fmt: skip
         for name in positive:
             value = getattr(self, name)
@@ -544,7 +545,10 @@ def step(
         pos, vel = pos_m + vel_m * max(age, 0.0), vel_m
     else:
         pos, vel = state.p_ref + state.v_cmd * dt, state.v_cmd
-    v_prev = state.v_cmd if not first and norm3(state.v_cmd - vel) <= 1.0 else vel
+    # the last command, unless the vehicle has not followed it: then what it really does (its course turns at the
+    # yaw rate at any speed above a creep, so a command turned faster than that while nearly stopped is not flown;
+    # shaping from it, and rolling it out in the shield, would assume a course change the vehicle never made)
+    v_prev = state.v_cmd if not first and norm3(state.v_cmd - vel) <= params.follow_tol_mps else vel
     st = replace(state, t_s=t_s, p_ref=pos, path_since_s=t_s if first else state.path_since_s)
     events: list[ApfEvent] = []
     if not fresh and st.mode not in (ApfMode.DONE,) and st.hold_reason != "own state stale":
