@@ -123,8 +123,9 @@ class ApfParams:
     shield_dt_s: float = 0.1
     shield_hold_s: float = 0.1
     calm_offset_m: float = 0.3
+    calm_static_slack_m: float = 0.02
     shield_horizon_s: float = 2.0
-    static_tolerance_m: float = 0.04
+    static_tolerance_m: float = 0.03
     stuck_window_s: float = 3.0
     stuck_progress_m: float = 0.5
     osc_window_s: float = 4.0
@@ -154,7 +155,7 @@ class ApfParams:
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
-            "report_age_s", "stale_growth",
+            "report_age_s", "stale_growth", "calm_static_slack_m",
         )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
@@ -698,7 +699,10 @@ def _fly(
     calm = st.mode == ApfMode.TRACK and not (rho.size and float(np.min(rho)) < p.d0_m)
     calm = calm and norm3(pos - foot) < p.calm_offset_m
     if calm and kinds.size:  # inside r_safe (a rounded corner, a drift): the static rollouts decide again
-        calm = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0] >= vehicle.r_safe_m
+        # (with a slack: the path hugs r_safe along walls, and a tracking error of a centimetre there must not
+        # hand every tick to straight roll-outs that crawl; below it the shield's own need is near)
+        clear = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0]
+        calm = clear >= vehicle.r_safe_m - p.calm_static_slack_m
     choice = shield(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
@@ -709,7 +713,11 @@ def _fly(
         choice.velocity_enu_mps, v_prev, lim.max_speed_mps, lim.accel_mps2 * dt, lim.yaw_rate_rad_s * dt, lim.slope
     )
     intervened = choice.index != 0
-    threat = intervened or bool(rho.size and float(np.min(rho)) < p.d0_m)
+    # a threat is a track: the shield stepping in for the static world alone (a straight roll-out meeting a solid
+    # that the path bends around) must not hold the avoider in AVOID, where the static roll-outs run every tick
+    # and the vehicle crawls along the path's clearance
+    moving_threat = intervened and not bool(choice.margins[0, 1] >= 0.0)
+    threat = moving_threat or bool(rho.size and float(np.min(rho)) < p.d0_m)
     threat_until = t_s + p.threat_hold_s if threat else st.threat_until_s
     normal = np.array([-tangent[1], tangent[0], 0.0])
     lateral = float(np.dot(pos - foot, _unit(normal)))
