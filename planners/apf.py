@@ -123,7 +123,6 @@ class ApfParams:
     shield_dt_s: float = 0.1
     shield_hold_s: float = 0.1
     calm_offset_m: float = 0.3
-    calm_static_slack_m: float = 0.02
     shield_horizon_s: float = 2.0
     static_tolerance_m: float = 0.03
     stuck_window_s: float = 3.0
@@ -155,7 +154,7 @@ class ApfParams:
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
-            "report_age_s", "stale_growth", "calm_static_slack_m",
+            "report_age_s", "stale_growth",
         )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
@@ -699,10 +698,7 @@ def _fly(
     calm = st.mode == ApfMode.TRACK and not (rho.size and float(np.min(rho)) < p.d0_m)
     calm = calm and norm3(pos - foot) < p.calm_offset_m
     if calm and kinds.size:  # inside r_safe (a rounded corner, a drift): the static rollouts decide again
-        # (with a slack: the path hugs r_safe along walls, and a tracking error of a centimetre there must not
-        # hand every tick to straight roll-outs that crawl; below it the shield's own need is near)
-        clear = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0]
-        calm = clear >= vehicle.r_safe_m - p.calm_static_slack_m
+        calm = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0] >= vehicle.r_safe_m
     choice = shield(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
