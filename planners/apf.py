@@ -124,7 +124,7 @@ class ApfParams:
     shield_hold_s: float = 0.1
     calm_offset_m: float = 0.3
     shield_horizon_s: float = 2.0
-    static_tolerance_m: float = 0.03
+    static_tolerance_m: float = 0.04
     stuck_window_s: float = 3.0
     stuck_progress_m: float = 0.5
     osc_window_s: float = 4.0
@@ -709,11 +709,7 @@ def _fly(
         choice.velocity_enu_mps, v_prev, lim.max_speed_mps, lim.accel_mps2 * dt, lim.yaw_rate_rad_s * dt, lim.slope
     )
     intervened = choice.index != 0
-    # a threat is a track: the shield stepping in for the static world alone (a straight roll-out meeting a solid
-    # that the path bends around) must not hold the avoider in AVOID, where the static roll-outs run every tick
-    # and the vehicle crawls along the path's clearance
-    moving_threat = intervened and not bool(choice.margins[0, 1] >= 0.0)
-    threat = moving_threat or bool(rho.size and float(np.min(rho)) < p.d0_m)
+    threat = intervened or bool(rho.size and float(np.min(rho)) < p.d0_m)
     threat_until = t_s + p.threat_hold_s if threat else st.threat_until_s
     normal = np.array([-tangent[1], tangent[0], 0.0])
     lateral = float(np.dot(pos - foot, _unit(normal)))

@@ -374,33 +374,6 @@ def test_a_command_the_vehicle_did_not_follow_is_not_shaped_from() -> None:
     assert float(np.linalg.norm(followed.command.vel_enu_mps - state.v_cmd)) <= dv + 1e-9  # within the tolerance
 
 
-def test_a_static_intervention_alone_is_no_threat() -> None:
-    """Flying at a wall the path does not bend around, the shield steps in for the static world: the avoider
-    stays in TRACK (AVOID is for tracks; in AVOID every tick is rolled out statically and the vehicle crawls)."""
-    scenario = load_scenario(
-        {
-            "format": "msf-scenario/1",
-            "name": "wall",
-            "bounds": {"min": [0, 0, 0], "max": [40, 20, 10]},
-            "start": [2, 10, 3],
-            "goal": [38, 10, 3],
-            "home": {"lat_deg": 47.0, "lon_deg": 8.0, "alt_amsl_m": 400.0},
-            "vehicle": {},
-            "obstacles": [{"type": "box", "min": [5.6, 9.0, 0.0], "max": [6.6, 11.0, 10.0]}],
-        }
-    )
-    world, params = ApfWorld.from_scenario(scenario), ApfParams()
-    state = initial_state(STRAIGHT, scenario.vehicle, params)
-    p, v = np.array([4.6, 10.5, 3.0]), np.array([2.0, 0.0, 0.0])  # 0.5 m off the path: the shield rolls out
-    off_path = replace(state, t_s=0.0, s_m=2.0, v_cmd=v.copy(), p_ref=p.copy(), mode=ApfMode.TRACK)
-    result = step(off_path, own(p, v, DT), Tracks.empty(), world, params, DT)
-    assert result.state.shield_interventions == 1  # the shield slowed it for the wall ...
-    assert result.state.mode == ApfMode.TRACK  # ... which is not a threat
-    mover = tracks(((8.0, 10.0, 3.0), (-1.0, 0.0, 0.0), 0.5), t_s=DT)
-    threatened = step(off_path, own(p, v, DT), mover, world, params, DT)
-    assert threatened.state.mode == ApfMode.AVOID
-
-
 def test_done_at_the_goal() -> None:
     scenario = free_scenario()
     state, _, results = fly(scenario, STRAIGHT, [], ApfParams())
