@@ -202,7 +202,7 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     heap_r[0, 0], heap_r[0, 1], heap_r[0, 2] = key_g, 0.0, float(goal)
     pos[start] = 0
     pos[m + goal] = 0
-    size_f = size_r = zero + 1  # typed as m: a literal 1 compiled _clean and pop_min a second time
+    size_f = size_r = zero + 1  # typed as m: a literal 1 compiled _clean and heap_take a second time
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
     expansions = 0
     while True:

@@ -4,8 +4,8 @@ Entries are ``(key, tie, node)`` compared lexicographically, the order numba's `
 searches pop in exactly the order they did over a list of tuples. Each entry is one row of a ``(capacity, 3)``
 float64 array (node ids are below 2**53, so exact as floats): a comparison touches one cache line, not three,
 and the four children of a node share one or two. A 4-ary heap halves the depth of a binary one; sifts move a
-hole (one store per level instead of a swap). The heap grows by doubling; stale entries (a node pushed again with
-a lower key) stay in the heap and are skipped by the caller on pop.
+hole (one store per level instead of a swap). The heap grows by doubling. It is indexed: ``pos`` holds each
+node's row, so that a node whose label improves has its entry lowered in place (no stale entries to skip).
 """
 
 from __future__ import annotations
@@ -20,12 +20,8 @@ __all__ = [
     "heap_insert",
     "heap_lower",
     "heap_new",
-    "heap_pop",
-    "heap_push",
     "heap_take",
     "insert_entry",
-    "pop_min",
-    "push_entry",
     "take_entry",
 ]
 
@@ -59,73 +55,6 @@ def _after(heap, a, k, t, v):
     return heap[a, 2] > v
 
 
-@njit(cache=True, nogil=True, inline="always")
-def heap_push(heap, size, key, tie, node):
-    """Insert an entry (the capacity must exceed ``size``: see ``heap_grow``); return the new size."""
-    v = float(node)
-    hole = size
-    while hole > 0:
-        up = (hole - 1) >> 2
-        if not _after(heap, up, key, tie, v):
-            break
-        heap[hole, 0] = heap[up, 0]
-        heap[hole, 1] = heap[up, 1]
-        heap[hole, 2] = heap[up, 2]
-        hole = up
-    heap[hole, 0] = key
-    heap[hole, 1] = tie
-    heap[hole, 2] = v
-    return size + 1
-
-
-@njit(cache=True, nogil=True, inline="always")
-def heap_pop(heap, size):
-    """Remove the smallest entry (``size > 0``); return its node and the new size."""
-    top = np.int64(heap[0, 2])
-    size -= 1
-    k, t, v = heap[size, 0], heap[size, 1], heap[size, 2]
-    hole = 0
-    while True:
-        first = 4 * hole + 1
-        if first >= size:
-            break
-        best = first
-        bk, bt, bv = heap[first, 0], heap[first, 1], heap[first, 2]
-        for c in range(first + 1, min(first + 4, size)):
-            ck, ct, cv = heap[c, 0], heap[c, 1], heap[c, 2]
-            better = (ck < bk) | ((ck == bk) & ((ct < bt) | ((ct == bt) & (cv < bv))))
-            # selects, not branches: most keys of a search are equal (the octile bound is exact along many
-            # paths), so a branch on the comparison was as often taken as not
-            best = c if better else best
-            bk = ck if better else bk
-            bt = ct if better else bt
-            bv = cv if better else bv
-        if not ((bk < k) | ((bk == k) & ((bt < t) | ((bt == t) & (bv < v))))):
-            break
-        heap[hole, 0] = bk
-        heap[hole, 1] = bt
-        heap[hole, 2] = bv
-        hole = best
-    if size > 0:
-        heap[hole, 0] = k
-        heap[hole, 1] = t
-        heap[hole, 2] = v
-    return top, size
-
-
-@njit_no_refcount
-def pop_min(heap, size):
-    """``heap_pop`` as a call without reference counting: inlined into a kernel that allocates, every inlined
-    use of the heap array counts a reference (an atomic operation) per comparison."""
-    return heap_pop(heap, size)
-
-
-@njit_no_refcount
-def push_entry(heap, size, key, tie, node):
-    """``heap_push`` as a call without reference counting (see ``pop_min``)."""
-    return heap_push(heap, size, key, tie, node)
-
-
 # Indexed variants: ``pos[base + node]`` holds each entry's row, so that a node's entry is lowered in place when a
 # search improves its label (``heap_lower``) instead of pushed again. The heap then holds one entry per open node
 # and no stale ones: on paper-map5 the bidirectional search pushed 13.4k entries and popped 4.6k, 1.3k of them
@@ -152,7 +81,8 @@ def _sift_up(heap, hole, key, tie, v, pos, base):
 
 @njit(cache=True, nogil=True, inline="always")
 def heap_insert(heap, size, key, tie, node, pos, base):
-    """``heap_push`` of a node not in the heap, keeping ``pos``; return the new size."""
+    """Insert the entry of a node not in the heap (the capacity must exceed ``size``: see ``heap_grow``);
+    return the new size."""
     _sift_up(heap, size, key, tie, float(node), pos, base)
     return size + 1
 
@@ -165,7 +95,7 @@ def heap_lower(heap, key, tie, node, pos, base):
 
 @njit(cache=True, nogil=True, inline="always")
 def heap_take(heap, size, pos, base):
-    """``heap_pop`` keeping ``pos``; return the node and the new size."""
+    """Remove the smallest entry (``size > 0``); return its node and the new size."""
     top = np.int64(heap[0, 2])
     size -= 1
     k, t, v = heap[size, 0], heap[size, 1], heap[size, 2]
@@ -179,7 +109,9 @@ def heap_take(heap, size, pos, base):
         for c in range(first + 1, min(first + 4, size)):
             ck, ct, cv = heap[c, 0], heap[c, 1], heap[c, 2]
             better = (ck < bk) | ((ck == bk) & ((ct < bt) | ((ct == bt) & (cv < bv))))
-            best = c if better else best  # selects, not branches: see heap_pop
+            # selects, not branches: most keys of a search are equal (the octile bound is exact along many
+            # paths), so a branch on the comparison was as often taken as not
+            best = c if better else best
             bk = ck if better else bk
             bt = ct if better else bt
             bv = cv if better else bv
@@ -200,11 +132,12 @@ def heap_take(heap, size, pos, base):
 
 @njit_no_refcount
 def take_entry(heap, size, pos, base):
-    """``heap_take`` as a call without reference counting (see ``pop_min``)."""
+    """``heap_take`` as a call without reference counting: inlined into a kernel that allocates, every inlined
+    use of the heap array counts a reference (an atomic operation) per comparison."""
     return heap_take(heap, size, pos, base)
 
 
 @njit_no_refcount
 def insert_entry(heap, size, key, tie, node, pos, base):
-    """``heap_insert`` as a call without reference counting (see ``pop_min``)."""
+    """``heap_insert`` as a call without reference counting (see ``take_entry``)."""
     return heap_insert(heap, size, key, tie, node, pos, base)

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.heap_kernel import heap_grow, heap_new, heap_pop, heap_push
+from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take
 
 # keys and ties from a few values, so that equal keys and equal ties (the cases the order must settle) are common
 _ops = st.lists(
@@ -21,33 +21,35 @@ _ops = st.lists(
 @given(_ops)
 def test_pops_match_heapq_on_tuples(ops: list[tuple[bool, float, float]]) -> None:
     heap = heap_new(1)
+    pos = np.full(len(ops), -1, dtype=np.int64)
     size = 0
     reference: list[tuple[float, float, int]] = []
     for node, (push, key, tie) in enumerate(ops):
         if push or size == 0:
             if size + 1 > heap.shape[0]:
                 heap = heap_grow(heap)
-            size = heap_push(heap, size, key, tie, node)
+            size = heap_insert(heap, size, key, tie, node, pos, 0)
             heapq.heappush(reference, (key, tie, node))
         else:
-            got, size = heap_pop(heap, size)
+            got, size = heap_take(heap, size, pos, 0)
             assert got == heapq.heappop(reference)[2]
     while size > 0:
-        got, size = heap_pop(heap, size)
+        got, size = heap_take(heap, size, pos, 0)
         assert got == heapq.heappop(reference)[2]
     assert not reference
 
 
 def test_grow_keeps_entries() -> None:
     heap = heap_new(16)
+    pos = np.full(16, -1, dtype=np.int64)
     size = 0
     for node in range(16):
-        size = heap_push(heap, size, float(16 - node), 0.0, node)
+        size = heap_insert(heap, size, float(16 - node), 0.0, node, pos, 0)
     heap = heap_grow(heap)
     assert heap.shape == (32, 3)
     order = []
     while size > 0:
-        got, size = heap_pop(heap, size)
+        got, size = heap_take(heap, size, pos, 0)
         order.append(got)
     assert order == list(np.arange(15, -1, -1))
 
@@ -69,8 +71,6 @@ _indexed_ops = st.lists(
 def test_indexed_heap_pops_what_stale_entries_would(ops: list[tuple[str, int, float, float]], base: int) -> None:
     """``heap_insert``/``heap_lower``/``heap_take`` (an improved node's entry lowered in place) pop the live entries
     in the order of a heap that pushes the improved entry again and skips the stale one, and keep ``pos``."""
-    from planners.heap_kernel import heap_insert, heap_lower, heap_take
-
     heap = heap_new(64)
     pos = np.full(base + 41, -1, dtype=np.int64)
     size = 0
