@@ -89,6 +89,7 @@ class ApfParams:
     repulsion: str = "velocity"
     shield_dynamic: bool = True
     shield_static: bool = True
+    shield_follow: bool = True  # the static check may also brake along the path (planners.apf_follow)
     replan: bool = True
     eta_goal: float = 0.1
     eta_path: float = 1.5
@@ -149,7 +150,7 @@ class ApfParams:
     def __post_init__(self) -> None:
         if self.repulsion not in _REPULSIONS:
             raise ValueError(f"repulsion: must be one of {', '.join(_REPULSIONS)}, got {self.repulsion!r}")
-        for name in ("shield_dynamic", "shield_static", "replan"):
+        for name in ("shield_dynamic", "shield_static", "shield_follow", "replan"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
@@ -703,7 +704,7 @@ def _fly(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
         check_static=p.shield_static and not calm, check_dynamic=p.shield_dynamic, prefer_side=st.shield_side,
-        previous=st.shield_velocity,
+        previous=st.shield_velocity, path=_follow_path(guide, s_m, p) if p.shield_follow else None,
     )  # fmt: skip
     v_cmd = shape(
         choice.velocity_enu_mps, v_prev, lim.max_speed_mps, lim.accel_mps2 * dt, lim.yaw_rate_rad_s * dt, lim.slope
@@ -730,6 +731,12 @@ def _fly(
     st, request = _detect(st, world, pos, vel, seen, d_goal, lim, p, events)
     events.extend(_mode_events(before, st, t_s))
     return StepResult(command=command, state=st, events=tuple(events), replan=request)
+
+
+def _follow_path(guide: Guide, s_m: float, p: ApfParams) -> tuple[Vec, Vec, Vec, Vec]:
+    """The guide and the carrot rule as ``planners.apf_follow`` takes them."""
+    follow = np.array([s_m, p.carrot_min_m, p.carrot_time_s, p.tangent_m, p.tangent_time_s])
+    return guide.points_enu_m, guide.tangents, guide.s_m, follow
 
 
 def _detect(

@@ -153,7 +153,40 @@ def nearest_static(
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _segment_clearance(
+    ax: float,
+    ay: float,
+    az: float,
+    bx: float,
+    by: float,
+    bz: float,
+    kinds: npt.NDArray[np.int64],
+    params: npt.NDArray[np.float64],
+    share: float,
+) -> float:
+    """A lower bound of the distance to every solid over the last ``share`` of the segment from ``a`` to ``b``.
+
+    Every solid is convex, so its distance ``d`` is convex with unit gradient ``g = (b - q) / d`` at ``b`` (``q``
+    the nearest point): ``d(b + t (a - b)) >= d(b) + t g . (a - b)`` (the supporting plane). Flying past a wall
+    keeps ``g . (a - b)`` near 0 and the bound at ``d(b)``, where the Lipschitz bound ``d(b) - |a - b| / 2`` would
+    take half a step off the clearance of a vehicle that follows a path at ``r_safe`` (at 2 m/s and 0.1 s steps,
+    10 cm: more than the static tolerance, so following such a path was judged unsafe)."""
+    best = math.inf
+    ex, ey, ez = ax - bx, ay - by, az - bz
+    for o in range(kinds.shape[0]):
+        d, qx, qy, qz = _nearest_one(bx, by, bz, kinds[o], params, o)
+        if d > 1e-9:
+            slope = ((bx - qx) * ex + (by - qy) * ey + (bz - qz) * ez) / d
+            d += share * min(slope, 0.0)
+        best = min(best, d)
+    return best
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _static_margin(
+    ax: float,
+    ay: float,
+    az: float,
     x: float,
     y: float,
     z: float,
@@ -163,10 +196,12 @@ def _static_margin(
     upper: npt.NDArray[np.float64],
     need_m: float,
     fence: npt.NDArray[np.float64],
-    slack_m: float = 0.0,
+    share: float,
 ) -> float:
-    d, _, _, _ = nearest_static(x, y, z, kinds, params)
-    margin = min(d - need_m - slack_m, x - lower[0] - fence[0], upper[0] - fence[0] - x)
+    """The static margin of the step from ``a`` to ``(x, y, z)`` (its last ``share``; the fence is linear, so its
+    margin is smallest at a sample)."""
+    d = _segment_clearance(ax, ay, az, x, y, z, kinds, params, share)
+    margin = min(d - need_m, x - lower[0] - fence[0], upper[0] - fence[0] - x)
     margin = min(margin, y - lower[1] - fence[0], upper[1] - fence[0] - y)
     return min(margin, upper[2] - fence[1] - z, z - lower[2] - fence[2])  # type: ignore[no-any-return]
 
@@ -240,11 +275,12 @@ def _static_one(
                 break
             g = max(0.0, 1.0 - dv / speed)
             vx, vy, vz = vx * g, vy * g, vz * g
+        ax, ay, az = x, y, z
         x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
-        # between two samples the vehicle comes at most half a step nearer to a solid than at either (the
-        # distance is 1-Lipschitz): a fast escape sampled every dt must not slip past a corner between samples
-        half_step = 0.5 * dt * math.sqrt(vx * vx + vy * vy + vz * vz)
-        stat = min(stat, _static_margin(x, y, z, kinds, params, lower, upper, need_m, fence, half_step))
+        # the whole step, bounded exactly enough (``_segment_clearance``) that a fast escape sampled every dt
+        # cannot slip past a corner between samples; of the first step only its second half (the future)
+        share = 1.0 if j > 1 else 0.5
+        stat = min(stat, _static_margin(ax, ay, az, x, y, z, kinds, params, lower, upper, need_m, fence, share))
     return stat
 
 

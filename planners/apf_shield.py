@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.apf_field import norm3
+from planners.apf_follow import follow_margins as _follow_margins
 from planners.apf_kernels import dynamic_margins as _dynamic_margins
 from planners.apf_kernels import rollout_margins
 from planners.apf_kernels import static_margins as _static_margins
@@ -36,6 +37,7 @@ __all__ = ["ShieldChoice", "ShieldLimits", "candidates", "shield"]
 
 dynamic_margins: Any = _dynamic_margins  # numba dispatchers (called with unpacked argument tuples)
 static_margins: Any = _static_margins
+follow_margins: Any = _follow_margins
 
 Vec = npt.NDArray[np.float64]
 
@@ -166,8 +168,13 @@ def shield(
     check_dynamic: bool,
     prefer_side: int,
     previous: Vec | None = None,
+    path: tuple[Vec, Vec, Vec, Vec] | None = None,
 ) -> ShieldChoice:
-    """Keep ``v_want`` if its rollout is safe, else the best alternative (see the module docstring)."""
+    """Keep ``v_want`` if its rollout is safe, else the best alternative (see the module docstring).
+
+    ``path`` = (vertices, tangents, arc lengths, follow) of the global path (``planners.apf_follow``): a candidate
+    whose straight stop fails the static check is rolled out again braking along the path, and the larger margin
+    counts (following a path that bends round a wall is not unsafe because a straight stop would not be)."""
     cands, costs, sides = candidates(v_want, limits.max_speed_mps, limits.pitch_slope)
     if not (check_static or check_dynamic):
         return ShieldChoice(velocity_enu_mps=v_want, index=0, side=0, margins=np.full((len(cands), 2), np.inf))
@@ -191,9 +198,21 @@ def shield(
         np.ascontiguousarray(track_grow, dtype=np.float64),
         np.array([limits.dt_s, limits.hold_s, limits.horizon_s]),
     )
+    lim, timing = rest[0], rest[9]
+
+    def stat_of(rows: Vec, straight: Vec | None = None) -> Vec:
+        out = static_margins(*arrays, rows, lim, *rest[1:5], timing) if straight is None else straight.copy()
+        bad = np.nonzero(out < 0.0)[0]
+        if path is not None and bad.size and rest[1].size:
+            again = follow_margins(*arrays, np.ascontiguousarray(rows[bad]), lim, *rest[1:5], timing, *path)
+            out[bad] = np.maximum(out[bad], again)
+        return np.asarray(out)
+
     first = rollout_margins(*arrays, cands[:1], *rest)  # the wanted velocity alone first: usually it is safe
     if not check_static:
         first[:, 0] = np.inf
+    elif first[0, 0] < 0.0:
+        first[:, 0] = stat_of(cands[:1], first[:, 0])
     if first[0, 0] >= 0.0 and first[0, 1] >= 0.0:
         margins = np.full((len(cands), 2), np.nan)
         margins[0] = first[0]
@@ -212,7 +231,6 @@ def shield(
         cands = np.ascontiguousarray(np.vstack((cands, previous)))
         costs = np.concatenate((costs, [_KEEP_COST]))
         sides = np.concatenate((sides, [int(np.sign(cross))])).astype(np.int64)
-    lim, timing = rest[0], rest[9]
     dyn = dynamic_margins(*arrays, cands, lim, *rest[5:9], timing)
     dyn[0] = first[0, 1]
     stat = np.full(len(cands), np.nan)
@@ -222,7 +240,7 @@ def shield(
         if not check_static:
             stat[k] = np.inf
         elif math.isnan(stat[k]):
-            stat[k] = static_margins(*arrays, cands[k : k + 1], lim, *rest[1:5], timing)[0]
+            stat[k] = stat_of(cands[k : k + 1])[0]
         return bool(stat[k] >= 0.0)
 
     penalty = np.where((prefer_side != 0) & (sides == -prefer_side), 0.4, 0.0)
@@ -241,7 +259,7 @@ def shield(
     # escape would cost a millisecond in clutter)
     missing = np.nonzero(np.isnan(stat[:n_fan]))[0]
     if missing.size:
-        stat[missing] = static_margins(*arrays, np.ascontiguousarray(cands[missing]), lim, *rest[1:5], timing)
+        stat[missing] = stat_of(np.ascontiguousarray(cands[missing]))
     k = int(np.argmax(np.where(np.isnan(stat), -np.inf, stat)))
     if stat[k] >= 0.0:  # static-safe ones beyond the first tries: the largest dynamic margin among them
         ok = np.nonzero(np.where(np.isnan(stat), False, stat >= 0.0))[0]
