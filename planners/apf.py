@@ -110,6 +110,8 @@ class ApfParams:
     sigma_growth: float = 0.5
     report_age_s: float = 0.5  # a track older than this missed a report (dropout): ...
     stale_growth: float = 0.5  # ... its uncertainty grows faster by this times its speed per second beyond it
+    report_lag_s: float = 0.0  # age a report has beyond its tslc (whole seconds, rounded down): extrapolated ...
+    lag_inflate_s: float = 0.0  # ... or covered: the track's uncertainty grows by its speed times this
     threat_hold_s: float = 2.0
     follow_tol_mps: float = 0.25  # the command counts as the vehicle's velocity while within this of it
     stale_after_s: float = 0.5
@@ -126,6 +128,7 @@ class ApfParams:
     calm_offset_m: float = 0.3
     shield_horizon_s: float = 2.0
     static_tolerance_m: float = 0.04
+    static_lag_s: float = 0.1  # the vehicle's lag behind a command, counted on steps that close on a solid
     stuck_window_s: float = 3.0
     stuck_progress_m: float = 0.5
     osc_window_s: float = 4.0
@@ -155,9 +158,9 @@ class ApfParams:
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
-            "report_age_s", "stale_growth",
+            "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s",
         )  # fmt: skip
-        for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
+        for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "static_lag_s", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
@@ -428,11 +431,12 @@ class _Seen:
 def _seen(tracks: Tracks, t_s: float, p: ApfParams) -> _Seen:
     if len(tracks) == 0:
         return _Seen(pos=np.zeros((0, 3)), vel=np.zeros((0, 3)), sigma=np.zeros(0), radius=np.zeros(0))
-    age = np.maximum(t_s - tracks.t_s, 0.0)
+    age = np.maximum(t_s - tracks.t_s, 0.0) + p.report_lag_s
     vel = np.asarray(tracks.vel_enu_mps, dtype=np.float64)
     pos = np.asarray(tracks.pos_enu_m, dtype=np.float64) + vel * age[:, None]
     speed = row_norms(vel)
     sigma = p.sigma0_m + p.sigma_growth * speed * age + p.stale_growth * speed * np.maximum(age - p.report_age_s, 0.0)
+    sigma = sigma + speed * p.lag_inflate_s
     return _Seen(pos=pos, vel=vel, sigma=sigma, radius=np.asarray(tracks.radius_m, dtype=np.float64))
 
 
@@ -601,6 +605,7 @@ def _shield_limits(world: ApfWorld, lim: _Limits, p: ApfParams) -> ShieldLimits:
         dt_s=p.shield_dt_s,
         hold_s=p.shield_hold_s,
         horizon_s=p.shield_horizon_s,
+        lag_s=p.static_lag_s,
     )
 
 

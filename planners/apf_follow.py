@@ -98,6 +98,7 @@ def _follow_one(
     max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
     need_m, fence = limits[4], limits[5:8]
     dt, hold_s = timing[0], timing[1]
+    lag = timing[3] / dt if timing.shape[0] > 3 else 0.0
     s_now, carrot_min, carrot_time, tangent_m, tangent_time = follow[0], follow[1], follow[2], follow[3], follow[4]
     dv, turn = max_accel * dt, yaw_rate * dt
     length = arc[arc.shape[0] - 1]
@@ -107,6 +108,7 @@ def _follow_one(
     for j in range(1, _MAX_STEPS + 1):
         t = j * dt
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        ux, uy, uz = vx, vy, vz
         if t <= hold_s + 1e-9:
             vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
         else:
@@ -130,9 +132,9 @@ def _follow_one(
                 wx, wy, wz = kx / dist * target, ky / dist * target, kz / dist * target
             vx, vy, vz = shape_velocity(wx, wy, wz, vx, vy, vz, max_speed, dv, turn, slope)
         ax, ay, az = x, y, z
-        x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
+        x, y, z = x + 0.5 * (ux + vx) * dt, y + 0.5 * (uy + vy) * dt, z + 0.5 * (uz + vz) * dt  # the trapezoid rule
         share = 1.0 if j > 1 else 0.5  # as ``apf_kernels._static_one``: of the first step its future half
-        stat = min(stat, _static_margin(ax, ay, az, x, y, z, kinds, params, lower, upper, need_m, fence, share))
+        stat = min(stat, _static_margin(ax, ay, az, x, y, z, kinds, params, lower, upper, need_m, fence, share, lag))
     return stat
 
 

@@ -163,21 +163,26 @@ def _segment_clearance(
     kinds: npt.NDArray[np.int64],
     params: npt.NDArray[np.float64],
     share: float,
+    approach_s: float,
 ) -> float:
-    """A lower bound of the distance to every solid over the last ``share`` of the segment from ``a`` to ``b``.
+    """A lower bound of the distance to every solid over the last ``share`` of the segment from ``a`` to ``b``,
+    less ``approach_s`` times the speed at which the step closes on it.
 
     Every solid is convex, so its distance ``d`` is convex with unit gradient ``g = (b - q) / d`` at ``b`` (``q``
     the nearest point): ``d(b + t (a - b)) >= d(b) + t g . (a - b)`` (the supporting plane). Flying past a wall
     keeps ``g . (a - b)`` near 0 and the bound at ``d(b)``, where the Lipschitz bound ``d(b) - |a - b| / 2`` would
     take half a step off the clearance of a vehicle that follows a path at ``r_safe`` (at 2 m/s and 0.1 s steps,
-    10 cm: more than the static tolerance, so following such a path was judged unsafe)."""
+    10 cm: more than the static tolerance, so following such a path was judged unsafe). The vehicle follows the
+    rolled-out commands late (its position controller), so a step that closes on a solid at speed ``c`` (m/s,
+    the step's length over ``dt`` along ``-g``) counts ``approach_s * c`` nearer: a margin for flying at a wall and
+    braking, none for flying along it."""
     best = math.inf
     ex, ey, ez = ax - bx, ay - by, az - bz
     for o in range(kinds.shape[0]):
         d, qx, qy, qz = _nearest_one(bx, by, bz, kinds[o], params, o)
         if d > 1e-9:
-            slope = ((bx - qx) * ex + (by - qy) * ey + (bz - qz) * ez) / d
-            d += share * min(slope, 0.0)
+            slope = ((bx - qx) * ex + (by - qy) * ey + (bz - qz) * ez) / d  # -(closing distance of the step)
+            d += share * min(slope, 0.0) - approach_s * max(slope, 0.0)
         best = min(best, d)
     return best
 
@@ -197,10 +202,11 @@ def _static_margin(
     need_m: float,
     fence: npt.NDArray[np.float64],
     share: float,
+    approach: float,
 ) -> float:
     """The static margin of the step from ``a`` to ``(x, y, z)`` (its last ``share``; the fence is linear, so its
-    margin is smallest at a sample)."""
-    d = _segment_clearance(ax, ay, az, x, y, z, kinds, params, share)
+    margin is smallest at a sample); ``approach`` = lag / dt (``_segment_clearance``)."""
+    d = _segment_clearance(ax, ay, az, x, y, z, kinds, params, share, approach)
     margin = min(d - need_m, x - lower[0] - fence[0], upper[0] - fence[0] - x)
     margin = min(margin, y - lower[1] - fence[0], upper[1] - fence[0] - y)
     return min(margin, upper[2] - fence[1] - z, z - lower[2] - fence[2])  # type: ignore[no-any-return]
@@ -259,6 +265,7 @@ def _static_one(
     max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
     need_m, fence = limits[4], limits[5:8]
     dt, hold_s = timing[0], timing[1]
+    lag = timing[3] / dt if timing.shape[0] > 3 else 0.0
     dv, turn = max_accel * dt, yaw_rate * dt
     x, y, z = p0[0], p0[1], p0[2]
     vx, vy, vz = v0[0], v0[1], v0[2]
@@ -267,6 +274,7 @@ def _static_one(
     while True:
         j += 1
         t = j * dt
+        ux, uy, uz = vx, vy, vz
         if t <= hold_s + 1e-9:
             vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
         else:
@@ -276,11 +284,13 @@ def _static_one(
             g = max(0.0, 1.0 - dv / speed)
             vx, vy, vz = vx * g, vy * g, vz * g
         ax, ay, az = x, y, z
-        x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
+        # the trapezoid rule: exact under constant acceleration (moving at the new velocity for the whole step
+        # would stop half a step, v dt / 2, short of where the vehicle really stops)
+        x, y, z = x + 0.5 * (ux + vx) * dt, y + 0.5 * (uy + vy) * dt, z + 0.5 * (uz + vz) * dt
         # the whole step, bounded exactly enough (``_segment_clearance``) that a fast escape sampled every dt
         # cannot slip past a corner between samples; of the first step only its second half (the future)
         share = 1.0 if j > 1 else 0.5
-        stat = min(stat, _static_margin(ax, ay, az, x, y, z, kinds, params, lower, upper, need_m, fence, share))
+        stat = min(stat, _static_margin(ax, ay, az, x, y, z, kinds, params, lower, upper, need_m, fence, share, lag))
     return stat
 
 
