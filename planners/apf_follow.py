@@ -108,7 +108,6 @@ def _follow_one(
     for j in range(1, _MAX_STEPS + 1):
         t = j * dt
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        ux, uy, uz = vx, vy, vz
         if t <= hold_s + 1e-9:
             vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
         else:
@@ -132,7 +131,7 @@ def _follow_one(
                 wx, wy, wz = kx / dist * target, ky / dist * target, kz / dist * target
             vx, vy, vz = shape_velocity(wx, wy, wz, vx, vy, vz, max_speed, dv, turn, slope)
         ax, ay, az = x, y, z
-        x, y, z = x + 0.5 * (ux + vx) * dt, y + 0.5 * (uy + vy) * dt, z + 0.5 * (uz + vz) * dt  # the trapezoid rule
+        x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
         share = 1.0 if j > 1 else 0.5  # as ``apf_kernels._static_one``: of the first step its future half
         stat = min(stat, _static_margin(ax, ay, az, x, y, z, kinds, params, lower, upper, need_m, fence, share, lag))
     return stat

@@ -274,7 +274,6 @@ def _static_one(
     while True:
         j += 1
         t = j * dt
-        ux, uy, uz = vx, vy, vz
         if t <= hold_s + 1e-9:
             vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
         else:
@@ -284,9 +283,7 @@ def _static_one(
             g = max(0.0, 1.0 - dv / speed)
             vx, vy, vz = vx * g, vy * g, vz * g
         ax, ay, az = x, y, z
-        # the trapezoid rule: exact under constant acceleration (moving at the new velocity for the whole step
-        # would stop half a step, v dt / 2, short of where the vehicle really stops)
-        x, y, z = x + 0.5 * (ux + vx) * dt, y + 0.5 * (uy + vy) * dt, z + 0.5 * (uz + vz) * dt
+        x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
         # the whole step, bounded exactly enough (``_segment_clearance``) that a fast escape sampled every dt
         # cannot slip past a corner between samples; of the first step only its second half (the future)
         share = 1.0 if j > 1 else 0.5

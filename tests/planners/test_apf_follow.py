@@ -80,7 +80,7 @@ def test_following_a_bend_towards_a_wall_is_safe_by_the_path_rollout() -> None:
     path does not; the shield keeps the wanted velocity only when it is given the path."""
     kinds, params, path = _bend()
     guide = make_guide(path, math.radians(90.0) * 0.85, 0.1)
-    a = math.radians(45.0)
+    a = math.radians(60.0)
     p = np.array([9.5 + math.sin(a), 6.0 - math.cos(a), 3.0])
     v = 1.3 * np.array([math.cos(a), math.sin(a), 0.0])
     lim, timing = _limits_array(), _timing(0.1)
