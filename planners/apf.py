@@ -126,6 +126,7 @@ class ApfParams:
     shield_dt_s: float = 0.1
     shield_hold_s: float = 0.1
     calm_offset_m: float = 0.3
+    calm_brake: bool = True  # path following skips the static check only a stop beyond r_safe
     shield_horizon_s: float = 2.0
     static_tolerance_m: float = 0.04
     static_lag_s: float = 0.1  # the vehicle's lag behind a command, counted on steps that close on a solid
@@ -153,7 +154,7 @@ class ApfParams:
     def __post_init__(self) -> None:
         if self.repulsion not in _REPULSIONS:
             raise ValueError(f"repulsion: must be one of {', '.join(_REPULSIONS)}, got {self.repulsion!r}")
-        for name in ("shield_dynamic", "shield_static", "shield_follow", "replan"):
+        for name in ("shield_dynamic", "shield_static", "shield_follow", "calm_brake", "replan"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
@@ -703,8 +704,14 @@ def _fly(
     # roll-out of a vehicle on a bending path that hugs r_safe would "see" the obstacles it bends around.
     calm = st.mode == ApfMode.TRACK and not (rho.size and float(np.min(rho)) < p.d0_m)
     calm = calm and norm3(pos - foot) < p.calm_offset_m
-    if calm and kinds.size:  # inside r_safe (a rounded corner, a drift): the static rollouts decide again
-        calm = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0] >= vehicle.r_safe_m
+    if calm and kinds.size:
+        # within a stop of r_safe (a rounded corner, a drift off the path): the static rollouts decide again, early
+        # enough that the vehicle can still brake (switched on only inside r_safe, a drift at 1 m/s towards a
+        # solid went 9 cm deeper before the shield could stop it)
+        speed = norm3(v_prev)
+        stop_m = speed * speed / (2.0 * lim.accel_mps2) + speed * (p.shield_hold_s + p.shield_dt_s)
+        near_m = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0]
+        calm = near_m >= vehicle.r_safe_m + (stop_m if p.calm_brake else 0.0)
     choice = shield(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
