@@ -104,3 +104,30 @@ def test_following_a_bend_towards_a_wall_is_safe_by_the_path_rollout() -> None:
     with_path = shield(p, v, v, *args, check_static=True, check_dynamic=True, prefer_side=0, path=path_arg)
     assert without.index != 0
     assert with_path.index == 0
+
+
+def test_path_following_checks_the_static_world_a_stop_before_r_safe() -> None:
+    """Following the path (TRACK, near it, no track) skips the static rollouts only while a stop from the current
+    speed stays beyond r_safe: drifting at 1.5 m/s towards a wall 0.55 m away (outside r_safe, inside a stop)
+    the shield steps in; without ``calm_brake`` it would only once inside r_safe, too late to brake."""
+    from dataclasses import replace
+
+    from planners import load_scenario
+    from planners.apf import ApfParams, ApfWorld, OwnState, Tracks, initial_state, step
+
+    doc = {
+        "format": "msf-scenario/1", "name": "wall", "bounds": {"min": [0, 0, 0], "max": [40, 20, 10]},
+        "start": [2, 10, 3], "goal": [38, 10, 3], "home": {"lat_deg": 47.0, "lon_deg": 8.0, "alt_amsl_m": 400.0},
+        "vehicle": {}, "obstacles": [{"type": "box", "min": [0, 10.7, 0], "max": [40, 11.5, 10]}],
+    }  # fmt: skip
+    scenario = load_scenario(doc)
+    world = ApfWorld.from_scenario(scenario)
+    path = np.array([[2.0, 10.0, 3.0], [38.0, 10.0, 3.0]])
+    p, v = np.array([10.0, 10.15, 3.0]), np.array([0.8, 1.5, 0.0])
+    counts = []
+    for calm_brake in (True, False):
+        params = ApfParams(calm_brake=calm_brake)
+        state = replace(initial_state(path, scenario.vehicle, params), t_s=0.0, v_cmd=v.copy(), s_m=8.0)
+        result = step(state, OwnState(pos_enu_m=p, vel_enu_mps=v, t_s=0.05), Tracks.empty(), world, params, 0.05)
+        counts.append(result.state.shield_interventions)
+    assert counts == [1, 0]
