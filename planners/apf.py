@@ -159,9 +159,9 @@ class ApfParams:
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
-            "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s",
+            "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s",
         )  # fmt: skip
-        for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "static_lag_s", "replan_lead_s", "replan_inflate_s"):
+        for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")

@@ -36,7 +36,7 @@ def _point_at(
 ) -> tuple[float, float, float]:
     """The path point at arc length ``s`` (clamped), searching forward from segment ``i``."""
     n = tan.shape[0]
-    s = min(max(s, 0.0), arc[n])
+    s = min(max(s, 0.0), float(arc[n]))
     while i < n - 1 and arc[i + 1] <= s:
         i += 1
     while i > 0 and arc[i] > s:
