@@ -129,7 +129,7 @@ class ApfParams:
     calm_brake: bool = True  # path following skips the static check only a stop beyond r_safe
     shield_horizon_s: float = 2.0
     static_tolerance_m: float = 0.04
-    static_lag_s: float = 0.1  # the vehicle's lag behind a command, counted on steps that close on a solid
+    static_lag_s: float = 0.2  # the vehicle's lag behind a command, counted on steps that close on a solid
     stuck_window_s: float = 3.0
     stuck_progress_m: float = 0.5
     osc_window_s: float = 4.0
