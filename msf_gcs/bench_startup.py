@@ -14,9 +14,9 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -68,37 +68,40 @@ def startup_figures(scenario: Path, *, progress: Callable[[str], None] = print) 
     return {"fresh_checkout": fresh, "cold_with_cache": cached}
 
 
-def _wall(jobs: list[Callable[[], object]], concurrent: bool) -> float:
+def _wall(job: Callable[[], object]) -> float:
     t0 = time.perf_counter()
-    if concurrent:
-        threads = [threading.Thread(target=job) for job in jobs]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-    else:
-        for job in jobs:
-            job()
+    job()
     return time.perf_counter() - t0
 
 
 def thread_figures(
-    scenario: Scenario, *, planner: str = "astar", repeats: int = 5, progress: Callable[[str], None] = print
+    scenario: Scenario,
+    *,
+    planner: str = "astar",
+    case: str = "",
+    repeats: int = 5,
+    progress: Callable[[str], None] = print,
 ) -> dict[str, Any]:
-    """Wall time of two plans run one after the other and in two threads at once (medians of ``repeats``
-    alternating rounds); a ratio near 0.5 needs two free cores, 1.0 means no overlap at all."""
-    jobs: list[Callable[[], object]] = [lambda: plan(scenario, planner), lambda: plan(scenario, planner)]
-    jobs[0]()
+    """Wall time of two plans run one after the other (in this thread) and in two worker threads at once (a pool of
+    two long-lived threads, as the service's workers are; warmed first), medians of ``repeats`` alternating
+    rounds. A ratio near 0.5 needs two free cores; 1.0 means no overlap at all."""
+
+    def one(_: object = None) -> object:
+        return plan(scenario, planner)
+
     sequential, concurrent = [], []
-    for _ in range(repeats):
-        sequential.append(_wall(jobs, False))
-        concurrent.append(_wall(jobs, True))
+    with ThreadPoolExecutor(max_workers=2, thread_name_prefix="bench-plan") as pool:
+        list(pool.map(one, range(2)))  # both workers warm (and the pooled work arrays allocated)
+        for _ in range(repeats):
+            sequential.append(_wall(lambda: (one(), one())))
+            concurrent.append(_wall(lambda: list(pool.map(one, range(2)))))
     seq, par = statistics.median(sequential), statistics.median(concurrent)
+    name = f"{case} " if case else ""
     progress(
-        f"two {planner} plans: one after the other {seq * 1e3:.0f} ms, in two threads at once {par * 1e3:.0f} ms "
-        f"(ratio {par / seq:.2f}; medians of {repeats})"
+        f"{name}two {planner} plans: one after the other {seq * 1e3:.1f} ms, in two threads at once "
+        f"{par * 1e3:.1f} ms (ratio {par / seq:.2f}; medians of {repeats})"
     )
-    return {"planner": planner, "sequential_ms": seq * 1e3, "threads_ms": par * 1e3, "ratio": par / seq}
+    return {"case": case, "planner": planner, "sequential_ms": seq * 1e3, "threads_ms": par * 1e3, "ratio": par / seq}
 
 
 def large_scenario(seed: int = 42) -> Scenario:

@@ -11,6 +11,7 @@ import math
 import threading
 from dataclasses import dataclass
 from enum import Enum
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -21,7 +22,7 @@ from planners.neighbourhood import NEIGHBOURHOODS, move_set
 from planners.search_kernels import link_nodes, pad_clearance
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
-__all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search", "work_arrays"]
+__all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search", "return_work_arrays", "work_arrays"]
 
 # The reach a max_pitch_deg of 0.34 deg needs. Below it (down to the 0.1 deg the reader accepts) the candidates stay
 # bounded (513 x 513 x 4 nodes), and a start or goal between node layers may find no link where a longer one exists.
@@ -34,34 +35,54 @@ than the grid along an axis (they can never join two of its nodes), are left out
 
 
 _KEEP_WORK_BYTES = 256 * 1024**2
-"""The work arrays a thread keeps between its searches at most (a 200 x 200 x 50 lattice's take 123 MB)."""
-_work = threading.local()
+"""The work arrays the pool keeps per set at most (a 200 x 200 x 50 lattice's take 123 MB)."""
+_KEEP_WORK_SETS = 4
+"""Sets the pool keeps at most: one per search running at once (the service's workers, a benchmark's threads)."""
+_pool: list[tuple[npt.NDArray[Any], ...]] = []
+_pool_lock = threading.Lock()
 
 
-def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[np.float64], ...]:
-    """Work arrays of the grid searches for ``n_padded`` padded nodes: labels ``g``, parents, node states (``sides``
-    blocks of ``n_padded + 2``), the padded clearance field and the heap rows of the nodes, of any content.
+def _fits_work(arrays: tuple[npt.NDArray[Any], ...], n: int, n_padded: int) -> bool:
+    return bool(arrays[0].shape[0] >= n and arrays[3].shape[0] >= n_padded)
 
-    A thread keeps the largest it was given, up to ``_KEEP_WORK_BYTES``, for its next search: fresh arrays of a
-    large lattice are fresh pages, each zeroed by the kernel on first touch (on the 200 x 200 x 50 map 20k page
-    faults a plan, a quarter of its time). One set per thread, so two threads planning at once never share.
+
+def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[Any], ...]:
+    """Borrow work arrays of the grid searches for ``n_padded`` padded nodes: labels ``g``, parents, node states
+    (``sides`` blocks of ``n_padded + 2``), the padded clearance field and the heap rows of the nodes, of any
+    content. Give them back with ``return_work_arrays`` when the search is over.
+
+    The pool keeps sets between searches, in any thread: fresh arrays of a large lattice are fresh pages, each
+    zeroed by the kernel on first touch (on the 200 x 200 x 50 map 20k page faults a plan, a quarter of its time),
+    and two threads faulting pages in at once wait for each other (measured: two plans in two new threads took
+    3.3x as long as one after the other while each thread allocated its own). A set is lent to one search at a
+    time, so two searches running at once never share one.
     """
     n = sides * (n_padded + 2)
-    kept = getattr(_work, "arrays", None)
-    if kept is not None and kept[0].shape[0] >= n and kept[3].shape[0] >= n_padded:
-        return kept  # type: ignore[no-any-return]
-    size = max(n, kept[0].shape[0] if kept is not None else 0)
-    padded = max(n_padded, kept[3].shape[0] if kept is not None else 0)
-    arrays = (
+    with _pool_lock:
+        for q, kept in enumerate(_pool):
+            if _fits_work(kept, n, n_padded):
+                return _pool.pop(q)
+        largest = max(_pool, key=lambda a: a[0].shape[0], default=None)
+        if largest is not None:
+            _pool.remove(largest)  # too small: replaced by a set at least as large
+    size = max(n, largest[0].shape[0] if largest is not None else 0)
+    padded = max(n_padded, largest[3].shape[0] if largest is not None else 0)
+    return (
         np.empty(size),
         np.empty(size, dtype=np.int64),
         np.empty(size, dtype=np.uint8),
         np.empty(padded),
         np.empty(size, dtype=np.int64),
     )
-    if 25 * size + 8 * padded <= _KEEP_WORK_BYTES:
-        _work.arrays = arrays
-    return arrays
+
+
+def return_work_arrays(arrays: tuple[npt.NDArray[Any], ...]) -> None:
+    """Give back a set of ``work_arrays`` (kept for the next search when not too large and the pool not full)."""
+    if 25 * arrays[0].shape[0] + 8 * arrays[3].shape[0] > _KEEP_WORK_BYTES:
+        return
+    with _pool_lock:
+        if len(_pool) < _KEEP_WORK_SETS:
+            _pool.append(arrays)
 
 
 class SearchOutcome(Enum):
@@ -186,17 +207,61 @@ def grid_search(
     start = np.asarray(start_enu_m, dtype=np.float64)
     goal = np.asarray(goal_enu_m, dtype=np.float64)
     moves = fitting_moves(move_set(params.neighbourhood, w.max_pitch_deg), w.shape)
-    move_len = np.linalg.norm(moves, axis=1) * w.resolution_m
     start_nodes, start_node_cost = _links(checker, start, moves)
     goal_nodes, goal_node_cost = _links(checker, goal, moves)
     direct = float(np.linalg.norm(goal - start))
     direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
     direct_cost = direct if direct_ok else math.inf
     pad = max(int(np.max(np.abs(moves))) if len(moves) else 1, 1)
+    n_padded = int(np.prod(w.shape + 2 * pad))
+    work = work_arrays(n_padded, 2 if params.bidirectional else 1)
+    try:
+        status, nodes, expansions = _run_kernel(
+            checker,
+            start,
+            goal,
+            params,
+            moves,
+            start_nodes,
+            start_node_cost,
+            goal_nodes,
+            goal_node_cost,
+            direct_cost,
+            pad,
+            work,
+        )
+    finally:
+        return_work_arrays(work)
+    outcome = SearchOutcome(int(status))
+    if outcome is not SearchOutcome.FOUND:
+        return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
+    inner = w.node_position(_from_padded(nodes[1:-1], w.shape, pad)).reshape(-1, 3)
+    path = np.vstack([start[None, :], inner, goal[None, :]])
+    cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
+
+
+def _run_kernel(
+    checker: CollisionChecker,
+    start: Points3,
+    goal: Points3,
+    params: SearchParams,
+    moves: npt.NDArray[np.int64],
+    start_nodes: npt.NDArray[np.int64],
+    start_node_cost: npt.NDArray[np.float64],
+    goal_nodes: npt.NDArray[np.int64],
+    goal_node_cost: npt.NDArray[np.float64],
+    direct_cost: float,
+    pad: int,
+    work: tuple[npt.NDArray[Any], ...],
+) -> tuple[int, npt.NDArray[np.int64], int]:
+    """The search kernel on the padded grid, with borrowed work arrays: ``(status, padded node ids, expansions)``."""
+    w = checker.world
+    move_len = np.linalg.norm(moves, axis=1) * w.resolution_m
     pshape = w.shape + 2 * pad
     offsets = (moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2]
     n_padded = int(np.prod(pshape))
-    g, parent, state, padded, pos = work_arrays(n_padded, 2 if params.bidirectional else 1)
+    g, parent, state, padded, pos = work
     clearance = padded[:n_padded]
     pad_clearance(w.clearance_m, w.shape, pad, clearance)
     start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
@@ -226,13 +291,7 @@ def grid_search(
         state,
         pos,
     )
-    outcome = SearchOutcome(int(status))
-    if outcome is not SearchOutcome.FOUND:
-        return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
-    inner = w.node_position(_from_padded(nodes[1:-1], w.shape, pad)).reshape(-1, 3)
-    path = np.vstack([start[None, :], inner, goal[None, :]])
-    cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-    return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
+    return int(status), nodes, int(expansions)
 
 
 def _octile_slack(world: World, point: Points3, nodes: npt.NDArray[np.int64]) -> float:

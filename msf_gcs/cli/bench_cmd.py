@@ -36,7 +36,7 @@ def _progress(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from msf_gcs.bench import pmp_rows, run_planning_bench
-    from msf_gcs.bench_startup import startup_figures, thread_figures
+    from msf_gcs.bench_startup import large_scenario, startup_figures, thread_figures
     from planners import load_scenario
 
     folder = Path(args.scenarios)
@@ -49,7 +49,12 @@ def run(args: argparse.Namespace) -> int:
         return 2
     report: dict[str, Any] = {"python": sys.version.split()[0]}
     report.update(run_planning_bench(folder, runs=args.runs, large_runs=args.large_runs, progress=_progress))
-    report["threads"] = thread_figures(load_scenario(folder / "paper-map6.json"), progress=_progress)
+    _progress("two plans one after the other against two threads at once (the kernels release the GIL):")
+    map6 = load_scenario(folder / "paper-map6.json")
+    report["threads"] = [
+        thread_figures(map6, planner=planner, case="paper-map6", repeats=15, progress=_progress)
+        for planner in ("astar", "msf-mtpo")
+    ] + [thread_figures(large_scenario(42), planner="msf-mtpo", case="random-200x200x50-8000", progress=_progress)]
     if not args.no_startup:
         report["startup"] = startup_figures(folder / "paper-map4.json", progress=_progress)
     if not args.no_pmp:

@@ -12,11 +12,12 @@ from __future__ import annotations
 import itertools
 import threading
 import time
+from typing import Any
 
 import numpy as np
 import pytest
 
-from planners import load_scenario
+from planners import PlanStatus, Scenario, load_scenario, plan, search
 from planners.search import SearchOutcome, SearchParams, grid_search
 from planners.world import CollisionChecker, build_world
 
@@ -69,3 +70,70 @@ def test_another_thread_runs_while_a_search_runs(bidirectional: bool) -> None:
         if shares[-1] < 0.5:
             break
     assert min(shares) < 0.5, f"the main thread stalled for {min(shares):.0%} of the search: GIL held"
+
+
+def _gap_world() -> Scenario:
+    """An 80 x 80 x 20 m map with a wall across it and a gap at its far end: the search explores most of the
+    start's half before it finds the gap (a few tens of milliseconds)."""
+    doc = {
+        "format": "msf-scenario/1",
+        "bounds": {"min": [0, 0, 0], "max": [80, 80, 20]},
+        "start": [5.0, 5.0, 5.0],
+        "goal": [75.0, 5.0, 5.0],
+        "home": {"lat_deg": 47.0, "lon_deg": 8.0},
+        "obstacles": [{"type": "box", "min": [39.0, -1.0, -1.0], "max": [41.0, 72.0, 21.0]}],
+    }
+    return load_scenario(doc)
+
+
+def _kernel_intervals(
+    scenario: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> tuple[list[Any], list[tuple[float, float]]]:
+    """Two ``plan`` calls in two threads released at once; each thread's plans and the wall-clock interval of its
+    search kernel (``search.bidirectional_kernel``, nogil), recorded around the call."""
+    intervals: list[tuple[float, float]] = []
+    kernel = search.bidirectional_kernel
+
+    def timed(*args: Any) -> Any:
+        t0 = time.perf_counter()
+        out = kernel(*args)
+        intervals.append((t0, time.perf_counter()))
+        return out
+
+    monkeypatch.setattr(search, "bidirectional_kernel", timed)
+    barrier = threading.Barrier(2)
+    results: list[Any] = []
+
+    def job() -> None:
+        barrier.wait()
+        results.append(plan(scenario, "msf-mtpo"))
+
+    threads = [threading.Thread(target=job) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    monkeypatch.setattr(search, "bidirectional_kernel", kernel)
+    return results, intervals
+
+
+def test_two_threads_planning_at_once_search_at_the_same_time(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two plans in two threads: their search kernels run at the same time (the intervals overlap, which a kernel
+    holding the GIL makes impossible: the second thread could not even enter its call before the first returned),
+    and both return the plan a single thread returns, node for node. Best of three: a busy machine may run the
+    two threads one after the other by chance, never three times in a row."""
+    scenario = _gap_world()
+    alone = plan(scenario, "msf-mtpo")  # also compiles or loads the kernels
+    assert alone.status is PlanStatus.EXACT
+    overlaps = []
+    for _ in range(3):
+        results, intervals = _kernel_intervals(scenario, monkeypatch)
+        assert len(results) == 2 and len(intervals) == 2
+        for result in results:
+            np.testing.assert_array_equal(result.stages["search"], alone.stages["search"])
+            np.testing.assert_array_equal(result.path_enu_m, alone.path_enu_m)
+        (a0, a1), (b0, b1) = intervals
+        overlaps.append((min(a1, b1) - max(a0, b0)) / min(a1 - a0, b1 - b0))
+        if overlaps[-1] > 0.0:
+            break
+    assert max(overlaps) > 0.0, f"the two searches never ran at once (overlaps {overlaps}): GIL held"

@@ -181,11 +181,10 @@ def test_link_kernel_matches_the_numpy_links(seed: int, max_pitch_deg: float) ->
 
 @pytest.mark.parametrize("bidirectional", [False, True], ids=["astar", "bidirectional"])
 def test_reused_work_arrays_give_the_fresh_result(bidirectional: bool) -> None:
-    """A thread's searches reuse their work arrays (``search.work_arrays``): a search after others on a larger and a
-    smaller lattice, in the same thread, returns exactly what it returns in a new thread with fresh arrays."""
-    import threading
-
-    from planners.search import work_arrays
+    """Searches reuse the pooled work arrays (``search.work_arrays``): a search after others on a larger and a
+    smaller lattice returns exactly what it returns with fresh arrays."""
+    from planners import search
+    from planners.search import return_work_arrays, work_arrays
 
     params = SearchParams(bidirectional=bidirectional)
     cases = [load_scenario(_small_world(seed)) for seed in (3, 4)]
@@ -197,21 +196,24 @@ def test_reused_work_arrays_give_the_fresh_result(bidirectional: bool) -> None:
         found = grid_search(checker, start, goal, params)
         return found.outcome, found.path_enu_m, found.expansions
 
-    fresh: list[tuple[SearchOutcome, np.ndarray, int]] = []
-    for scenario in cases:  # each in a new thread: fresh arrays
-        thread = threading.Thread(target=lambda s=scenario: fresh.append(run(s)))
-        thread.start()
-        thread.join()
-    run(large)  # leaves labels, parents and states of another lattice in this thread's arrays
+    with search._pool_lock:
+        search._pool.clear()
+    fresh = []
+    for scenario in cases:  # each with fresh arrays: the pool emptied before each
+        fresh.append(run(scenario))
+        with search._pool_lock:
+            search._pool.clear()
+    run(large)  # leaves labels, parents and states of another lattice in the pooled arrays
     kept = work_arrays(1, 1)
+    return_work_arrays(kept)
     reused = [run(s) for s in cases]
-    assert work_arrays(1, 1)[0] is kept[0]  # the same arrays, not new ones
     for (o1, p1, e1), (o2, p2, e2) in zip(fresh, reused, strict=True):
         assert o1 is o2 is SearchOutcome.FOUND
         assert e1 == e2
         np.testing.assert_array_equal(p1, p2)
-    other: list[np.ndarray] = []
-    thread = threading.Thread(target=lambda: other.append(work_arrays(1, 1)[0]))
-    thread.start()
-    thread.join()
-    assert other[0] is not kept[0]  # one set per thread
+    again = work_arrays(1, 1)
+    assert again[0] is kept[0]  # the same arrays, not new ones
+    other = work_arrays(1, 1)
+    assert other[0] is not kept[0]  # lent to one search at a time: a second borrower gets another set
+    return_work_arrays(again)
+    return_work_arrays(other)
