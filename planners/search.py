@@ -11,6 +11,7 @@ import math
 import threading
 from dataclasses import dataclass
 from enum import Enum
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,7 @@ import numpy.typing as npt
 from planners.astar_kernel import astar_kernel
 from planners.bidirectional_kernel import bidirectional_kernel
 from planners.neighbourhood import NEIGHBOURHOODS, move_set
-from planners.search_kernels import link_nodes, pad_clearance
+from planners.search_kernels import link_nodes, octile_slack, pad_clearance
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search", "return_work_arrays", "work_arrays"]
@@ -49,7 +50,9 @@ def _fits_work(arrays: tuple[npt.NDArray[Any], ...], n: int, n_padded: int) -> b
 def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[Any], ...]:
     """Borrow work arrays of the grid searches for ``n_padded`` padded nodes: labels ``g``, parents, node states
     (``sides`` blocks of ``n_padded + 2``), the padded clearance field and the heap rows of the nodes, of any
-    content. Give them back with ``return_work_arrays`` when the search is over.
+    content; then the start's and the goal's link index per padded node, all zero (a borrower sets the entries of
+    its links and clears them again before it gives the set back). Give them back with ``return_work_arrays``
+    when the search is over.
 
     The pool keeps sets between searches, in any thread: fresh arrays of a large lattice are fresh pages, each
     zeroed by the kernel on first touch (on the 200 x 200 x 50 map 20k page faults a plan, a quarter of its time),
@@ -73,12 +76,14 @@ def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[Any], ...]:
         np.empty(size, dtype=np.uint8),
         np.empty(padded),
         np.empty(size, dtype=np.int64),
+        np.zeros(padded, dtype=np.int32),
+        np.zeros(padded, dtype=np.int32),
     )
 
 
 def return_work_arrays(arrays: tuple[npt.NDArray[Any], ...]) -> None:
     """Give back a set of ``work_arrays`` (kept for the next search when not too large and the pool not full)."""
-    if 25 * arrays[0].shape[0] + 8 * arrays[3].shape[0] > _KEEP_WORK_BYTES:
+    if 25 * arrays[0].shape[0] + 16 * arrays[3].shape[0] > _KEEP_WORK_BYTES:
         return
     with _pool_lock:
         if len(_pool) < _KEEP_WORK_SETS:
@@ -126,20 +131,33 @@ class SearchResult:
     expansions: int
 
 
+def _move_reach_xy(moves: npt.NDArray[np.int64]) -> float:
+    """The longest horizontal move (cells)."""
+    return float(np.max(np.hypot(moves[:, 0], moves[:, 1])))
+
+
 def _link_box(
-    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64], move_reach_xy: float | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], float]:
-    """The index box ``[lo, hi]`` of the grid nodes that may link to ``point``, and the horizontal reach (m)."""
+    """The index box ``[lo, hi]`` of the grid nodes that may link to ``point``, and the horizontal reach (m).
+
+    In Python floats, not numpy (3-vectors: numpy's call overhead was 22 us per end point); ``move_reach_xy`` is
+    ``_move_reach_xy(moves)`` when the caller has it.
+    """
     w = checker.world
     res = w.resolution_m
     tan_pitch = w.tan_pitch
-    reach_xy = float(np.max(np.hypot(moves[:, 0], moves[:, 1]))) * res
+    reach_xy = (_move_reach_xy(moves) if move_reach_xy is None else move_reach_xy) * res
     reach_xy = max(2.0 * res, reach_xy + res, (1.5 * res / tan_pitch + res) if tan_pitch > 0 else 0.0)
     reach_xy = min(reach_xy, _MAX_LINK_REACH_CELLS * res)  # a pitch limit near 0 would link the whole layer
     reach_z = 1.5 * res
-    local = (point - w.origin_m) / res
-    lo = np.maximum(np.floor(local - np.array([reach_xy, reach_xy, reach_z]) / res), 0).astype(np.int64)
-    hi = np.minimum(np.ceil(local + np.array([reach_xy, reach_xy, reach_z]) / res), w.shape - 1).astype(np.int64)
+    origin, shape = w.origin_m, w.shape
+    lo = np.empty(3, dtype=np.int64)
+    hi = np.empty(3, dtype=np.int64)
+    for k, reach in enumerate((reach_xy, reach_xy, reach_z)):
+        local = (float(point[k]) - float(origin[k])) / res
+        lo[k] = max(math.floor(local - reach / res), 0)
+        hi[k] = min(math.ceil(local + reach / res), int(shape[k]) - 1)
     return lo, hi, reach_xy
 
 
@@ -163,12 +181,12 @@ def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArr
 
 
 def _links(
-    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64], move_reach_xy: float | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
     """Flat ids and lengths of the checked segments joining ``point`` to the grid (one kernel call; the numpy
     version, ``_links_numpy``, cost about 0.4 ms per end point in array set-up)."""
     w = checker.world
-    lo, hi, reach_xy = _link_box(checker, point, moves)
+    lo, hi, reach_xy = _link_box(checker, point, moves, move_reach_xy)
     p = np.ascontiguousarray(point, dtype=np.float64)
     flat, cost = link_nodes(
         p, lo, hi, reach_xy, w.tan_pitch, w.shape, w.origin_m, w.resolution_m, w.clearance_m, w.r_safe_m, *checker.geo()
@@ -199,6 +217,38 @@ def fitting_moves(
     return np.ascontiguousarray(moves[keep])
 
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _Lattice:
+    """The move set of a search on a grid of one shape, with what the kernels derive from it (memoised: the numpy
+    calls cost about 30 us per search; the arrays are shared, never written)."""
+
+    moves: npt.NDArray[np.int64]
+    move_len: npt.NDArray[np.float64]
+    offsets: npt.NDArray[np.int64]
+    pad: int
+    pshape: npt.NDArray[np.int64]
+    n_padded: int
+    unit: bool
+    reach_xy: float
+
+
+@lru_cache(maxsize=64)
+def _lattice(neighbourhood: int, max_pitch_deg: float, shape: tuple[int, int, int], res: float) -> _Lattice:
+    moves = fitting_moves(move_set(neighbourhood, max_pitch_deg), shape)
+    pad = max(int(np.max(np.abs(moves))) if len(moves) else 1, 1)
+    pshape = np.asarray(shape, dtype=np.int64) + 2 * pad
+    return _Lattice(
+        moves=moves,
+        move_len=np.linalg.norm(moves, axis=1) * res,
+        offsets=(moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2],
+        pad=pad,
+        pshape=pshape,
+        n_padded=int(np.prod(pshape)),
+        unit=bool(np.all(np.abs(moves) <= 1)),
+        reach_xy=_move_reach_xy(moves),
+    )
+
+
 def grid_search(
     checker: CollisionChecker, start_enu_m: Points3, goal_enu_m: Points3, params: SearchParams
 ) -> SearchResult:
@@ -206,31 +256,36 @@ def grid_search(
     w = checker.world
     start = np.asarray(start_enu_m, dtype=np.float64)
     goal = np.asarray(goal_enu_m, dtype=np.float64)
-    moves = fitting_moves(move_set(params.neighbourhood, w.max_pitch_deg), w.shape)
-    start_nodes, start_node_cost = _links(checker, start, moves)
-    goal_nodes, goal_node_cost = _links(checker, goal, moves)
+    shape = (int(w.shape[0]), int(w.shape[1]), int(w.shape[2]))
+    lattice = _lattice(params.neighbourhood, float(w.max_pitch_deg), shape, float(w.resolution_m))
+    start_nodes, start_node_cost = _links(checker, start, lattice.moves, lattice.reach_xy)
+    goal_nodes, goal_node_cost = _links(checker, goal, lattice.moves, lattice.reach_xy)
     direct = float(np.linalg.norm(goal - start))
     direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
     direct_cost = direct if direct_ok else math.inf
-    pad = max(int(np.max(np.abs(moves))) if len(moves) else 1, 1)
-    n_padded = int(np.prod(w.shape + 2 * pad))
-    work = work_arrays(n_padded, 2 if params.bidirectional else 1)
+    pad = lattice.pad
+    start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
+    delta_start = octile_slack(start, start_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
+    delta_goal = octile_slack(goal, goal_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
+    g, parent, state, padded, pos, start_index, goal_index = work = work_arrays(
+        lattice.n_padded, 2 if params.bidirectional else 1
+    )
     try:
-        status, nodes, expansions = _run_kernel(
-            checker,
-            start,
-            goal,
-            params,
-            moves,
-            start_nodes,
-            start_node_cost,
-            goal_nodes,
-            goal_node_cost,
-            direct_cost,
-            pad,
-            work,
-        )
+        # ids into the link lists, 1-based (0: not joined); the pooled arrays are all zero between searches
+        start_index[start_padded] = np.arange(1, len(start_padded) + 1)
+        goal_index[goal_padded] = np.arange(1, len(goal_padded) + 1)
+        clearance = padded[: lattice.n_padded]
+        pad_clearance(w.clearance_m, w.shape, pad, clearance)
+        grid = (lattice.pshape, pad, lattice.moves, lattice.offsets, lattice.move_len, w.origin_m, w.resolution_m,
+                clearance)  # fmt: skip
+        links = (start_index, goal_index, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)
+        kernel = bidirectional_kernel if params.bidirectional else astar_kernel
+        status, nodes, expansions = kernel(grid, links, checker.geo(), w.r_safe_m, start, goal,
+                                           np.int64(params.max_expansions), delta_start, delta_goal, g, parent, state,
+                                           pos)  # fmt: skip
     finally:
+        start_index[start_padded] = 0
+        goal_index[goal_padded] = 0
         return_work_arrays(work)
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
@@ -241,61 +296,9 @@ def grid_search(
     return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
 
 
-def _run_kernel(
-    checker: CollisionChecker,
-    start: Points3,
-    goal: Points3,
-    params: SearchParams,
-    moves: npt.NDArray[np.int64],
-    start_nodes: npt.NDArray[np.int64],
-    start_node_cost: npt.NDArray[np.float64],
-    goal_nodes: npt.NDArray[np.int64],
-    goal_node_cost: npt.NDArray[np.float64],
-    direct_cost: float,
-    pad: int,
-    work: tuple[npt.NDArray[Any], ...],
-) -> tuple[int, npt.NDArray[np.int64], int]:
-    """The search kernel on the padded grid, with borrowed work arrays: ``(status, padded node ids, expansions)``."""
-    w = checker.world
-    move_len = np.linalg.norm(moves, axis=1) * w.resolution_m
-    pshape = w.shape + 2 * pad
-    offsets = (moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2]
-    n_padded = int(np.prod(pshape))
-    g, parent, state, padded, pos = work
-    clearance = padded[:n_padded]
-    pad_clearance(w.clearance_m, w.shape, pad, clearance)
-    start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
-    # ids into the link lists, 1-based (0: not joined); zeroed pages cost nothing until the search touches them
-    start_index = np.zeros(n_padded, dtype=np.int32)
-    start_index[start_padded] = np.arange(1, len(start_padded) + 1)
-    goal_index = np.zeros(n_padded, dtype=np.int32)
-    goal_index[goal_padded] = np.arange(1, len(goal_padded) + 1)
-    grid = (pshape, pad, moves, offsets, move_len, w.origin_m, w.resolution_m, clearance)
-    links = (start_index, goal_index, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)
-    unit = bool(np.all(np.abs(moves) <= 1))
-    delta_start = _octile_slack(w, start, start_nodes) if unit else -1.0
-    delta_goal = _octile_slack(w, goal, goal_nodes) if unit else -1.0
-    kernel = bidirectional_kernel if params.bidirectional else astar_kernel
-    status, nodes, expansions = kernel(
-        grid,
-        links,
-        checker.geo(),
-        w.r_safe_m,
-        start,
-        goal,
-        np.int64(params.max_expansions),
-        delta_start,
-        delta_goal,
-        g,
-        parent,
-        state,
-        pos,
-    )
-    return int(status), nodes, int(expansions)
-
-
 def _octile_slack(world: World, point: Points3, nodes: npt.NDArray[np.int64]) -> float:
-    """The largest excess of the octile distance over the link length among the links of ``point``.
+    """The largest excess of the octile distance over the link length among the links of ``point`` (the numpy
+    reference of ``search_kernels.octile_slack``).
 
     With it, ``octile(v, point) - slack`` is an admissible heuristic over links too (``heuristic``).
     """

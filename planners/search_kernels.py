@@ -42,6 +42,7 @@ __all__ = [
     "heuristic_at",
     "link_nodes",
     "octile",
+    "octile_slack",
     "octile_to",
     "pad_clearance",
     "padded_position",
@@ -145,6 +146,31 @@ def heuristic_at(x, y, z, target, delta):
     if delta < 0.0:
         return e
     return max(e, octile_to(x, y, z, target) - delta)
+
+
+@njit(cache=True, nogil=True)
+def octile_slack(point, nodes, shape, origin, res):
+    """The largest excess (m, at least 0) of the octile distance over the Euclidean length among the links from
+    ``point`` to the grid nodes ``nodes`` (flat ids): with it, ``octile(v, point) - slack`` bounds the cost through
+    any of those links from below (``heuristic``). The operations of the numpy version it replaced, in its order
+    (the keys of the search, and so its path, depend on the last bit)."""
+    best = 0.0
+    ny, nz = shape[1], shape[2]
+    for q in range(nodes.shape[0]):
+        f = nodes[q]
+        x = abs(origin[0] + float(f // (ny * nz)) * res - point[0])
+        y = abs(origin[1] + float((f // nz) % ny) * res - point[1])
+        z = abs(origin[2] + float(f % nz) * res - point[2])
+        lo, mid, hi = x, y, z  # sorted by compare and swap
+        if lo > mid:
+            lo, mid = mid, lo
+        if mid > hi:
+            mid, hi = hi, mid
+        if lo > mid:
+            lo, mid = mid, lo
+        octile = hi + (math.sqrt(2.0) - 1.0) * mid + (math.sqrt(3.0) - math.sqrt(2.0)) * lo
+        best = max(best, octile - math.sqrt(lo * lo + mid * mid + hi * hi))
+    return best
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -291,6 +317,7 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
     cu = clearance[u]
     gu = g[base + u]
     floor = r - _EPS
+    free_margin = r + 1e-6
     n = 0
     for m in range(offsets.shape[0]):
         v = u + offsets[m]
@@ -304,7 +331,9 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
         pv[0] = origin[0] + (i + di) * res
         pv[1] = origin[1] + (j + dj) * res
         pv[2] = origin[2] + (k + dk) * res
-        if not clearance_proves_free(cu, cv, move_len[m], r):
+        # cu >= r + length: the ball about u alone holds the move's capsule (clearance_proves_free would say so
+        # too, after a division), which is most moves in open space
+        if cu < move_len[m] + free_margin and not clearance_proves_free(cu, cv, move_len[m], r):
             # Moves of up to two cells per axis lie in the block of cells between their end nodes, whose lists
             # hold every obstacle they can come within r of.
             if abs(di) <= 2 and abs(dj) <= 2 and abs(dk) <= 2:

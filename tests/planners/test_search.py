@@ -217,3 +217,37 @@ def test_reused_work_arrays_give_the_fresh_result(bidirectional: bool) -> None:
     assert other[0] is not kept[0]  # lent to one search at a time: a second borrower gets another set
     return_work_arrays(again)
     return_work_arrays(other)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_octile_slack_kernel_matches_the_numpy_slack_bit_for_bit(seed: int) -> None:
+    """The search's keys, and so its path, depend on the last bit of the slack: the kernel computes it exactly as
+    the numpy version does, on the real links of random points (and 0 without links)."""
+    from planners.search import _octile_slack
+    from planners.search_kernels import octile_slack
+
+    checker = CollisionChecker(build_world(load_scenario(_small_world(seed))))
+    w = checker.world
+    moves = move_set(26, w.max_pitch_deg)
+    rng = np.random.default_rng(seed)
+    for point in rng.uniform([0.2, 0.2, 0.2], [11.8, 11.8, 5.8], size=(30, 3)):
+        nodes, _ = _links(checker, point, moves)
+        assert octile_slack(point, nodes, w.shape, w.origin_m, w.resolution_m) == _octile_slack(w, point, nodes)
+    empty = np.empty(0, dtype=np.int64)
+    assert octile_slack(point, empty, w.shape, w.origin_m, w.resolution_m) == 0.0 == _octile_slack(w, point, empty)
+
+
+def test_pooled_link_indices_are_cleared_after_every_search() -> None:
+    """The pooled start and goal link indices are all zero between searches (a search sets its links' entries and
+    clears them again), also after a search that ends without a path or out of budget."""
+    from planners import search
+
+    scenario = load_scenario(_small_world(5))
+    checker = CollisionChecker(build_world(scenario))
+    start, goal = np.asarray(scenario.start_enu_m), np.asarray(scenario.goal_enu_m)
+    for params in (SearchParams(), SearchParams(bidirectional=False), SearchParams(max_expansions=3)):
+        grid_search(checker, start, goal, params)
+        with search._pool_lock:
+            assert search._pool
+            for work in search._pool:
+                assert not np.any(work[5]) and not np.any(work[6])
