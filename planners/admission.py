@@ -170,6 +170,7 @@ def clip_packed(
 _PACKED: dict[int, tuple[tuple[Obstacle, ...], tuple[npt.NDArray[Any], ...]]] = {}
 _PACKED_LOCK = threading.Lock()
 _PACKED_SIZE = 8
+_CLIPPED: dict[tuple[Any, ...], tuple[tuple[Obstacle, ...], tuple[npt.NDArray[Any], ...]]] = {}
 
 
 def _packed(obstacles: tuple[Obstacle, ...]) -> tuple[npt.NDArray[Any], ...]:
@@ -195,10 +196,22 @@ def packed_clipped(
     """The packed obstacles the kernels see at ``resolution_m``: clipped to the bounds grown by
     ``clip_margin_m`` (fresh arrays, the caller's to keep)."""
     margin = clip_margin_m(scenario, resolution_m)
-    low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
-    high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
+    low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64) - margin
+    high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64) + margin
+    # the admission and the world of one lattice clip the same obstacles to the same box: the second gets copies
+    # of the first's arrays (clip_packed is whole-array numpy, 0.1-0.3 ms on the paper maps)
+    key = (id(scenario.obstacles), tuple(low.tolist()), tuple(high.tolist()))
+    with _PACKED_LOCK:
+        hit = _CLIPPED.get(key)
+    if hit is not None and hit[0] is scenario.obstacles:
+        return hit[1][0].copy(), hit[1][1].copy(), hit[1][2].copy()
     kinds, params, aabbs = _packed(scenario.obstacles)
-    return clip_packed(kinds, params, aabbs, low - margin, high + margin)
+    clipped = clip_packed(kinds, params, aabbs, low, high)
+    with _PACKED_LOCK:
+        if len(_CLIPPED) >= _PACKED_SIZE:
+            _CLIPPED.pop(next(iter(_CLIPPED)))
+        _CLIPPED[key] = (scenario.obstacles, tuple(a.copy() for a in clipped))
+    return clipped
 
 
 def lattice_size(scenario: Scenario, resolution_m: float | None = None, node_offset: float = 0.5) -> LatticeSize:

@@ -297,8 +297,8 @@ turn-limited path unpruned)."""
 
 
 def _affordable(raw: Points3, params: PruneParams) -> PruneParams:
-    if params.method != "dp":
-        return params
+    if params.method != "dp" or len(raw) <= _MAX_DP_CANDIDATES:
+        return params  # (the candidates are some of the raw points: no need to count the turning points)
     n = len(turning_points(raw, params.turn_threshold_deg)) + 2 if params.candidates == "turns" else len(raw)
     return params if n <= _MAX_DP_CANDIDATES else replace(params, method="greedy")
 
