@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, insert_entry, take_entry
-from planners.nrt_free import njit_no_refcount
+from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take, insert_entry
+from planners.nrt_free import njit_no_refcount, njit_no_refcount_inline
 from planners.search_kernels import (
     CLOSED,
     OPEN,
@@ -32,7 +32,7 @@ NO_PATH = 1
 BUDGET = 2
 
 
-@njit_no_refcount
+@njit_no_refcount_inline
 def _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c, out_p,
           pu, pv):  # fmt: skip
     """Expand node ``u`` and push its improved neighbours; return the heap's new size. Compiled without reference
@@ -102,19 +102,52 @@ def astar_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_s
     heap = heap_new(4 * width)
     base = n_grid - n_grid  # pos offset, typed as n_grid (a literal 0 compiles the heap calls again)
     size = insert_entry(heap, base, h0, h0, start, pos, base)
-    expansions = 0
+    sizes = np.empty(2, dtype=np.int64)  # heap size and expansions, carried across _run's returns
+    sizes[0], sizes[1] = size, 0
+    while True:
+        code = _run(heap, sizes, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, max_expansions,
+                    delta_goal, out_v, out_c, out_p, pu, pv, width)  # fmt: skip
+        if code != _GROW:
+            break
+        heap = heap_grow(heap)
+    if code == FOUND:
+        return FOUND, trace(parent, goal, start), sizes[1]
+    return code, np.empty(0, dtype=np.int64), sizes[1]
+
+
+_GROW = 3
+"""The code of ``_run`` beside the statuses: the heap needs room for the next expansion's pushes."""
+
+
+@njit_no_refcount
+def _run(heap, sizes, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_goal, out_v,
+         out_c, out_p, pu, pv, width):  # fmt: skip
+    """The search loop (``astar_kernel``) from the heap size and expansion count in ``sizes`` until it ends
+    (``FOUND``, ``NO_PATH``, ``BUDGET``) or the heap needs room for the pushes (``_GROW``: the
+    caller grows it and calls again; this function allocates nothing). One function without reference counting
+    with the step inlined (see ``bidirectional_kernel._run``)."""
+    clearance = grid[7]
+    n_grid = clearance.shape[0]
+    goal = n_grid + 1
+    base = n_grid - n_grid
+    size, expansions = sizes[0], sizes[1]
+    code = NO_PATH
     while size > 0:
-        u, size = take_entry(heap, size, pos, base)
+        if size - 1 + width > heap.shape[0]:  # room for the pushes after the next take (more room changes nothing)
+            code = _GROW
+            break
+        u, size = heap_take(heap, size, pos, base)
         if state[u] == CLOSED:  # a guard: an improved node's entry is lowered, not pushed again
             continue
         state[u] = CLOSED
         if u == goal:
-            return FOUND, trace(parent, goal, start), expansions
+            code = FOUND
+            break
         if expansions >= max_expansions:
-            return BUDGET, np.empty(0, dtype=np.int64), expansions
+            code = BUDGET
+            break
         expansions += 1
-        if size + width > heap.shape[0]:  # room for the pushes first: the step allocates nothing
-            heap = heap_grow(heap)
         size = _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v,
                      out_c, out_p, pu, pv)  # fmt: skip
-    return NO_PATH, np.empty(0, dtype=np.int64), expansions
+    sizes[0], sizes[1] = size, expansions
+    return code

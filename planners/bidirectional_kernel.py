@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take
-from planners.nrt_free import njit_no_refcount
+from planners.nrt_free import njit_no_refcount, njit_no_refcount_inline
 from planners.search_kernels import (
     CLOSED,
     OPEN,
@@ -96,7 +96,7 @@ def _join(parent, m, meet, start, goal):
     return out
 
 
-@njit_no_refcount
+@njit_no_refcount_inline
 def _relax(heap, size, g, state, parent, pos, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid,
            start_pt, goal_pt, delta_start, delta_goal):  # fmt: skip
     """Label the improved neighbours of ``u`` on one side (its nodes at ``bs + v`` of ``g``, ``state`` and
@@ -136,7 +136,7 @@ def _relax(heap, size, g, state, parent, pos, bs, bo, u, out_v, out_c, out_p, co
     return size
 
 
-@njit_no_refcount
+@njit_no_refcount_inline
 def _step(heap, size, bs, bo, sign, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_start,
           delta_goal, meet_state, out_v, out_c, out_p, pu, pv):  # fmt: skip
     """One expansion on the side whose heap is given (forward: ``bs = 0``, ``bo = m``, ``sign = 1``): pop,
@@ -163,6 +163,53 @@ def _step(heap, size, bs, bo, sign, g, state, parent, pos, grid, links, geo, r, 
                   start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
 
 
+_GROW_F = 3
+_GROW_R = 4
+"""Codes of ``_run`` beside ``FOUND`` (the search ended; the meeting state says whether it met) and ``BUDGET``:
+a heap needs room for the next expansion's pushes."""
+
+
+@njit_no_refcount
+def _run(heap_f, heap_r, sizes, g, state, parent, pos, m, grid, links, geo, r, start_pt, goal_pt, max_expansions,
+         delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv, width):  # fmt: skip
+    """The search loop (``bidirectional_kernel``) from the heap sizes and expansion count in ``sizes`` until it
+    ends (``FOUND``: a queue ran empty or the stop rule holds; ``BUDGET``) or a heap needs room for the pushes
+    (``_GROW_F``, ``_GROW_R``: the caller grows it and calls again; this function allocates nothing). One
+    function without reference counting with the step inlined: called per expansion, the step's arguments (each
+    array a struct of seven words) were pushed onto the stack and read back every time."""
+    zero = m - m  # the forward side's offset, typed as m is
+    size_f, size_r, expansions = sizes[0], sizes[1], sizes[2]
+    code = FOUND
+    while True:
+        size_f = _clean(heap_f, size_f, state, pos, zero)
+        size_r = _clean(heap_r, size_r, state, pos, m)
+        if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
+            break
+        if expansions >= max_expansions:
+            code = BUDGET
+            break
+        # one call site with plain int offsets: a literal 0 here compiled the step (and all it calls) twice
+        if heap_f[0, 0] <= heap_r[0, 0]:
+            if size_f + width > heap_f.shape[0]:  # room for the pushes first: the step allocates nothing
+                code = _GROW_F
+                break
+            heap, size, bs, bo, sign = heap_f, size_f, zero, m, 1.0
+        else:
+            if size_r + width > heap_r.shape[0]:
+                code = _GROW_R
+                break
+            heap, size, bs, bo, sign = heap_r, size_r, m, zero, -1.0
+        expansions += 1
+        size = _step(heap, size, bs, bo, sign, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt,
+                     delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
+        if bs == zero:
+            size_f = size
+        else:
+            size_r = size
+    sizes[0], sizes[1], sizes[2] = size_f, size_r, expansions
+    return code
+
+
 @njit(cache=True, nogil=True)
 def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions, delta_start, delta_goal, g, parent,
                          state, pos):  # fmt: skip
@@ -181,7 +228,6 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     # expansion. g and parents are read only where the side's state is OPEN or CLOSED, so never before they
     # are written.
     m = n_grid + 2
-    zero = m - m  # the forward side's offset, typed as m is
     for q in range(2 * m):
         state[q] = UNSEEN
     width = max(moves.shape[0], start_nodes.shape[0], goal_nodes.shape[0]) + 3
@@ -202,32 +248,22 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     heap_r[0, 0], heap_r[0, 1], heap_r[0, 2] = key_g, 0.0, float(goal)
     pos[start] = 0
     pos[m + goal] = 0
-    size_f = size_r = zero + 1  # typed as m: a literal 1 compiled _clean and heap_take a second time
     meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
-    expansions = 0
+    sizes = np.empty(3, dtype=np.int64)  # heap sizes and expansions, carried across _run's returns
+    sizes[0], sizes[1], sizes[2] = 1, 1, 0
     while True:
-        size_f = _clean(heap_f, size_f, state, pos, zero)
-        size_r = _clean(heap_r, size_r, state, pos, m)
-        if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
+        code = _run(heap_f, heap_r, sizes, g, state, parent, pos, m, grid, links, geo, r, start_pt, goal_pt,
+                    max_expansions, delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv,
+                    width)  # fmt: skip
+        if code == _GROW_F:
+            heap_f = heap_grow(heap_f)
+        elif code == _GROW_R:
+            heap_r = heap_grow(heap_r)
+        else:
             break
-        if expansions >= max_expansions:
-            return BUDGET, np.empty(0, dtype=np.int64), expansions
-        expansions += 1
-        # one call site with plain int offsets: a literal 0 here compiled the step (and all it calls) twice
-        if heap_f[0, 0] <= heap_r[0, 0]:
-            if size_f + width > heap_f.shape[0]:  # room for the pushes first: the step allocates nothing
-                heap_f = heap_grow(heap_f)
-            heap, size, bs, bo, sign = heap_f, size_f, zero, m, 1.0
-        else:
-            if size_r + width > heap_r.shape[0]:
-                heap_r = heap_grow(heap_r)
-            heap, size, bs, bo, sign = heap_r, size_r, m, zero, -1.0
-        size = _step(heap, size, bs, bo, sign, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt,
-                     delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
-        if bs == zero:
-            size_f = size
-        else:
-            size_r = size
+    expansions = sizes[2]
+    if code == BUDGET:
+        return BUDGET, np.empty(0, dtype=np.int64), expansions
     meet = int(meet_state[1])
     if meet < 0:
         return NO_PATH, np.empty(0, dtype=np.int64), expansions

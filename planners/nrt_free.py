@@ -15,7 +15,7 @@ from typing import Any, TypeVar
 
 from numba import njit
 
-__all__ = ["njit_no_refcount"]
+__all__ = ["njit_no_refcount", "njit_no_refcount_inline"]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -23,4 +23,11 @@ _F = TypeVar("_F", bound=Callable[..., Any])
 def njit_no_refcount(function: _F) -> _F:
     """``njit(cache=True, nogil=True)`` without reference counting (numba's ``_nrt=False``)."""
     compiled: _F = njit(cache=True, nogil=True, _nrt=False)(function)  # type: ignore[call-overload]
+    return compiled
+
+
+def njit_no_refcount_inline(function: _F) -> _F:
+    """``njit_no_refcount``, inlined (numba's ``inline="always"``) into its callers, which must be compiled
+    without reference counting too (an inlined body counts references in a caller that counts them)."""
+    compiled: _F = njit(cache=True, nogil=True, _nrt=False, inline="always")(function)  # type: ignore[call-overload]
     return compiled

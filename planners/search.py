@@ -65,9 +65,9 @@ def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[Any], ...]:
         for q, kept in enumerate(_pool):
             if _fits_work(kept, n, n_padded):
                 return _pool.pop(q)
-        largest = max(_pool, key=lambda a: a[0].shape[0], default=None)
-        if largest is not None:
-            _pool.remove(largest)  # too small: replaced by a set at least as large
+        # none fits: the largest is replaced by a set at least as large (popped by position: ``remove`` would
+        # compare the arrays)
+        largest = _pool.pop(max(range(len(_pool)), key=lambda q: _pool[q][0].shape[0])) if _pool else None
     size = max(n, largest[0].shape[0] if largest is not None else 0)
     padded = max(n_padded, largest[3].shape[0] if largest is not None else 0)
     return (

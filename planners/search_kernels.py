@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from planners.geometry import segment_distance
-from planners.nrt_free import njit_no_refcount
+from planners.nrt_free import njit_no_refcount_inline
 from planners.world_kernels import segment_free
 
 __all__ = [
@@ -214,7 +214,7 @@ def _axis_cells(i, d, cells):
     return min(max(lo, 0), cells - 1), min(max(hi, 0), cells - 1)
 
 
-@njit_no_refcount
+@njit_no_refcount_inline
 def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs, scratch):
     """Some obstacle listed in the cells between the move's end nodes comes within ``r`` of the segment.
 
@@ -287,7 +287,7 @@ def pad_clearance(clearance, shape, pad, out):
                 out[dst + k] = clearance[src + k]
 
 
-@njit_no_refcount
+@njit_no_refcount_inline
 def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res,
                 clearance, r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds,
                 params, aabbs, stamps, scratch, pu, pv):  # fmt: skip

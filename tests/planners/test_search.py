@@ -251,3 +251,19 @@ def test_pooled_link_indices_are_cleared_after_every_search() -> None:
             assert search._pool
             for work in search._pool:
                 assert not np.any(work[5]) and not np.any(work[6])
+
+
+def test_a_larger_lattice_replaces_the_pooled_arrays_that_do_not_fit() -> None:
+    from planners import search
+    from planners.search import return_work_arrays, work_arrays
+
+    with search._pool_lock:
+        search._pool.clear()
+    small = work_arrays(10, 1)
+    return_work_arrays(small)
+    large = work_arrays(1000, 2)  # the small set does not fit: replaced, not kept beside it
+    assert large[0].shape[0] >= 2 * 1002 and large[3].shape[0] >= 1000
+    with search._pool_lock:
+        assert search._pool == []
+    return_work_arrays(large)
+    assert work_arrays(10, 1)[0] is large[0]  # the large set serves the small lattice too
