@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from planners.geometry import segment_distance
-from planners.nrt_free import njit_no_refcount_inline
+from planners.nrt_free import njit_no_refcount, njit_no_refcount_inline
 from planners.world_kernels import segment_free
 
 __all__ = [
@@ -214,7 +214,7 @@ def _axis_cells(i, d, cells):
     return min(max(lo, 0), cells - 1), min(max(hi, 0), cells - 1)
 
 
-@njit_no_refcount_inline
+@njit_no_refcount
 def _block_blocked(i, j, k, di, dj, dk, pu, pv, r, cells, cell_start, cell_items, kinds, params, aabbs, scratch):
     """Some obstacle listed in the cells between the move's end nodes comes within ``r`` of the segment.
 
