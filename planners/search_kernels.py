@@ -16,6 +16,13 @@ passing tuples through the hot calls measure twice as slow) unpacks them once:
 ``grid = (pshape, pad, moves, offsets, move_len, origin, res, padded clearance)``,
 ``links = (start_index, goal_index, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
+
+Each search's loop is one such function (``_run`` of ``astar_kernel`` and ``bidirectional_kernel``) into which the
+step, ``expand_grid`` and the relaxation are inlined (``nrt_free.njit_no_refcount_inline``): as calls, each
+expansion pushed their arguments (each array a struct of seven words, about 60 words per call) onto the stack and
+read them back; inlined, the searches took 0.67-0.73x the time (side by side, paper maps 4-6), with the same
+paths node for node. The exact move test (``_block_blocked``) stays a call: inlined, it cost 2 s more compile time
+on a fresh checkout and measured no faster.
 """
 
 from __future__ import annotations

@@ -92,7 +92,7 @@ def _kernel_intervals(
     """Two ``plan`` calls in two threads released at once; each thread's plans and the wall-clock interval of its
     search kernel (``search.bidirectional_kernel``, nogil), recorded around the call."""
     intervals: list[tuple[float, float]] = []
-    kernel = search.bidirectional_kernel
+    from planners.bidirectional_kernel import bidirectional_kernel as kernel
 
     def timed(*args: Any) -> Any:
         t0 = time.perf_counter()
@@ -137,3 +137,29 @@ def test_two_threads_planning_at_once_search_at_the_same_time(monkeypatch: pytes
         if overlaps[-1] > 0.0:
             break
     assert max(overlaps) > 0.0, f"the two searches never ran at once (overlaps {overlaps}): GIL held"
+
+
+def test_two_threads_plan_in_less_wall_time_than_one_after_the_other() -> None:
+    """Two plans of the gap world in two threads at once take less wall time than one after the other (median
+    ratio of three paired rounds below 1, where two free cores give about 0.6). Skipped on a machine without a
+    free core for the second thread (load average above the core count less one), where no overlap can show."""
+    import os
+    import statistics
+    from concurrent.futures import ThreadPoolExecutor
+
+    cores = os.cpu_count() or 1
+    if cores < 2 or os.getloadavg()[0] > cores - 1:
+        pytest.skip(f"no free core for a second thread (load {os.getloadavg()[0]:.1f} on {cores} cores)")
+    scenario = _gap_world()
+    ratios = []
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(lambda _: plan(scenario, "msf-mtpo"), range(2)))  # both workers warm
+        for _ in range(3):
+            t0 = time.perf_counter()
+            plan(scenario, "msf-mtpo")
+            plan(scenario, "msf-mtpo")
+            t1 = time.perf_counter()
+            list(pool.map(lambda _: plan(scenario, "msf-mtpo"), range(2)))
+            t2 = time.perf_counter()
+            ratios.append((t2 - t1) / (t1 - t0))
+    assert statistics.median(ratios) < 1.0, f"two threads took {ratios} of the time one after the other took"
