@@ -8,6 +8,7 @@ The radius grows under a tight pitch limit, since a node one layer up must then 
 from __future__ import annotations
 
 import math
+import os
 import threading
 from dataclasses import dataclass
 from enum import Enum
@@ -41,6 +42,17 @@ _KEEP_WORK_SETS = 4
 """Sets the pool keeps at most: one per search running at once (the service's workers, a benchmark's threads)."""
 _pool: list[tuple[npt.NDArray[Any], ...]] = []
 _pool_lock = threading.Lock()
+
+
+def _after_fork_in_child() -> None:
+    """A process forked while another thread held the pool's lock would wait on it for ever: a fresh lock and an
+    empty pool in the child (the process pool of ``msf_gcs.compute`` forks)."""
+    global _pool_lock
+    _pool_lock = threading.Lock()
+    _pool.clear()
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 def _fits_work(arrays: tuple[npt.NDArray[Any], ...], n: int, n_padded: int) -> bool:
