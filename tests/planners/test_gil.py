@@ -142,13 +142,14 @@ def test_two_threads_planning_at_once_search_at_the_same_time(monkeypatch: pytes
 def test_two_threads_plan_in_less_wall_time_than_one_after_the_other() -> None:
     """Two plans of the gap world in two threads at once take less wall time than one after the other (median
     ratio of three paired rounds below 1, where two free cores give about 0.6). Skipped on a machine without a
-    free core for the second thread (load average above the core count less one), where no overlap can show."""
+    free core for the second thread (load average, this process's own included, above the core count less 1/2),
+    where no overlap can show."""
     import os
     import statistics
     from concurrent.futures import ThreadPoolExecutor
 
     cores = os.cpu_count() or 1
-    if cores < 2 or os.getloadavg()[0] > cores - 1:
+    if cores < 2 or os.getloadavg()[0] > cores - 0.5:  # the test's own process counts about 1
         pytest.skip(f"no free core for a second thread (load {os.getloadavg()[0]:.1f} on {cores} cores)")
     scenario = _gap_world()
     ratios = []
