@@ -171,7 +171,11 @@ def run(args: argparse.Namespace) -> int:
         # reverse), then re-raises the signal into the handlers it found: ours only note it, so the exit is clean.
         previous = {sig: signal.signal(sig, lambda *_: None) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
-            asyncio.run(_serve(uvicorn.Server(config), settings.public_url))
+            # uvicorn's "auto" choices: uvloop for the event loop and httptools for HTTP/1.1 when installed (they
+            # are dependencies), else asyncio's loop and h11; measured on POST /v1/plans in
+            # benchmarks/results/serve-latency/README.md
+            with asyncio.Runner(loop_factory=config.get_loop_factory()) as runner:
+                runner.run(_serve(uvicorn.Server(config), settings.public_url))
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
