@@ -33,6 +33,7 @@ from msf_gcs.api.schemas.scenario import ScenarioDoc
 from msf_gcs.api.security import KeyChecker, RateLimiter
 from msf_gcs.api.services import Services
 from msf_gcs.compute import PlanningPool, process_executor
+from msf_gcs.compute.pool import shared_store_url
 from msf_gcs.events import EventHub
 from msf_gcs.flights import FlightManager
 from msf_gcs.settings import Settings
@@ -126,6 +127,7 @@ def _lifespan(
             workers=settings.workers,
             queue_bound=settings.queue_bound,
             timeout_s=settings.plan_timeout_s,
+            store_url=shared_store_url(engine),
         )
         brokered = BrokeredMissions()
         gateway = build_gateway(settings, executor, brokered) if settings.gcs else None

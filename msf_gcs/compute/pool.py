@@ -6,6 +6,12 @@ pool of :func:`process_executor`, a :class:`~msf_gcs.compute.workers.WorkerPool`
 waking a thread, or a Dask ``Client.get_executor()`` from ``msf_gcs.compute.executors``), bounds
 the number of plans in flight (beyond it: :class:`PoolBusy`, answered 503 + Retry-After) and enforces a wall
 deadline. Workers keep parsed scenarios by content hash and are warmed at start (numba cache load, ~0.5 s each).
+
+Given the database URL (``store_url``: a SQLite file or a server, not an in-memory SQLite), a local
+:class:`~msf_gcs.compute.workers.WorkerPool` worker also stores the plan it made, with its ``plan.stored`` event, in
+its own connection and before it answers, so the answer is a stored plan: the service's event loop neither wakes a
+thread for the write nor spends the write's CPU (0.2-0.4 ms per plan; see ``benchmarks/results/serve-latency``). A
+job too close to its deadline, or a write that fails, is answered unstored and the service stores it as before.
 """
 
 from __future__ import annotations
@@ -14,6 +20,9 @@ import asyncio
 import dataclasses
 import gc
 import json
+import logging
+import os
+import time
 from collections import OrderedDict
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
@@ -21,7 +30,7 @@ from typing import Any
 
 from msf_gcs.compute.workers import WorkerPool
 from msf_gcs.plan_file import ScenarioText, plan_to_json
-from msf_gcs.store import PlanDocument, canonical_json
+from msf_gcs.store import EventRow, PlanDocument, Store, canonical_json, open_engine
 from planners import PIPELINES, Scenario, load_scenario, plan
 
 __all__ = [
@@ -45,7 +54,13 @@ _WARM_SCENARIO: dict[str, Any] = {
     "home": {"lat_deg": 47.0, "lon_deg": 8.0},
     "obstacles": [{"type": "box", "min": [3, 3, 0], "max": [5, 5, 4]}],
 }
+_log = logging.getLogger(__name__)
 _CACHE_SIZE = 64
+_STORE_MARGIN_S = 1.0
+"""A worker stores a plan only while at least this much of the job's deadline is left: a plan answered 503 for
+being late must not be stored behind the caller's back (the service stores the ones a worker left)."""
+_stores: dict[str, Store] = {}
+"""Per worker process, by database URL: the store plans are written to (migrated by the service before)."""
 _scenarios: OrderedDict[str, tuple[Scenario, ScenarioText]] = OrderedDict()
 """Per worker process, by sha256: the parsed scenario and its part of the plan document, encoded once."""
 
@@ -65,6 +80,10 @@ class PlanJob:
     max_lattice_bytes: int | None = None
     plan_id: str = ""
     scenario_id: str = ""
+    store_url: str | None = None
+    """Where the worker stores the plan before it answers (``None``: the service stores it)."""
+    store_by: float | None = None
+    """``time.monotonic()`` (system-wide) after which the worker leaves the storing to the service."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,6 +96,8 @@ class PlanOutcome:
     length_m: float | None
     total_ms: float
     violations: tuple[str, ...]
+    stored: tuple[str, EventRow] | None = None
+    """What ``Store.put_plan_document`` returned when the worker stored the plan (``job.store_url``), else None."""
 
     def to_store(self, job: PlanJob) -> PlanDocument:
         """What ``Store.put_plan_document`` stores for this outcome of ``job``."""
@@ -136,13 +157,47 @@ def run_plan_job(job: PlanJob) -> PlanOutcome:
         if value is not None and job.planner in PIPELINES
     }
     result = plan(scenario, job.planner, **job.params, **limits)
-    return PlanOutcome(
+    outcome = PlanOutcome(
         document_json=plan_to_json(result, scenario_text, job.params),
         status=result.status.value,
         length_m=result.metrics.length_m if result.metrics else None,
         total_ms=round(float(result.timing_ms.get("total", 0.0)), 3),
         violations=tuple(result.violations),
     )
+    if job.store_url is None or (job.store_by is not None and time.monotonic() > job.store_by):
+        return outcome
+    try:
+        stored = worker_store(job.store_url).put_plan_document(outcome.to_store(job))
+    except Exception:  # the service stores it (and answers the error, if the database is really down)
+        _log.warning("a planning worker could not store plan %s; the service will", job.plan_id, exc_info=True)
+        return outcome
+    return dataclasses.replace(outcome, stored=stored)
+
+
+def worker_store(url: str) -> Store:
+    """This process's store on ``url`` (opened at first use, kept for the process's life)."""
+    store = _stores.get(url)
+    if store is None:
+        store = _stores[url] = Store(open_engine(url))
+    return store
+
+
+def shared_store_url(engine: Any) -> str | None:
+    """The URL another process can open ``engine``'s database with, or None for an in-memory SQLite database."""
+    url = engine.url
+    if url.get_backend_name() == "sqlite":
+        database = url.database or ""
+        if database in ("", ":memory:") or "mode=memory" in database or url.query.get("mode") == "memory":
+            return None
+        if not database.startswith("file:"):
+            url = url.set(database=os.path.abspath(database))  # the same file whatever a worker's directory
+    rendered: str = url.render_as_string(hide_password=False)
+    return rendered
+
+
+def _open_store(url: str) -> bool:
+    """Warm-up job: open the worker's store and its first connection (not in the first plan's latency)."""
+    return worker_store(url).ping()
 
 
 def warm_worker() -> None:
@@ -171,6 +226,7 @@ class PlanningPool:
         workers: int,
         queue_bound: int,
         timeout_s: float = 10.0,
+        store_url: str | None = None,
     ) -> None:
         if workers < 1 or queue_bound < 0:
             raise ValueError(f"workers must be >= 1 and queue_bound >= 0, got {workers}, {queue_bound}")
@@ -183,6 +239,8 @@ class PlanningPool:
         self.completed = 0
         self.rejected = 0
         self._sent: dict[str, int] = {}  # scenario hash -> jobs sent with its text
+        self.store_url = store_url if isinstance(executor, WorkerPool) else None
+        """Where the workers store the plans they make (only local workers: see the module docstring)."""
 
     @property
     def capacity(self) -> int:
@@ -190,7 +248,8 @@ class PlanningPool:
 
     async def warm(self) -> None:
         """Start every worker and wait until each ran its initializer (``/readyz`` waits for this)."""
-        futures = [asyncio.wrap_future(self._executor.submit(_ping)) for _ in range(self.workers)]
+        ping = (_ping,) if self.store_url is None else (_open_store, self.store_url)
+        futures = [asyncio.wrap_future(self._executor.submit(*ping)) for _ in range(self.workers)]
         await asyncio.gather(*futures)
         self.ready = True
 
@@ -200,6 +259,9 @@ class PlanningPool:
             self.rejected += 1
             raise PoolBusy(self.in_flight)
         self.in_flight += 1
+        if self.store_url is not None and job.plan_id and job.scenario_id:
+            store_by = time.monotonic() + self.timeout_s - _STORE_MARGIN_S
+            job = dataclasses.replace(job, store_url=self.store_url, store_by=store_by)
         try:
             outcome = await asyncio.wait_for(self._run(job), self.timeout_s)
         except TimeoutError:

@@ -122,7 +122,10 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
     row = await _scenario_row(services, plan_request)
     plan_id = new_id()
     job, outcome = await _plan(services, row, plan_request.planner, overrides, plan_id)
-    text, stored = await asyncio.to_thread(services.store.put_plan_document, outcome.to_store(job))
+    if outcome.stored is not None:  # the worker stored it before it answered (PlanningPool.store_url)
+        text, stored = outcome.stored
+    else:
+        text, stored = await asyncio.to_thread(services.store.put_plan_document, outcome.to_store(job))
     services.events.announce(stored)
     location = f"/v1/plans/{plan_id}"
     if outcome.status != "exact":
