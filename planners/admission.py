@@ -201,10 +201,30 @@ def packed_clipped(
     return clip_packed(kinds, params, aabbs, low - margin, high + margin)
 
 
+_SIZES: dict[tuple[int, float, float], tuple[Scenario, LatticeSize]] = {}
+_SIZES_LOCK = threading.Lock()
+_SIZES_SIZE = 64
+
+
 def lattice_size(scenario: Scenario, resolution_m: float | None = None, node_offset: float = 0.5) -> LatticeSize:
     """Node count and estimated memory of the lattice ``build_world`` would build (no arrays allocated beyond
-    one row per obstacle)."""
+    one row per obstacle). Kept for the last scenarios asked about (by identity, as ``_packed``; a scenario is
+    frozen): every plan admits its scenario before its clock starts, 0.1-0.3 ms on the paper maps each time."""
     res = scenario.resolution_m if resolution_m is None else resolution_m
+    key = (id(scenario), float(res), float(node_offset))
+    with _SIZES_LOCK:
+        hit = _SIZES.get(key)
+        if hit is not None and hit[0] is scenario:
+            return hit[1]
+    size = _lattice_size(scenario, res, node_offset)
+    with _SIZES_LOCK:
+        if len(_SIZES) >= _SIZES_SIZE:
+            _SIZES.pop(next(iter(_SIZES)))
+        _SIZES[key] = (scenario, size)
+    return size
+
+
+def _lattice_size(scenario: Scenario, res: float, node_offset: float) -> LatticeSize:
     low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
     high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
     shape = lattice_shape(low, high, res, node_offset)

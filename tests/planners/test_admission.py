@@ -274,3 +274,21 @@ def test_clip_packed_is_packing_the_clipped_obstacles() -> None:
         np.testing.assert_array_equal(e, g)
     empty = clip_packed(*pack_obstacles(obstacles), np.full(3, 100.0), np.full(3, 110.0))
     assert [a.shape for a in empty] == [(0,), (0, 6), (0, 6)]
+
+
+def test_lattice_sizes_are_kept_per_scenario_and_lattice() -> None:
+    """The cache answers the same size for the same scenario object, and recomputes for another lattice or for an
+    equal-looking scenario with other obstacles (it is keyed by identity, never by a reused id)."""
+    from planners import admission
+
+    scenario = load_scenario(_doc())
+    first = lattice_size(scenario)
+    assert lattice_size(scenario) is first
+    assert lattice_size(scenario, scenario.resolution_m, 0.0) == admission._lattice_size(
+        scenario, scenario.resolution_m, 0.0
+    )
+    grown = copy.deepcopy(_doc())
+    grown["obstacles"].append({"type": "box", "min": [10, 2, 0], "max": [14, 16, 9]})
+    other = load_scenario(grown)
+    assert lattice_size(other).items > first.items
+    assert lattice_size(other) == admission._lattice_size(other, other.resolution_m, 0.5)
