@@ -207,6 +207,7 @@ def create_app(
         app.include_router(module.router)
     app.openapi = _openapi(app)  # type: ignore[method-assign]
     _mount_docs(app)
+    app.add_middleware(plans.PlanFastPath)  # inside the edge (added first): it reads the body the edge parsed
     app.add_middleware(JsonEdge, max_body_bytes=settings.max_body_bytes)
     return app
 

@@ -24,6 +24,7 @@ __all__ = [
     "Problem",
     "install_problem_handlers",
     "pointer",
+    "problem_answer",
     "problem_response",
     "problem_responses",
 ]
@@ -113,6 +114,19 @@ def problem_response(
     return JSONResponse(body, status_code=status, headers=dict(headers or {}), media_type=PROBLEM_TYPE)
 
 
+def problem_answer(problem: ApiProblem, instance: str) -> JSONResponse:
+    """The answer to a raised :class:`ApiProblem` on the request for ``instance`` (its path)."""
+    return problem_response(
+        problem.status,
+        problem.slug,
+        problem.detail,
+        title=problem.title,
+        instance=instance,
+        headers=problem.headers,
+        extensions=problem.extensions,
+    )
+
+
 def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     """The ``responses=`` entries documenting problem answers for OpenAPI."""
     return {
@@ -153,15 +167,7 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     async def on_problem(request: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, ApiProblem)
-        return problem_response(
-            exc.status,
-            exc.slug,
-            exc.detail,
-            title=exc.title,
-            instance=request.url.path,
-            headers=exc.headers,
-            extensions=exc.extensions,
-        )
+        return problem_answer(exc, request.url.path)
 
     async def on_http(request: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, StarletteHTTPException)

@@ -9,10 +9,12 @@ import json
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Query, Request, Response
+from starlette.datastructures import Headers
+from starlette.types import ASGIApp, Receive, Scope, Send
 
 from msf_gcs.api.body import field_pointer, json_body, model_from, openapi_body
-from msf_gcs.api.deps import Plan, Read, ServicesDep
-from msf_gcs.api.problems import ApiProblem, problem_responses
+from msf_gcs.api.deps import Plan, Read, ServicesDep, check_access
+from msf_gcs.api.problems import ApiProblem, problem_answer, problem_responses
 from msf_gcs.api.schemas.plan import PlanList, PlanRequestDoc, PlanRequestIn, PlanSummary
 from msf_gcs.api.services import Services
 from msf_gcs.api.validation import check_scenario
@@ -23,7 +25,7 @@ from msf_gcs.store.ids import new_id
 from planners import PIPELINES
 from vehicle_link import MissionOptions, PlanFileError, plan_from_dict, plan_to_mission, to_qgc_plan_text, to_wpl_text
 
-__all__ = ["router"]
+__all__ = ["PlanFastPath", "plan_answer", "router"]
 
 router = APIRouter(prefix="/v1/plans", tags=["plans"])
 
@@ -117,7 +119,12 @@ async def _plan(
     responses={201: {**_PLAN, "description": "an exact plan"}, **problem_responses(422, 503)},
 )
 async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Response:
-    plan_request = model_from(PlanRequestIn, json_body(request))
+    return await plan_answer(services, json_body(request))
+
+
+async def plan_answer(services: Services, body: Any) -> Response:
+    """The answer to ``POST /v1/plans`` with this JSON body (after the key's check), or :class:`ApiProblem`."""
+    plan_request = model_from(PlanRequestIn, body)
     overrides = _overrides(plan_request)
     row = await _scenario_row(services, plan_request)
     plan_id = new_id()
@@ -143,6 +150,40 @@ async def create_plan(request: Request, services: ServicesDep, _: Plan) -> Respo
     return Response(
         text, status_code=201, media_type="application/json", headers={"Location": location, "ETag": f'"{etag}"'}
     )
+
+
+class PlanFastPath:
+    """ASGI middleware just inside the JSON edge: ``POST /v1/plans`` with a parsed body goes straight to
+    :func:`plan_answer` after the same key, scope and rate check as the route's dependency (:func:`check_access`),
+    without FastAPI's routing and per-request dependency resolution (about 0.15 ms of the event loop's time per
+    plan, measured in ``benchmarks/results/serve-latency``). Its problems are rendered as the app's handler
+    renders them; any other error goes on to the app's 500 handler. Everything else, and a body the edge did not
+    parse, goes to the app (the route documents and serves the same operation)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        state = scope.get("state")
+        if (
+            scope["type"] != "http"
+            or scope["method"] != "POST"
+            or scope["path"] != "/v1/plans"
+            or not state
+            or "json_body" not in state
+        ):
+            await self.app(scope, receive, send)
+            return
+        services: Services = scope["app"].state.services
+        client = scope.get("client")
+        try:
+            await check_access(
+                services, Headers(scope=scope).get("x-api-key") or None, "plan", client[0] if client else "unknown"
+            )
+            response = await plan_answer(services, state["json_body"])
+        except ApiProblem as problem:
+            response = problem_answer(problem, scope["path"])
+        await response(scope, receive, send)
 
 
 @router.get("", response_model=PlanList, operation_id="listPlans")

@@ -68,3 +68,36 @@ def test_serve_refuses_a_public_address_without_keys(sqlite_url: str, capsys: py
     assert "--scopes: unknown scope 'teleport'" in capsys.readouterr().err
     assert main(["serve", "--http", "localhost:99999", "--db", sqlite_url]) == 2
     assert "--http" in capsys.readouterr().err
+
+
+def test_post_plans_checks_keys_scopes_and_rate_as_every_route(
+    sqlite_url: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``POST /v1/plans`` is answered by ``PlanFastPath`` (not FastAPI's dependencies): the same 401, 403, 429,
+    422 and 201 answers, problem bodies naming the path, and a body the edge did not parse left to the route."""
+    reader = _create(sqlite_url, capsys, "read")
+    planner = _create(sqlite_url, capsys, "read,plan")
+    with client(sqlite_url, rate_per_s=0.01, rate_burst=4) as api:  # 4 calls of the key, then 429
+        scenario_id = api.post("/v1/scenarios", json=scenario_doc(), headers={"X-API-Key": planner}).json()["id"]
+        missing = api.post("/v1/plans", json={"scenario_id": scenario_id})
+        assert (missing.status_code, missing.headers["www-authenticate"]) == (401, "APIKey")
+        assert missing.headers["content-type"] == "application/problem+json"
+        assert missing.json() == {
+            "type": "/problems/unauthorized",
+            "title": "Unauthorized",
+            "status": 401,
+            "detail": "this route needs an API key in the X-API-Key header",
+            "instance": "/v1/plans",
+        }
+        assert api.post("/v1/plans", json={"scenario_id": scenario_id}, headers={"X-API-Key": ""}).status_code == 401
+        denied = api.post("/v1/plans", json={"scenario_id": scenario_id}, headers={"X-API-Key": reader})
+        assert (denied.status_code, denied.json()["type"]) == (403, "/problems/forbidden")
+        bad = api.post("/v1/plans", json={"scenario_id": scenario_id, "planner": 7}, headers={"X-API-Key": planner})
+        assert (bad.status_code, bad.json()["errors"][0]["pointer"]) == (422, "/planner")
+        created = api.post("/v1/plans", json={"scenario_id": scenario_id}, headers={"X-API-Key": planner})
+        assert created.status_code == 201 and created.headers["location"].startswith("/v1/plans/")
+        no_body = api.post("/v1/plans", headers={"X-API-Key": planner})  # to the route: its own body check
+        assert (no_body.status_code, no_body.json()["detail"]) == (422, "/: a JSON body is required")
+        limited = api.post("/v1/plans", json={"scenario_id": scenario_id}, headers={"X-API-Key": planner})
+        assert (limited.status_code, limited.json()["type"]) == (429, "/problems/rate-limited")
+        assert int(limited.headers["retry-after"]) >= 1
