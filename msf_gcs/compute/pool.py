@@ -263,7 +263,8 @@ class PlanningPool:
             store_by = time.monotonic() + self.timeout_s - _STORE_MARGIN_S
             job = dataclasses.replace(job, store_url=self.store_url, store_by=store_by)
         try:
-            outcome = await asyncio.wait_for(self._run(job), self.timeout_s)
+            async with asyncio.timeout(self.timeout_s):  # on this task: no task per plan, as wait_for makes
+                outcome = await self._run(job)
         except TimeoutError:
             raise PoolTimeout(f"no plan within {self.timeout_s:g} s") from None
         finally:
