@@ -10,8 +10,11 @@ deadline. Workers keep parsed scenarios by content hash and are warmed at start 
 Given the database URL (``store_url``: a SQLite file or a server, not an in-memory SQLite), a local
 :class:`~msf_gcs.compute.workers.WorkerPool` worker also stores the plan it made, with its ``plan.stored`` event, in
 its own connection and before it answers, so the answer is a stored plan: the service's event loop neither wakes a
-thread for the write nor spends the write's CPU (0.2-0.4 ms per plan; see ``benchmarks/results/serve-latency``). A
-job too close to its deadline, or a write that fails, is answered unstored and the service stores it as before.
+thread for the write nor spends the write's CPU (0.2-0.4 ms per plan; see ``benchmarks/results/serve-latency``). Only
+while it is the only plan in flight: two SQLite writers in different processes wait for each other in SQLite's busy
+handler, which sleeps 1, 2, 5, 10 ms... (two processes storing map4 plans: a write's p90 went from 0.6 ms to 5-8 ms),
+so under concurrency the service stores the plans in its threads, as it always did. A job too close to its deadline,
+or a write that fails, is answered unstored and the service stores it as well.
 """
 
 from __future__ import annotations
@@ -259,7 +262,7 @@ class PlanningPool:
             self.rejected += 1
             raise PoolBusy(self.in_flight)
         self.in_flight += 1
-        if self.store_url is not None and job.plan_id and job.scenario_id:
+        if self.store_url is not None and job.plan_id and job.scenario_id and self.in_flight == 1:
             store_by = time.monotonic() + self.timeout_s - _STORE_MARGIN_S
             job = dataclasses.replace(job, store_url=self.store_url, store_by=store_by)
         try:

@@ -92,3 +92,26 @@ def test_the_service_answers_what_its_worker_stored(db_url: str) -> None:
         assert (failed.status_code, failed.json()["plan_status"]) == (422, "no_path")
         stored = api.get(failed.json()["plan_href"])
         assert stored.status_code == 200 and stored.json()["status"] == "no_path"
+
+
+def test_workers_store_only_a_plan_alone_in_flight(tmp_path: Path) -> None:
+    """Two processes writing one SQLite file wait in its sleeping busy handler: with more than one plan in flight
+    the service stores them (the pool leaves ``store_url`` out of the job)."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from msf_gcs.compute import PlanningPool
+
+    store, row = _store(tmp_path / "w.db")
+
+    async def scenario() -> tuple[bool, list[bool]]:
+        pool = PlanningPool(ThreadPoolExecutor(2), workers=2, queue_bound=4)
+        pool.store_url = shared_store_url(store.engine)  # as for a WorkerPool (a thread pool plans in-process here)
+        alone = (await pool.plan(_job(row))).stored is not None
+        together = await asyncio.gather(*(pool.plan(_job(row)) for _ in range(2)))
+        pool.shutdown()
+        return alone, [outcome.stored is not None for outcome in together]
+
+    alone, together = asyncio.run(scenario())
+    assert alone
+    assert together == [True, False]  # the first was alone when it was sent, the second was not
