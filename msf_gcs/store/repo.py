@@ -1,7 +1,8 @@
 """The repository: every read and write the service does, as short transactions on one engine.
 
-Called from the thread pool (never from the event loop itself). Documents are JSON text; the exact text stored is
-the exact text answered.
+Called from the thread pool, and ``put_plan_document`` also from a planning worker process on its own engine
+(``msf_gcs.compute.pool``); never from the event loop itself. Documents are JSON text; the exact text stored is the
+exact text answered.
 """
 
 from __future__ import annotations
