@@ -123,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from msf_gcs.api import create_app
+    from msf_gcs.api.server import KEEP_ALIVE_S
     from msf_gcs.embedded_sim import EmbeddedSim
     from msf_gcs.settings import is_loopback
 
@@ -163,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
             host=settings.http_host,
             port=settings.http_port,
             log_level="warning",
-            timeout_keep_alive=5,
+            timeout_keep_alive=KEEP_ALIVE_S,
             limit_concurrency=200,
             lifespan="on",
         )
