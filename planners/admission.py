@@ -170,6 +170,7 @@ def clip_packed(
 _PACKED: dict[int, tuple[tuple[Obstacle, ...], tuple[npt.NDArray[Any], ...]]] = {}
 _PACKED_LOCK = threading.Lock()
 _PACKED_SIZE = 8
+_CLIPPED: dict[tuple[Any, ...], tuple[tuple[Obstacle, ...], tuple[npt.NDArray[Any], ...]]] = {}
 
 
 def _packed(obstacles: tuple[Obstacle, ...]) -> tuple[npt.NDArray[Any], ...]:
@@ -195,16 +196,48 @@ def packed_clipped(
     """The packed obstacles the kernels see at ``resolution_m``: clipped to the bounds grown by
     ``clip_margin_m`` (fresh arrays, the caller's to keep)."""
     margin = clip_margin_m(scenario, resolution_m)
-    low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
-    high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
+    low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64) - margin
+    high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64) + margin
+    # the admission and the world of one lattice clip the same obstacles to the same box: the second gets copies
+    # of the first's arrays (clip_packed is whole-array numpy, 0.1-0.3 ms on the paper maps)
+    key = (id(scenario.obstacles), tuple(low.tolist()), tuple(high.tolist()))
+    with _PACKED_LOCK:
+        hit = _CLIPPED.get(key)
+    if hit is not None and hit[0] is scenario.obstacles:
+        return hit[1][0].copy(), hit[1][1].copy(), hit[1][2].copy()
     kinds, params, aabbs = _packed(scenario.obstacles)
-    return clip_packed(kinds, params, aabbs, low - margin, high + margin)
+    clipped = clip_packed(kinds, params, aabbs, low, high)
+    with _PACKED_LOCK:
+        if len(_CLIPPED) >= _PACKED_SIZE:
+            _CLIPPED.pop(next(iter(_CLIPPED)))
+        _CLIPPED[key] = (scenario.obstacles, tuple(a.copy() for a in clipped))
+    return clipped
+
+
+_SIZES: dict[tuple[int, float, float], tuple[Scenario, LatticeSize]] = {}
+_SIZES_LOCK = threading.Lock()
+_SIZES_SIZE = 64
 
 
 def lattice_size(scenario: Scenario, resolution_m: float | None = None, node_offset: float = 0.5) -> LatticeSize:
     """Node count and estimated memory of the lattice ``build_world`` would build (no arrays allocated beyond
-    one row per obstacle)."""
+    one row per obstacle). Kept for the last scenarios asked about (by identity, as ``_packed``; a scenario is
+    frozen): every plan admits its scenario before its clock starts, 0.1-0.3 ms on the paper maps each time."""
     res = scenario.resolution_m if resolution_m is None else resolution_m
+    key = (id(scenario), float(res), float(node_offset))
+    with _SIZES_LOCK:
+        hit = _SIZES.get(key)
+        if hit is not None and hit[0] is scenario:
+            return hit[1]
+    size = _lattice_size(scenario, res, node_offset)
+    with _SIZES_LOCK:
+        if len(_SIZES) >= _SIZES_SIZE:
+            _SIZES.pop(next(iter(_SIZES)))
+        _SIZES[key] = (scenario, size)
+    return size
+
+
+def _lattice_size(scenario: Scenario, res: float, node_offset: float) -> LatticeSize:
     low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
     high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
     shape = lattice_shape(low, high, res, node_offset)

@@ -8,9 +8,12 @@ The radius grows under a tight pitch limit, since a node one layer up must then 
 from __future__ import annotations
 
 import math
+import os
 import threading
 from dataclasses import dataclass
 from enum import Enum
+from functools import lru_cache
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -18,10 +21,10 @@ import numpy.typing as npt
 from planners.astar_kernel import astar_kernel
 from planners.bidirectional_kernel import bidirectional_kernel
 from planners.neighbourhood import NEIGHBOURHOODS, move_set
-from planners.search_kernels import link_nodes, pad_clearance
+from planners.search_kernels import link_nodes, octile_slack, pad_clearance
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
-__all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search", "work_arrays"]
+__all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search", "return_work_arrays", "work_arrays"]
 
 # The reach a max_pitch_deg of 0.34 deg needs. Below it (down to the 0.1 deg the reader accepts) the candidates stay
 # bounded (513 x 513 x 4 nodes), and a start or goal between node layers may find no link where a longer one exists.
@@ -34,34 +37,69 @@ than the grid along an axis (they can never join two of its nodes), are left out
 
 
 _KEEP_WORK_BYTES = 256 * 1024**2
-"""The work arrays a thread keeps between its searches at most (a 200 x 200 x 50 lattice's take 123 MB)."""
-_work = threading.local()
+"""The work arrays the pool keeps per set at most (a 200 x 200 x 50 lattice's take 123 MB)."""
+_KEEP_WORK_SETS = 4
+"""Sets the pool keeps at most: one per search running at once (the service's workers, a benchmark's threads)."""
+_pool: list[tuple[npt.NDArray[Any], ...]] = []
+_pool_lock = threading.Lock()
 
 
-def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[np.float64], ...]:
-    """Work arrays of the grid searches for ``n_padded`` padded nodes: labels ``g``, parents, node states (``sides``
-    blocks of ``n_padded + 2``), the padded clearance field and the heap rows of the nodes, of any content.
+def _after_fork_in_child() -> None:
+    """A process forked while another thread held the pool's lock would wait on it for ever: a fresh lock and an
+    empty pool in the child (the process pool of ``msf_gcs.compute`` forks)."""
+    global _pool_lock
+    _pool_lock = threading.Lock()
+    _pool.clear()
 
-    A thread keeps the largest it was given, up to ``_KEEP_WORK_BYTES``, for its next search: fresh arrays of a
-    large lattice are fresh pages, each zeroed by the kernel on first touch (on the 200 x 200 x 50 map 20k page
-    faults a plan, a quarter of its time). One set per thread, so two threads planning at once never share.
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+def _fits_work(arrays: tuple[npt.NDArray[Any], ...], n: int, n_padded: int) -> bool:
+    return bool(arrays[0].shape[0] >= n and arrays[3].shape[0] >= n_padded)
+
+
+def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[Any], ...]:
+    """Borrow work arrays of the grid searches for ``n_padded`` padded nodes: labels ``g``, parents, node states
+    (``sides`` blocks of ``n_padded + 2``), the padded clearance field and the heap rows of the nodes, of any
+    content; then the start's and the goal's link index per padded node, all zero (a borrower sets the entries of
+    its links and clears them again before it gives the set back). Give them back with ``return_work_arrays``
+    when the search is over.
+
+    The pool keeps sets between searches, in any thread: fresh arrays of a large lattice are fresh pages, each
+    zeroed by the kernel on first touch (on the 200 x 200 x 50 map 20k page faults a plan, a quarter of its time),
+    and two threads faulting pages in at once wait for each other (measured: two plans in two new threads took
+    3.3x as long as one after the other while each thread allocated its own). A set is lent to one search at a
+    time, so two searches running at once never share one.
     """
     n = sides * (n_padded + 2)
-    kept = getattr(_work, "arrays", None)
-    if kept is not None and kept[0].shape[0] >= n and kept[3].shape[0] >= n_padded:
-        return kept  # type: ignore[no-any-return]
-    size = max(n, kept[0].shape[0] if kept is not None else 0)
-    padded = max(n_padded, kept[3].shape[0] if kept is not None else 0)
-    arrays = (
+    with _pool_lock:
+        for q, kept in enumerate(_pool):
+            if _fits_work(kept, n, n_padded):
+                return _pool.pop(q)
+        # none fits: the largest is replaced by a set at least as large (popped by position: ``remove`` would
+        # compare the arrays)
+        largest = _pool.pop(max(range(len(_pool)), key=lambda q: _pool[q][0].shape[0])) if _pool else None
+    size = max(n, largest[0].shape[0] if largest is not None else 0)
+    padded = max(n_padded, largest[3].shape[0] if largest is not None else 0)
+    return (
         np.empty(size),
         np.empty(size, dtype=np.int64),
         np.empty(size, dtype=np.uint8),
         np.empty(padded),
         np.empty(size, dtype=np.int64),
+        np.zeros(padded, dtype=np.int32),
+        np.zeros(padded, dtype=np.int32),
     )
-    if 25 * size + 8 * padded <= _KEEP_WORK_BYTES:
-        _work.arrays = arrays
-    return arrays
+
+
+def return_work_arrays(arrays: tuple[npt.NDArray[Any], ...]) -> None:
+    """Give back a set of ``work_arrays`` (kept for the next search when not too large and the pool not full)."""
+    if 25 * arrays[0].shape[0] + 16 * arrays[3].shape[0] > _KEEP_WORK_BYTES:
+        return
+    with _pool_lock:
+        if len(_pool) < _KEEP_WORK_SETS:
+            _pool.append(arrays)
 
 
 class SearchOutcome(Enum):
@@ -105,20 +143,33 @@ class SearchResult:
     expansions: int
 
 
+def _move_reach_xy(moves: npt.NDArray[np.int64]) -> float:
+    """The longest horizontal move (cells)."""
+    return float(np.max(np.hypot(moves[:, 0], moves[:, 1])))
+
+
 def _link_box(
-    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64], move_reach_xy: float | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], float]:
-    """The index box ``[lo, hi]`` of the grid nodes that may link to ``point``, and the horizontal reach (m)."""
+    """The index box ``[lo, hi]`` of the grid nodes that may link to ``point``, and the horizontal reach (m).
+
+    In Python floats, not numpy (3-vectors: numpy's call overhead was 22 us per end point); ``move_reach_xy`` is
+    ``_move_reach_xy(moves)`` when the caller has it.
+    """
     w = checker.world
     res = w.resolution_m
     tan_pitch = w.tan_pitch
-    reach_xy = float(np.max(np.hypot(moves[:, 0], moves[:, 1]))) * res
+    reach_xy = (_move_reach_xy(moves) if move_reach_xy is None else move_reach_xy) * res
     reach_xy = max(2.0 * res, reach_xy + res, (1.5 * res / tan_pitch + res) if tan_pitch > 0 else 0.0)
     reach_xy = min(reach_xy, _MAX_LINK_REACH_CELLS * res)  # a pitch limit near 0 would link the whole layer
     reach_z = 1.5 * res
-    local = (point - w.origin_m) / res
-    lo = np.maximum(np.floor(local - np.array([reach_xy, reach_xy, reach_z]) / res), 0).astype(np.int64)
-    hi = np.minimum(np.ceil(local + np.array([reach_xy, reach_xy, reach_z]) / res), w.shape - 1).astype(np.int64)
+    origin, shape = w.origin_m, w.shape
+    lo = np.empty(3, dtype=np.int64)
+    hi = np.empty(3, dtype=np.int64)
+    for k, reach in enumerate((reach_xy, reach_xy, reach_z)):
+        local = (float(point[k]) - float(origin[k])) / res
+        lo[k] = max(math.floor(local - reach / res), 0)
+        hi[k] = min(math.ceil(local + reach / res), int(shape[k]) - 1)
     return lo, hi, reach_xy
 
 
@@ -142,12 +193,12 @@ def _link_candidates(checker: CollisionChecker, point: Points3, moves: npt.NDArr
 
 
 def _links(
-    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64]
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64], move_reach_xy: float | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
     """Flat ids and lengths of the checked segments joining ``point`` to the grid (one kernel call; the numpy
     version, ``_links_numpy``, cost about 0.4 ms per end point in array set-up)."""
     w = checker.world
-    lo, hi, reach_xy = _link_box(checker, point, moves)
+    lo, hi, reach_xy = _link_box(checker, point, moves, move_reach_xy)
     p = np.ascontiguousarray(point, dtype=np.float64)
     flat, cost = link_nodes(
         p, lo, hi, reach_xy, w.tan_pitch, w.shape, w.origin_m, w.resolution_m, w.clearance_m, w.r_safe_m, *checker.geo()
@@ -178,6 +229,38 @@ def fitting_moves(
     return np.ascontiguousarray(moves[keep])
 
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _Lattice:
+    """The move set of a search on a grid of one shape, with what the kernels derive from it (memoised: the numpy
+    calls cost about 30 us per search; the arrays are shared, never written)."""
+
+    moves: npt.NDArray[np.int64]
+    move_len: npt.NDArray[np.float64]
+    offsets: npt.NDArray[np.int64]
+    pad: int
+    pshape: npt.NDArray[np.int64]
+    n_padded: int
+    unit: bool
+    reach_xy: float
+
+
+@lru_cache(maxsize=64)
+def _lattice(neighbourhood: int, max_pitch_deg: float, shape: tuple[int, int, int], res: float) -> _Lattice:
+    moves = fitting_moves(move_set(neighbourhood, max_pitch_deg), shape)
+    pad = max(int(np.max(np.abs(moves))) if len(moves) else 1, 1)
+    pshape = np.asarray(shape, dtype=np.int64) + 2 * pad
+    return _Lattice(
+        moves=moves,
+        move_len=np.linalg.norm(moves, axis=1) * res,
+        offsets=(moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2],
+        pad=pad,
+        pshape=pshape,
+        n_padded=int(np.prod(pshape)),
+        unit=bool(np.all(np.abs(moves) <= 1)),
+        reach_xy=_move_reach_xy(moves),
+    )
+
+
 def grid_search(
     checker: CollisionChecker, start_enu_m: Points3, goal_enu_m: Points3, params: SearchParams
 ) -> SearchResult:
@@ -185,47 +268,37 @@ def grid_search(
     w = checker.world
     start = np.asarray(start_enu_m, dtype=np.float64)
     goal = np.asarray(goal_enu_m, dtype=np.float64)
-    moves = fitting_moves(move_set(params.neighbourhood, w.max_pitch_deg), w.shape)
-    move_len = np.linalg.norm(moves, axis=1) * w.resolution_m
-    start_nodes, start_node_cost = _links(checker, start, moves)
-    goal_nodes, goal_node_cost = _links(checker, goal, moves)
+    shape = (int(w.shape[0]), int(w.shape[1]), int(w.shape[2]))
+    lattice = _lattice(params.neighbourhood, float(w.max_pitch_deg), shape, float(w.resolution_m))
+    start_nodes, start_node_cost = _links(checker, start, lattice.moves, lattice.reach_xy)
+    goal_nodes, goal_node_cost = _links(checker, goal, lattice.moves, lattice.reach_xy)
     direct = float(np.linalg.norm(goal - start))
     direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
     direct_cost = direct if direct_ok else math.inf
-    pad = max(int(np.max(np.abs(moves))) if len(moves) else 1, 1)
-    pshape = w.shape + 2 * pad
-    offsets = (moves[:, 0] * pshape[1] + moves[:, 1]) * pshape[2] + moves[:, 2]
-    n_padded = int(np.prod(pshape))
-    g, parent, state, padded, pos = work_arrays(n_padded, 2 if params.bidirectional else 1)
-    clearance = padded[:n_padded]
-    pad_clearance(w.clearance_m, w.shape, pad, clearance)
+    pad = lattice.pad
     start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
-    # ids into the link lists, 1-based (0: not joined); zeroed pages cost nothing until the search touches them
-    start_index = np.zeros(n_padded, dtype=np.int32)
-    start_index[start_padded] = np.arange(1, len(start_padded) + 1)
-    goal_index = np.zeros(n_padded, dtype=np.int32)
-    goal_index[goal_padded] = np.arange(1, len(goal_padded) + 1)
-    grid = (pshape, pad, moves, offsets, move_len, w.origin_m, w.resolution_m, clearance)
-    links = (start_index, goal_index, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)
-    unit = bool(np.all(np.abs(moves) <= 1))
-    delta_start = _octile_slack(w, start, start_nodes) if unit else -1.0
-    delta_goal = _octile_slack(w, goal, goal_nodes) if unit else -1.0
-    kernel = bidirectional_kernel if params.bidirectional else astar_kernel
-    status, nodes, expansions = kernel(
-        grid,
-        links,
-        checker.geo(),
-        w.r_safe_m,
-        start,
-        goal,
-        np.int64(params.max_expansions),
-        delta_start,
-        delta_goal,
-        g,
-        parent,
-        state,
-        pos,
+    delta_start = octile_slack(start, start_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
+    delta_goal = octile_slack(goal, goal_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
+    g, parent, state, padded, pos, start_index, goal_index = work = work_arrays(
+        lattice.n_padded, 2 if params.bidirectional else 1
     )
+    try:
+        # ids into the link lists, 1-based (0: not joined); the pooled arrays are all zero between searches
+        start_index[start_padded] = np.arange(1, len(start_padded) + 1)
+        goal_index[goal_padded] = np.arange(1, len(goal_padded) + 1)
+        clearance = padded[: lattice.n_padded]
+        pad_clearance(w.clearance_m, w.shape, pad, clearance)
+        grid = (lattice.pshape, pad, lattice.moves, lattice.offsets, lattice.move_len, w.origin_m, w.resolution_m,
+                clearance)  # fmt: skip
+        links = (start_index, goal_index, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)
+        kernel = bidirectional_kernel if params.bidirectional else astar_kernel
+        status, nodes, expansions = kernel(grid, links, checker.geo(), w.r_safe_m, start, goal,
+                                           np.int64(params.max_expansions), delta_start, delta_goal, g, parent, state,
+                                           pos)  # fmt: skip
+    finally:
+        start_index[start_padded] = 0
+        goal_index[goal_padded] = 0
+        return_work_arrays(work)
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
         return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
@@ -236,7 +309,8 @@ def grid_search(
 
 
 def _octile_slack(world: World, point: Points3, nodes: npt.NDArray[np.int64]) -> float:
-    """The largest excess of the octile distance over the link length among the links of ``point``.
+    """The largest excess of the octile distance over the link length among the links of ``point`` (the numpy
+    reference of ``search_kernels.octile_slack``).
 
     With it, ``octile(v, point) - slack`` is an admissible heuristic over links too (``heuristic``).
     """

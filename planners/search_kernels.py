@@ -16,6 +16,13 @@ passing tuples through the hot calls measure twice as slow) unpacks them once:
 ``grid = (pshape, pad, moves, offsets, move_len, origin, res, padded clearance)``,
 ``links = (start_index, goal_index, start_nodes, start_node_cost, goal_nodes, goal_node_cost, direct_cost)`` and
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
+
+Each search's loop is one such function (``_run`` of ``astar_kernel`` and ``bidirectional_kernel``) into which the
+step, ``expand_grid`` and the relaxation are inlined (``nrt_free.njit_no_refcount_inline``): as calls, each
+expansion pushed their arguments (each array a struct of seven words, about 60 words per call) onto the stack and
+read them back; inlined, the searches took 0.67-0.73x the time (side by side, paper maps 4-6), with the same
+paths node for node. The exact move test (``_block_blocked``) stays a call: inlined, it cost 2 s more compile time
+on a fresh checkout and measured no faster.
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from planners.geometry import segment_distance
-from planners.nrt_free import njit_no_refcount
+from planners.nrt_free import njit_no_refcount, njit_no_refcount_inline
 from planners.world_kernels import segment_free
 
 __all__ = [
@@ -42,6 +49,7 @@ __all__ = [
     "heuristic_at",
     "link_nodes",
     "octile",
+    "octile_slack",
     "octile_to",
     "pad_clearance",
     "padded_position",
@@ -145,6 +153,31 @@ def heuristic_at(x, y, z, target, delta):
     if delta < 0.0:
         return e
     return max(e, octile_to(x, y, z, target) - delta)
+
+
+@njit(cache=True, nogil=True)
+def octile_slack(point, nodes, shape, origin, res):
+    """The largest excess (m, at least 0) of the octile distance over the Euclidean length among the links from
+    ``point`` to the grid nodes ``nodes`` (flat ids): with it, ``octile(v, point) - slack`` bounds the cost through
+    any of those links from below (``heuristic``). The operations of the numpy version it replaced, in its order
+    (the keys of the search, and so its path, depend on the last bit)."""
+    best = 0.0
+    ny, nz = shape[1], shape[2]
+    for q in range(nodes.shape[0]):
+        f = nodes[q]
+        x = abs(origin[0] + float(f // (ny * nz)) * res - point[0])
+        y = abs(origin[1] + float((f // nz) % ny) * res - point[1])
+        z = abs(origin[2] + float(f % nz) * res - point[2])
+        lo, mid, hi = x, y, z  # sorted by compare and swap
+        if lo > mid:
+            lo, mid = mid, lo
+        if mid > hi:
+            mid, hi = hi, mid
+        if lo > mid:
+            lo, mid = mid, lo
+        octile = hi + (math.sqrt(2.0) - 1.0) * mid + (math.sqrt(3.0) - math.sqrt(2.0)) * lo
+        best = max(best, octile - math.sqrt(lo * lo + mid * mid + hi * hi))
+    return best
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -261,7 +294,7 @@ def pad_clearance(clearance, shape, pad, out):
                 out[dst + k] = clearance[src + k]
 
 
-@njit_no_refcount
+@njit_no_refcount_inline
 def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res,
                 clearance, r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds,
                 params, aabbs, stamps, scratch, pu, pv):  # fmt: skip
@@ -291,6 +324,7 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
     cu = clearance[u]
     gu = g[base + u]
     floor = r - _EPS
+    free_margin = r + 1e-6
     n = 0
     for m in range(offsets.shape[0]):
         v = u + offsets[m]
@@ -304,7 +338,9 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
         pv[0] = origin[0] + (i + di) * res
         pv[1] = origin[1] + (j + dj) * res
         pv[2] = origin[2] + (k + dk) * res
-        if not clearance_proves_free(cu, cv, move_len[m], r):
+        # cu >= r + length: the ball about u alone holds the move's capsule (clearance_proves_free would say so
+        # too, after a division), which is most moves in open space
+        if cu < move_len[m] + free_margin and not clearance_proves_free(cu, cv, move_len[m], r):
             # Moves of up to two cells per axis lie in the block of cells between their end nodes, whose lists
             # hold every obstacle they can come within r of.
             if abs(di) <= 2 and abs(dj) <= 2 and abs(dk) <= 2:

@@ -181,11 +181,10 @@ def test_link_kernel_matches_the_numpy_links(seed: int, max_pitch_deg: float) ->
 
 @pytest.mark.parametrize("bidirectional", [False, True], ids=["astar", "bidirectional"])
 def test_reused_work_arrays_give_the_fresh_result(bidirectional: bool) -> None:
-    """A thread's searches reuse their work arrays (``search.work_arrays``): a search after others on a larger and a
-    smaller lattice, in the same thread, returns exactly what it returns in a new thread with fresh arrays."""
-    import threading
-
-    from planners.search import work_arrays
+    """Searches reuse the pooled work arrays (``search.work_arrays``): a search after others on a larger and a
+    smaller lattice returns exactly what it returns with fresh arrays."""
+    from planners import search
+    from planners.search import return_work_arrays, work_arrays
 
     params = SearchParams(bidirectional=bidirectional)
     cases = [load_scenario(_small_world(seed)) for seed in (3, 4)]
@@ -197,21 +196,74 @@ def test_reused_work_arrays_give_the_fresh_result(bidirectional: bool) -> None:
         found = grid_search(checker, start, goal, params)
         return found.outcome, found.path_enu_m, found.expansions
 
-    fresh: list[tuple[SearchOutcome, np.ndarray, int]] = []
-    for scenario in cases:  # each in a new thread: fresh arrays
-        thread = threading.Thread(target=lambda s=scenario: fresh.append(run(s)))
-        thread.start()
-        thread.join()
-    run(large)  # leaves labels, parents and states of another lattice in this thread's arrays
+    with search._pool_lock:
+        search._pool.clear()
+    fresh = []
+    for scenario in cases:  # each with fresh arrays: the pool emptied before each
+        fresh.append(run(scenario))
+        with search._pool_lock:
+            search._pool.clear()
+    run(large)  # leaves labels, parents and states of another lattice in the pooled arrays
     kept = work_arrays(1, 1)
+    return_work_arrays(kept)
     reused = [run(s) for s in cases]
-    assert work_arrays(1, 1)[0] is kept[0]  # the same arrays, not new ones
     for (o1, p1, e1), (o2, p2, e2) in zip(fresh, reused, strict=True):
         assert o1 is o2 is SearchOutcome.FOUND
         assert e1 == e2
         np.testing.assert_array_equal(p1, p2)
-    other: list[np.ndarray] = []
-    thread = threading.Thread(target=lambda: other.append(work_arrays(1, 1)[0]))
-    thread.start()
-    thread.join()
-    assert other[0] is not kept[0]  # one set per thread
+    again = work_arrays(1, 1)
+    assert again[0] is kept[0]  # the same arrays, not new ones
+    other = work_arrays(1, 1)
+    assert other[0] is not kept[0]  # lent to one search at a time: a second borrower gets another set
+    return_work_arrays(again)
+    return_work_arrays(other)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_octile_slack_kernel_matches_the_numpy_slack_bit_for_bit(seed: int) -> None:
+    """The search's keys, and so its path, depend on the last bit of the slack: the kernel computes it exactly as
+    the numpy version does, on the real links of random points (and 0 without links)."""
+    from planners.search import _octile_slack
+    from planners.search_kernels import octile_slack
+
+    checker = CollisionChecker(build_world(load_scenario(_small_world(seed))))
+    w = checker.world
+    moves = move_set(26, w.max_pitch_deg)
+    rng = np.random.default_rng(seed)
+    for point in rng.uniform([0.2, 0.2, 0.2], [11.8, 11.8, 5.8], size=(30, 3)):
+        nodes, _ = _links(checker, point, moves)
+        assert octile_slack(point, nodes, w.shape, w.origin_m, w.resolution_m) == _octile_slack(w, point, nodes)
+    empty = np.empty(0, dtype=np.int64)
+    assert octile_slack(point, empty, w.shape, w.origin_m, w.resolution_m) == 0.0 == _octile_slack(w, point, empty)
+
+
+def test_pooled_link_indices_are_cleared_after_every_search() -> None:
+    """The pooled start and goal link indices are all zero between searches (a search sets its links' entries and
+    clears them again), also after a search that ends without a path or out of budget."""
+    from planners import search
+
+    scenario = load_scenario(_small_world(5))
+    checker = CollisionChecker(build_world(scenario))
+    start, goal = np.asarray(scenario.start_enu_m), np.asarray(scenario.goal_enu_m)
+    for params in (SearchParams(), SearchParams(bidirectional=False), SearchParams(max_expansions=3)):
+        grid_search(checker, start, goal, params)
+        with search._pool_lock:
+            assert search._pool
+            for work in search._pool:
+                assert not np.any(work[5]) and not np.any(work[6])
+
+
+def test_a_larger_lattice_replaces_the_pooled_arrays_that_do_not_fit() -> None:
+    from planners import search
+    from planners.search import return_work_arrays, work_arrays
+
+    with search._pool_lock:
+        search._pool.clear()
+    small = work_arrays(10, 1)
+    return_work_arrays(small)
+    large = work_arrays(1000, 2)  # the small set does not fit: replaced, not kept beside it
+    assert large[0].shape[0] >= 2 * 1002 and large[3].shape[0] >= 1000
+    with search._pool_lock:
+        assert search._pool == []
+    return_work_arrays(large)
+    assert work_arrays(10, 1)[0] is large[0]  # the large set serves the small lattice too
