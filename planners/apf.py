@@ -89,6 +89,7 @@ class ApfParams:
     repulsion: str = "velocity"
     shield_dynamic: bool = True
     shield_static: bool = True
+    shield_follow: bool = True  # the static check may also brake along the path (planners.apf_follow)
     replan: bool = True
     eta_goal: float = 0.1
     eta_path: float = 1.5
@@ -109,6 +110,8 @@ class ApfParams:
     sigma_growth: float = 0.5
     report_age_s: float = 0.5  # a track older than this missed a report (dropout): ...
     stale_growth: float = 0.5  # ... its uncertainty grows faster by this times its speed per second beyond it
+    report_lag_s: float = 0.0  # age a report has beyond its tslc (whole seconds, rounded down): extrapolated ...
+    lag_inflate_s: float = 0.0  # ... or covered: the track's uncertainty grows by its speed times this
     threat_hold_s: float = 2.0
     follow_tol_mps: float = 0.25  # the command counts as the vehicle's velocity while within this of it
     stale_after_s: float = 0.5
@@ -123,8 +126,10 @@ class ApfParams:
     shield_dt_s: float = 0.1
     shield_hold_s: float = 0.1
     calm_offset_m: float = 0.3
+    calm_brake: bool = True  # path following skips the static check only a stop beyond r_safe
     shield_horizon_s: float = 2.0
     static_tolerance_m: float = 0.04
+    static_lag_s: float = 0.2  # the vehicle's lag behind a command, counted on steps that close on a solid
     stuck_window_s: float = 3.0
     stuck_progress_m: float = 0.5
     osc_window_s: float = 4.0
@@ -149,12 +154,12 @@ class ApfParams:
     def __post_init__(self) -> None:
         if self.repulsion not in _REPULSIONS:
             raise ValueError(f"repulsion: must be one of {', '.join(_REPULSIONS)}, got {self.repulsion!r}")
-        for name in ("shield_dynamic", "shield_static", "replan"):
+        for name in ("shield_dynamic", "shield_static", "shield_follow", "calm_brake", "replan"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
-            "report_age_s", "stale_growth",
+            "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s",
         )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
@@ -427,11 +432,12 @@ class _Seen:
 def _seen(tracks: Tracks, t_s: float, p: ApfParams) -> _Seen:
     if len(tracks) == 0:
         return _Seen(pos=np.zeros((0, 3)), vel=np.zeros((0, 3)), sigma=np.zeros(0), radius=np.zeros(0))
-    age = np.maximum(t_s - tracks.t_s, 0.0)
+    age = np.maximum(t_s - tracks.t_s, 0.0) + p.report_lag_s
     vel = np.asarray(tracks.vel_enu_mps, dtype=np.float64)
     pos = np.asarray(tracks.pos_enu_m, dtype=np.float64) + vel * age[:, None]
     speed = row_norms(vel)
     sigma = p.sigma0_m + p.sigma_growth * speed * age + p.stale_growth * speed * np.maximum(age - p.report_age_s, 0.0)
+    sigma = sigma + speed * p.lag_inflate_s
     return _Seen(pos=pos, vel=vel, sigma=sigma, radius=np.asarray(tracks.radius_m, dtype=np.float64))
 
 
@@ -600,6 +606,7 @@ def _shield_limits(world: ApfWorld, lim: _Limits, p: ApfParams) -> ShieldLimits:
         dt_s=p.shield_dt_s,
         hold_s=p.shield_hold_s,
         horizon_s=p.shield_horizon_s,
+        lag_s=p.static_lag_s,
     )
 
 
@@ -697,13 +704,19 @@ def _fly(
     # roll-out of a vehicle on a bending path that hugs r_safe would "see" the obstacles it bends around.
     calm = st.mode == ApfMode.TRACK and not (rho.size and float(np.min(rho)) < p.d0_m)
     calm = calm and norm3(pos - foot) < p.calm_offset_m
-    if calm and kinds.size:  # inside r_safe (a rounded corner, a drift): the static rollouts decide again
-        calm = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0] >= vehicle.r_safe_m
+    if calm and kinds.size:
+        # within a stop of r_safe (a rounded corner, a drift off the path): the static rollouts decide again, early
+        # enough that the vehicle can still brake (switched on only inside r_safe, a drift at 1 m/s towards a
+        # solid went 9 cm deeper before the shield could stop it)
+        speed = norm3(v_prev)
+        stop_m = speed * speed / (2.0 * lim.accel_mps2) + speed * (p.shield_hold_s + p.shield_dt_s)
+        near_m = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0]
+        calm = near_m >= vehicle.r_safe_m + (stop_m if p.calm_brake else 0.0)
     choice = shield(
         pos, v_prev, v_want, seen.pos[near], seen.vel[near], need[near], grow[near], kinds, params,
         world.lower_enu_m, world.upper_enu_m, _shield_limits(world, lim, p),
         check_static=p.shield_static and not calm, check_dynamic=p.shield_dynamic, prefer_side=st.shield_side,
-        previous=st.shield_velocity,
+        previous=st.shield_velocity, path=_follow_path(guide, s_m, p) if p.shield_follow else None,
     )  # fmt: skip
     v_cmd = shape(
         choice.velocity_enu_mps, v_prev, lim.max_speed_mps, lim.accel_mps2 * dt, lim.yaw_rate_rad_s * dt, lim.slope
@@ -730,6 +743,12 @@ def _fly(
     st, request = _detect(st, world, pos, vel, seen, d_goal, lim, p, events)
     events.extend(_mode_events(before, st, t_s))
     return StepResult(command=command, state=st, events=tuple(events), replan=request)
+
+
+def _follow_path(guide: Guide, s_m: float, p: ApfParams) -> tuple[Vec, Vec, Vec, Vec]:
+    """The guide and the carrot rule as ``planners.apf_follow`` takes them."""
+    follow = np.array([s_m, p.carrot_min_m, p.carrot_time_s, p.tangent_m, p.tangent_time_s])
+    return guide.points_enu_m, guide.tangents, guide.s_m, follow
 
 
 def _detect(
