@@ -381,16 +381,29 @@ def shape(
 
 
 def warm_up() -> None:
-    """Load (or compile) every kernel once, so that a control loop never stalls on the first call."""
+    """Load (or compile) every kernel a control tick calls once, with the argument types the avoider passes, so
+    that a control loop never stalls on a first call (a compile holds the interpreter lock for seconds: a service
+    flying in its own process lost its vehicle's heartbeat to one). ``tests/planners/test_apf_warm_up.py`` flies
+    episodes after it and checks that nothing more is loaded."""
+    from planners.apf_follow import follow_margins  # it imports this module
+
     kinds, params = np.zeros(1, dtype=np.int64), np.array([[0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
+    p0, v0, cands = np.full(3, 2.0), np.zeros(3), np.ones((1, 3))
+    limits = np.array([5.0, 3.0, 1.5, 1.0, 0.5, 0.1, 0.5, 0.05])
+    lower, upper, timing = np.zeros(3), np.full(3, 10.0), np.array([0.1, 0.5, 1.0, 0.2])
+    tracks = (np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.zeros(1))
     shape(np.ones(3), np.zeros(3), 1.0, 0.1, 0.1, 1.0)
     nearest_static(2.0, 2.0, 2.0, kinds, params)
     band_force(np.full(3, 1.2), np.full(3, 1.3), kinds, params, 0.5, 0.1, 1.0)
-    rollout_margins(
-        np.full(3, 2.0), np.zeros(3), np.ones((1, 3)), np.array([5.0, 3.0, 1.5, 1.0, 0.5, 0.1, 0.5, 0.05]),
-        kinds, params, np.zeros(3), np.full(3, 10.0), np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.zeros(1),
-        np.array([0.1, 0.5, 1.0]),
-    )  # fmt: skip
+    rollout_margins(p0, v0, cands, limits, kinds, params, lower, upper, *tracks, timing)
+    static_margins(p0, v0, cands, limits, kinds, params, lower, upper, timing)
+    dynamic_margins(p0, v0, cands, limits, *tracks, timing)
+    path = np.array([[0.0, 0.0, 1.0], [5.0, 0.0, 1.0]])
+    tangents = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    follow = np.array([0.0, 1.0, 0.5, 1.0, 0.5])
+    follow_margins(
+        p0, v0, cands, limits, kinds, params, lower, upper, timing, path, tangents, np.array([0.0, 5.0]), follow
+    )
 
 
 @njit(cache=True, nogil=True)
