@@ -141,16 +141,15 @@ def test_two_threads_planning_at_once_search_at_the_same_time(monkeypatch: pytes
 
 def test_two_threads_plan_in_less_wall_time_than_one_after_the_other() -> None:
     """Two plans of the gap world in two threads at once take less wall time than one after the other (median
-    ratio of three paired rounds below 1, where two free cores give about 0.6). Skipped on a machine without a
-    free core for the second thread (load average, this process's own included, above the core count less 1/2),
-    where no overlap can show."""
-    import os
+    ratio of three paired rounds below 1, where two free cores give about 0.6). Skipped only where two cores are
+    not free for the two threads (measured just before, while this process sleeps: the 1-minute load average
+    counts the tests that ran before and skipped this test on every quiet run), where no overlap can show."""
     import statistics
     from concurrent.futures import ThreadPoolExecutor
 
-    cores = os.cpu_count() or 1
-    if cores < 2 or os.getloadavg()[0] > cores - 0.5:  # the test's own process counts about 1
-        pytest.skip(f"no free core for a second thread (load {os.getloadavg()[0]:.1f} on {cores} cores)")
+    free = _idle_cores(0.5)
+    if free < 1.5:
+        pytest.skip(f"two cores are not free for two threads ({free:.2f} idle)")
     scenario = _gap_world()
     ratios = []
     with ThreadPoolExecutor(max_workers=2) as pool:
@@ -164,3 +163,21 @@ def test_two_threads_plan_in_less_wall_time_than_one_after_the_other() -> None:
             t2 = time.perf_counter()
             ratios.append((t2 - t1) / (t1 - t0))
     assert statistics.median(ratios) < 1.0, f"two threads took {ratios} of the time one after the other took"
+
+
+def _idle_cores(window_s: float) -> float:
+    """Idle cores over ``window_s`` (``/proc/stat``; 0 where it cannot be read)."""
+    import os
+
+    def sample() -> tuple[int, int]:
+        with open("/proc/stat") as stat:
+            ticks = [int(x) for x in stat.readline().split()[1:]]
+        return ticks[3] + ticks[4], sum(ticks)  # idle + iowait, all
+
+    try:
+        idle0, all0 = sample()
+        time.sleep(window_s)
+        idle1, all1 = sample()
+    except (OSError, ValueError, IndexError):
+        return 0.0
+    return (os.cpu_count() or 1) * (idle1 - idle0) / max(1, all1 - all0)
