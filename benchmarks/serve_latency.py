@@ -46,25 +46,29 @@ def _percentile(values: list[float], q: float) -> float:
 
 
 @contextlib.contextmanager
-def _serve_process(folder: str) -> Iterator[str]:
-    """``msf-gcs serve`` in a child process on a free loopback port; its base URL once ``/readyz`` answers 200."""
+def serve_process(folder: str, tree: Path = REPO, pythonpath: str | None = None) -> Iterator[tuple[str, int]]:
+    """``msf-gcs serve`` of the source tree ``tree`` (``pythonpath``: its import path, else the environment's) in a
+    child process on a free loopback port; its base URL and pid once ``/readyz`` answers 200."""
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
     env = {**os.environ, "MSF_GCS_RATE_PER_S": "1e6", "MSF_GCS_RATE_BURST": "1000000"}
+    if pythonpath is not None:
+        env["PYTHONPATH"] = pythonpath
     argv = [sys.executable, "-m", "msf_gcs", "serve", "--http", f"127.0.0.1:{port}", "--workers", "2"]
-    child = subprocess.Popen([*argv, "--db", f"sqlite:///{folder}/bench.db"], env=env, stdout=subprocess.DEVNULL)
+    argv += ["--db", f"sqlite:///{folder}/bench.db"]
+    child = subprocess.Popen(argv, env=env, cwd=tree, stdout=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 180.0
         while True:
             if child.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"msf-gcs serve did not become ready (exit {child.poll()})")
+                raise RuntimeError(f"msf-gcs serve in {tree} did not become ready (exit {child.poll()})")
             with contextlib.suppress(httpx.HTTPError):
                 if httpx.get(f"{base}/readyz", timeout=2).status_code == 200:
                     break
             time.sleep(0.2)
-        yield base
+        yield base, child.pid
     finally:
         child.send_signal(signal.SIGINT)
         try:
@@ -76,7 +80,7 @@ def _serve_process(folder: str) -> Iterator[str]:
 @contextlib.contextmanager
 def _service(folder: str, in_process: bool) -> Iterator[str]:
     if not in_process:
-        with _serve_process(folder) as base:
+        with serve_process(folder) as (base, _):
             yield base
         return
     settings = Settings(db_url=f"sqlite:///{folder}/bench.db", workers=2, rate_per_s=1e6, rate_burst=10**6)

@@ -18,18 +18,15 @@ import argparse
 import contextlib
 import json
 import os
-import signal
-import socket
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import httpx
+
+from benchmarks.serve_latency import serve_process
 
 REPO = Path(__file__).resolve().parents[1]
 MAPS = [f"paper-map{i}" for i in range(1, 7)]
@@ -49,44 +46,13 @@ class _Service:
     shares: list[float] = field(default_factory=list)
 
 
-@contextlib.contextmanager
-def _serve(tree: str, pythonpath: str, folder: str) -> Iterator[tuple[str, int]]:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    env = {**os.environ, "MSF_GCS_RATE_PER_S": "1e6", "MSF_GCS_RATE_BURST": "1000000"}
-    env.pop("PYTHONPATH", None)
-    if pythonpath:
-        env["PYTHONPATH"] = pythonpath
-    argv = [sys.executable, "-m", "msf_gcs", "serve", "--http", f"127.0.0.1:{port}", "--workers", "2"]
-    argv += ["--db", f"sqlite:///{folder}/bench.db"]
-    child = subprocess.Popen(argv, env=env, cwd=tree, stdout=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 180.0
-        while True:
-            if child.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"msf-gcs serve in {tree} did not become ready (exit {child.poll()})")
-            with contextlib.suppress(httpx.HTTPError):
-                if httpx.get(f"{base}/readyz", timeout=2).status_code == 200:
-                    break
-            time.sleep(0.2)
-        yield base, child.pid
-    finally:
-        child.send_signal(signal.SIGINT)
-        try:
-            child.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            child.kill()
-
-
 def run(trees: list[tuple[str, str, str]], maps: list[str], requests: int) -> list[dict[str, object]]:
     rows: list[dict[str, object]] = []
     with contextlib.ExitStack() as stack:
         services = []
         for name, tree, pythonpath in trees:
             folder = stack.enter_context(tempfile.TemporaryDirectory())
-            base, pid = stack.enter_context(_serve(tree, pythonpath, folder))
+            base, pid = stack.enter_context(serve_process(folder, Path(tree), pythonpath))
             services.append(_Service(name, stack.enter_context(httpx.Client(base_url=base, timeout=60)), pid))
         for name in maps:
             doc = json.loads((REPO / "scenarios" / f"{name}.json").read_text())
