@@ -145,6 +145,7 @@ class ApfParams:
     slow_mps: float = 0.3
     replan_interval_s: float = 1.0
     replan_per_minute: int = 5
+    replan_refund_m: float = 3.0  # a re-plan whose path was followed this far no longer counts (0: never)
     replan_lead_s: float = 0.2
     replan_inflate_s: float = 2.0
     replan_inflate_cap_m: float = 3.0
@@ -183,6 +184,8 @@ class ApfParams:
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{name}: must be in (0, 1], got {value!r}")
+        if not (math.isfinite(self.replan_refund_m) and self.replan_refund_m >= 0.0):
+            raise ValueError(f"replan_refund_m: must be a finite number >= 0, got {self.replan_refund_m!r}")
         for name in ("osc_extrema", "replan_per_minute"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"{name}: must be an integer >= 1, got {getattr(self, name)!r}")
@@ -294,6 +297,7 @@ class ApfState:
     history: tuple[tuple[float, float, float], ...] = ()
     path_since_s: float = math.nan
     replan_times: tuple[float, ...] = ()
+    replan_refunded: tuple[float, ...] = ()  # re-plans whose path was followed (``_refund``): off the budget
     shield_side: int = 0
     shield_velocity: Vec | None = None  # the shield's last escape (while it intervenes)
     path_version: int = 0
@@ -474,11 +478,26 @@ def _oscillating(hist: tuple[tuple[float, float, float], ...], t_s: float, p: Ap
 
 
 def _replan_allowed(state: ApfState, t_s: float, p: ApfParams) -> tuple[bool, bool]:
-    """(allowed now, budget spent): one per ``replan_interval_s``, ``replan_per_minute`` in any 60 s."""
+    """(allowed now, budget spent): one per ``replan_interval_s``, ``replan_per_minute`` in any 60 s, not
+    counting the re-plans refunded since (``_refund``)."""
     recent = [t for t in state.replan_times if t_s - t < 60.0]
-    if len(recent) >= p.replan_per_minute:
+    if sum(t not in state.replan_refunded for t in recent) >= p.replan_per_minute:
         return False, True
     return (not recent or t_s - recent[-1] >= p.replan_interval_s), False
+
+
+def _refund(state: ApfState, p: ApfParams) -> ApfState:
+    """Take the re-plan that made the current path off the budget once that path has been followed for
+    ``replan_refund_m``: it did its job. The budget is there against re-plans that change nothing (the vehicle
+    stays where it is, or is sent back and forth), not against a run of useful ones among many slow movers, where
+    a budget of the last minute, spent, left the vehicle without a re-plan when it was really stuck."""
+    if p.replan_refund_m <= 0.0 or state.path_version == 0 or state.s_m < p.replan_refund_m:
+        return state
+    made = [t for t in state.replan_times if t <= state.path_since_s + 1e-9]
+    if not made or made[-1] in state.replan_refunded:
+        return state
+    keep = tuple(t for t in state.replan_refunded if state.t_s - t < 60.0)
+    return replace(state, replan_refunded=(*keep, made[-1]))
 
 
 def _request(
@@ -765,6 +784,7 @@ def _detect(
     """Stuck, oscillation and blocked-ahead detectors, and the re-plan they ask for (rate-limited)."""
     if not p.replan:
         return st, None
+    st = _refund(st, p)
     t_s = st.t_s
     settled = t_s - st.path_since_s >= p.stuck_window_s
     found: list[str] = []

@@ -607,6 +607,38 @@ def test_replans_are_rate_limited() -> None:
     assert state.mode != ApfMode.HOLD  # the budget is spent: the field keeps flying without re-plans
 
 
+def test_a_replan_whose_path_was_followed_leaves_the_budget() -> None:
+    scenario = free_scenario()
+    world = ApfWorld.from_scenario(scenario)
+    params = ApfParams(replan_per_minute=2)
+    state = initial_state(STRAIGHT, scenario.vehicle, params)
+    blocker = tracks(((12.0, 10.0, 3.0), (0.0, 0.0, 0.0), 1.0))
+    asked: list[float] = []
+
+    def fly(state: ApfState, x: float, t0: float, t1: float) -> ApfState:
+        for k in range(round((t1 - t0) / DT)):
+            t = t0 + k * DT
+            result = step(state, own(np.array([x, 10.0, 3.0]), np.zeros(3), t), blocker, world, params, t)
+            state = result.state
+            if result.replan is not None:
+                asked.append(t)
+                # a "new" path from the vehicle that is still blocked
+                state, _ = replanned(state, np.array([[x, 10.0, 3.0], STRAIGHT[1]]), t, params)
+        return state
+
+    state = fly(state, 2.0, 0.0, 3.0)
+    assert len(asked) == 2 and not state.replan_refunded  # spent, nothing followed
+    # the vehicle follows the last path for less than replan_refund_m: still spent
+    state = fly(state, 2.0 + 0.5 * params.replan_refund_m, 3.0, 4.0)
+    assert len(asked) == 2
+    # ... and then beyond it: that re-plan is off the budget, one more may be asked (once)
+    state = fly(state, 2.0 + 1.2 * params.replan_refund_m, 4.0, 8.0)
+    assert len(asked) == 3 and asked[-1] == pytest.approx(4.0)
+    assert state.replan_refunded == (asked[1],)
+    with pytest.raises(ValueError, match="replan_refund_m"):
+        ApfParams(replan_refund_m=-1.0)
+
+
 def test_params_name_the_bad_field() -> None:
     with pytest.raises(ValueError, match="repulsion"):
         ApfParams(repulsion="magnetic")
