@@ -2,17 +2,18 @@
 (run manually, under ``nice``).
 
     nice -n 10 .venv/bin/python -m benchmarks.avoid_variant --scenarios DIR --tiers T4,T5 \
-        --set lag_inflate_s=0.25 --base BENCH/runs.jsonl --out variant.jsonl
+        --set lag_inflate_s=0.25 --base BENCH/runs.jsonl --out variant.jsonl [--indices 4,51,98]
 
 Flies the chosen episodes with ``apf`` and ``ApfParams`` overridden by every ``--set NAME=VALUE`` (the lockstep
 harness of ``avoid-bench``: deterministic), writes one ``avoid-bench`` row per episode, and prints per tier the
 certified successes, certified collisions, timeouts and tracks below r_safe - 5 cm beside those of the same
-episodes in ``--base`` (an ``avoid-bench`` ``runs.jsonl`` of the defaults), and the outcomes that changed.
+episodes in ``--base`` (an ``avoid-bench`` ``runs.jsonl`` of the defaults, or gzipped), and the outcomes that changed.
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 import sys
 from collections import Counter
@@ -56,6 +57,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--scenarios", type=Path, required=True)
     parser.add_argument("--tiers", default="T0,T1,T2,T3,T4,T5,T6")
+    parser.add_argument("--indices", help="only these episode indices (comma-separated)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="an ApfParams field")
     parser.add_argument("--base", type=Path, help="avoid-bench runs.jsonl of the defaults on the same suite")
     parser.add_argument("--out", type=Path, required=True)
@@ -76,6 +78,13 @@ def main() -> int:
     manifest = json.loads((args.scenarios / "manifest.json").read_text())
     tiers = set(args.tiers.split(","))
     episodes = [e for e in manifest["episodes"] if e["tier"] in tiers]
+    if args.indices:
+        try:
+            wanted = {int(i) for i in args.indices.split(",")}
+        except ValueError:
+            print(f"--indices: must be comma-separated integers, got {args.indices!r}", file=sys.stderr)
+            return 2
+        episodes = [e for e in episodes if e["index"] in wanted]
     rows = []
     fly = partial(_fly, args.scenarios, manifest, overrides)
     with ProcessPoolExecutor(args.workers) as pool, args.out.open("w") as out:
@@ -86,7 +95,8 @@ def main() -> int:
     print(file=sys.stderr)
     base = {}
     if args.base is not None:
-        base = {r["index"]: r for r in map(json.loads, args.base.read_text().splitlines()) if r["avoider"] == "apf"}
+        text = gzip.decompress(args.base.read_bytes()).decode() if args.base.suffix == ".gz" else args.base.read_text()
+        base = {r["index"]: r for r in map(json.loads, text.splitlines()) if r["avoider"] == "apf"}
     for tier in sorted({r["tier"] for r in rows}):
         mine = [r for r in rows if r["tier"] == tier]
         print(f"{tier} {overrides}: {_figures(mine)}")
