@@ -145,6 +145,7 @@ class ApfParams:
     slow_mps: float = 0.3
     replan_interval_s: float = 1.0
     replan_per_minute: int = 5
+    replan_clearance_m: float = 0.05  # re-planned paths keep r_safe + this where they can (apf_replan)
     replan_refund_m: float = 3.0  # a re-plan whose path was followed this far no longer counts (0: never)
     replan_lead_s: float = 0.2
     replan_inflate_s: float = 2.0
@@ -184,8 +185,9 @@ class ApfParams:
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{name}: must be in (0, 1], got {value!r}")
-        if not (math.isfinite(self.replan_refund_m) and self.replan_refund_m >= 0.0):
-            raise ValueError(f"replan_refund_m: must be a finite number >= 0, got {self.replan_refund_m!r}")
+        for name in ("replan_refund_m", "replan_clearance_m"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {getattr(self, name)!r}")
         for name in ("osc_extrema", "replan_per_minute"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"{name}: must be an integer >= 1, got {getattr(self, name)!r}")
@@ -276,6 +278,7 @@ class ReplanRequest:
     reason: str
     core_spheres: Vec = field(default_factory=lambda: np.zeros((0, 4)))  # the same tracks, not inflated
     resume_enu_m: Vec = field(default_factory=lambda: np.zeros((0, 3)))  # the rest of the current path, from here
+    clearance_m: float = 0.0  # try first with r_safe widened by this (``planners.apf_replan.replan``)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -532,6 +535,7 @@ def _request(
         reason=reason,
         core_spheres=np.array(core).reshape(-1, 4),
         resume_enu_m=_rest_of_path(state.guide, state.s_m),
+        clearance_m=p.replan_clearance_m,
     )
 
 

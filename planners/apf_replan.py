@@ -76,32 +76,68 @@ def _clear_start(scenario: Scenario, start: npt.NDArray[np.float64]) -> npt.NDAr
 def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo") -> npt.NDArray[np.float64] | None:
     """The new path from ``request.start_enu_m`` to the goal, or ``None`` when no exact plan exists.
 
-    The blocking tracks are first avoided as the request's inflated spheres; when that leaves no way (an
-    inflated sphere can close a corridor), as spheres of their own radius plus uncertainty only
+    With ``request.clearance_m`` > 0 the blocking tracks' inflated spheres are first avoided with ``r_safe``
+    widened by it (the start pushed out to the wider clearance first): a path that keeps ``r_safe`` exactly leaves
+    the shield's static rollouts no room for the vehicle's tracking error, and it steps in, braking, again and
+    again along it. Then, at ``r_safe``, the blocking tracks as the request's inflated spheres; when that leaves no
+    way (an inflated sphere can close a corridor), as spheres of their own radius plus uncertainty only
     (``request.core_spheres``); when that fails too, the path is planned in the static world alone; when even
     that fails (a pocket the planner's lattice cannot leave), the rest of the current path. A start a
     little inside ``r_safe`` of a static obstacle is moved out first; the path then begins with the short
     segment from the vehicle to that point."""
-    start = _clear_start(scenario, np.asarray(request.start_enu_m, dtype=np.float64))
+    given = np.asarray(request.start_enu_m, dtype=np.float64)
     goal = np.asarray(request.goal_enu_m, dtype=np.float64)
+    if request.clearance_m > 0.0:
+        margin = scenario.vehicle.safety_margin_m + request.clearance_m
+        wider = replace(scenario, vehicle=replace(scenario.vehicle, safety_margin_m=margin))
+        moved = _clear_start(wider, given)
+        if _way_out(scenario, given, moved):
+            path, _ = _attempt(wider, moved, given, goal, request.spheres, planner)
+            if path is not None:
+                return path
+    start = _clear_start(scenario, given)
     # the inflated spheres, then the tracks' own size, then the static world alone (the field avoids the tracks
     # on that path, which is better than holding while they move)
     for spheres in (request.spheres, request.core_spheres, np.zeros((0, 4))):
-        try:
-            result = plan(_problem(scenario, start, goal, spheres), planner)
-        except ArithmeticError:  # a degenerate corner in the planner's smoothing: try the next, simpler problem
-            continue
-        # A corner sharper than max_turn_deg is flyable for the avoider (its speed schedule slows for it); a
-        # clearance, bounds or climb violation is not.
-        turns_only = result.status is PlanStatus.INFEASIBLE and all(v.startswith("turn") for v in result.violations)
-        if result.status is PlanStatus.EXACT or turns_only:
-            path = np.asarray(result.path_enu_m, dtype=np.float64)
-            if float(np.linalg.norm(start - request.start_enu_m)) > 1e-9:
-                path = np.vstack([request.start_enu_m, path])
+        path, status = _attempt(scenario, start, given, goal, spheres, planner)
+        if path is not None:
             return path
-        if result.status is PlanStatus.INVALID_GOAL or (result.status is PlanStatus.INVALID_START and not len(spheres)):
+        if status is PlanStatus.INVALID_GOAL or (status is PlanStatus.INVALID_START and not len(spheres)):
             break
     return _resume(scenario, request)
+
+
+def _way_out(scenario: Scenario, given: Vec, moved: Vec) -> bool:
+    """Whether the straight way from ``given`` to ``moved`` comes no nearer to the static obstacles than ``given``
+    is (or than ``r_safe``)."""
+    if float(np.linalg.norm(moved - given)) <= 1e-9:
+        return True
+    kinds, params, aabbs = pack_obstacles(scenario.obstacles)
+    if not kinds.size:
+        return True
+    here = _clearance(kinds, params, given)[0]
+    way = min_segment_clearance(np.ascontiguousarray([given, moved], dtype=np.float64), kinds, params, aabbs)[0]
+    return bool(way >= min(here, scenario.vehicle.r_safe_m) - 1e-3)
+
+
+def _attempt(
+    scenario: Scenario, start: Vec, given: Vec, goal: Vec, spheres: Any, planner: str
+) -> tuple[Vec | None, PlanStatus | None]:
+    """One plan from ``start`` (``given`` moved out of the obstacles) around ``spheres``: the path (from ``given``)
+    when it is flyable, and the plan's status."""
+    try:
+        result = plan(_problem(scenario, start, goal, spheres), planner)
+    except ArithmeticError:  # a degenerate corner in the planner's smoothing: try the next, simpler problem
+        return None, None
+    # A corner sharper than max_turn_deg is flyable for the avoider (its speed schedule slows for it); a
+    # clearance, bounds or climb violation is not.
+    turns_only = result.status is PlanStatus.INFEASIBLE and all(v.startswith("turn") for v in result.violations)
+    if not (result.status is PlanStatus.EXACT or turns_only):
+        return None, result.status
+    path = np.asarray(result.path_enu_m, dtype=np.float64)
+    if float(np.linalg.norm(start - given)) > 1e-9:
+        path = np.vstack([given, path])
+    return path, result.status
 
 
 def _resume(scenario: Scenario, request: ReplanRequest) -> npt.NDArray[np.float64] | None:

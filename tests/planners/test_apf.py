@@ -589,6 +589,34 @@ def test_replan_from_a_start_wedged_in_a_narrow_gap() -> None:
     assert abs(path[1][1] - 5.0) < 0.01 and path[1][0] == pytest.approx(10.5, abs=0.01)
 
 
+def _path_clearance(scenario: Scenario, path: Vec) -> float:
+    from planners.world_kernels import min_segment_clearance
+
+    kinds, params, aabbs = pack_obstacles(scenario.obstacles)
+    return float(min_segment_clearance(np.ascontiguousarray(path), kinds, params, aabbs)[0])
+
+
+def test_a_replan_keeps_the_wider_clearance_where_there_is_room_and_r_safe_where_not() -> None:
+    pillar = replace(free_scenario(), obstacles=(Box(min_enu_m=(19.0, 9.0, 0.0), max_enu_m=(21.0, 11.0, 10.0)),))
+    request = ReplanRequest(start_enu_m=STRAIGHT[0], goal_enu_m=STRAIGHT[-1], spheres=np.zeros((0, 4)),
+                            reason="stuck")  # fmt: skip
+    tight = replan(pillar, request)
+    wide = replan(pillar, replace(request, clearance_m=0.1))
+    assert tight is not None and wide is not None
+    r_safe = pillar.vehicle.r_safe_m
+    assert _path_clearance(pillar, tight) < r_safe + 0.05  # the planner's path hugs r_safe round the pillar
+    assert _path_clearance(pillar, wide) >= r_safe + 0.1 - 1e-6
+    # a 1.02 m gap (r_safe 0.5) is the only way: no path keeps 0.6 m, the re-plan keeps r_safe through it
+    walls = (Box(min_enu_m=(10.0, 0.0, 0.0), max_enu_m=(11.0, 9.49, 10.0)),
+             Box(min_enu_m=(10.0, 10.51, 0.0), max_enu_m=(11.0, 20.0, 10.0)))  # fmt: skip
+    gap = replace(free_scenario(), obstacles=walls)
+    through = replan(gap, replace(request, clearance_m=0.1))
+    assert through is not None and _path_clearance(gap, through) >= r_safe - 1e-6
+    np.testing.assert_allclose(through[[0, -1]], STRAIGHT)
+    with pytest.raises(ValueError, match="replan_clearance_m"):
+        ApfParams(replan_clearance_m=math.nan)
+
+
 def test_replans_are_rate_limited() -> None:
     scenario = free_scenario()
     world = ApfWorld.from_scenario(scenario)
