@@ -93,7 +93,7 @@ def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo"
         moved = _clear_start(wider, given)
         if _way_out(scenario, given, moved):
             path, _ = _attempt(wider, moved, given, goal, request.spheres, planner)
-            if path is not None:
+            if path is not None and _not_a_detour(path, given, request.resume_enu_m):
                 return path
     start = _clear_start(scenario, given)
     # the inflated spheres, then the tracks' own size, then the static world alone (the field avoids the tracks
@@ -105,6 +105,25 @@ def replan(scenario: Scenario, request: ReplanRequest, planner: str = "msf-mtpo"
         if status is PlanStatus.INVALID_GOAL or (status is PlanStatus.INVALID_START and not len(spheres)):
             break
     return _resume(scenario, request)
+
+
+_DETOUR_RATIO = 1.15  # a wider path longer than this times the current way to the goal (plus 1 m) is another route
+_DETOUR_SLACK_M = 1.0
+
+
+def _length(path: Vec) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
+
+
+def _not_a_detour(path: Vec, given: Vec, rest: Vec) -> bool:
+    """Whether ``path`` is about as long as the way the vehicle was flying (``rest``, from ``given``): widening
+    the clearance by a few centimetres must not buy a different route (a climb over the clutter, a way round a
+    block: longer, and slower than the shield's interventions it saves)."""
+    rest = np.asarray(rest, dtype=np.float64).reshape(-1, 3)
+    if len(rest) == 0:
+        return True
+    way = float(np.linalg.norm(rest[0] - given)) + _length(rest)
+    return _length(path) <= _DETOUR_RATIO * way + _DETOUR_SLACK_M
 
 
 def _way_out(scenario: Scenario, given: Vec, moved: Vec) -> bool:
