@@ -20,7 +20,8 @@ limit shaping of ``planners.apf_kernels.shape_velocity`` (speed, acceleration, c
 State machine (modes): TRACK (no threat) <-> AVOID (a track repels or the shield steps in; 2 s hysteresis);
 STUCK (little arc progress, or oscillation across the path) and blocked (a track sits on the path ahead when we
 get there) ask for a re-plan from the predicted position with those tracks as inflated spheres (REPLAN: brake
-while it runs), at most one per ``replan_interval_s`` and ``replan_per_minute``; HOLD at the stopping point when
+while it runs), at most one per ``replan_interval_s`` and ``replan_per_minute`` (a re-plan whose path has been
+followed for ``replan_refund_m`` no longer counts); HOLD at the stopping point when
 the re-plan fails (retried every ``hold_retry_s``), when the re-plan budget is spent, or while the own state is
 older than ``stale_after_s``; DONE within ``goal_accept_m`` of the goal below ``done_speed_mps``.
 """
