@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take, insert_entry
+from planners.heap_kernel import heap_grow, heap_new, heap_take, heap_update, insert_entry
 from planners.nrt_free import njit_no_refcount, njit_no_refcount_inline
 from planners.search_kernels import (
     CLOSED,
@@ -70,10 +70,8 @@ def _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, g
             h = heuristic(goal_pt, goal_pt, delta_goal)
         else:  # scalars, not the row view out_p[q]
             h = heuristic_at(out_p[q, 0], out_p[q, 1], out_p[q, 2], goal_pt, delta_goal)
-        if was_open:  # a lower label: its entry moves up (``heap_kernel.heap_lower``)
-            heap_lower(heap, cost + h, h, v, pos, zero)
-        else:
-            size = heap_insert(heap, size, cost + h, h, v, pos, zero)
+        # a lower label of an open node moves its entry up (``heap_kernel.heap_lower``), else a push
+        size = heap_update(heap, size, cost + h, h, v, pos, zero, was_open)
     return size
 
 

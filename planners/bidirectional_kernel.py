@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take
+from planners.heap_kernel import heap_grow, heap_new, heap_take, heap_update
 from planners.nrt_free import njit_no_refcount, njit_no_refcount_inline
 from planners.search_kernels import (
     CLOSED,
@@ -73,15 +73,6 @@ def _quantise(key):
     return math.floor(key * 1e9 + 0.5) * 1e-9
 
 
-@njit_no_refcount
-def _clean(heap, size, state, pos, base):
-    """Drop entries of closed nodes from the top of a heap (there are none: a closed node is never pushed, and an
-    improved one's entry is lowered, not pushed again; a guard); return the new size."""
-    while size > 0 and state[base + np.int64(heap[0, 2])] == CLOSED:
-        _, size = heap_take(heap, size, pos, base)
-    return size
-
-
 @njit(cache=True, nogil=True)
 def _join(parent, m, meet, start, goal):
     """Node ids S..meet from the forward tree (``parent[v]``), then meet..G from the reverse tree
@@ -122,10 +113,8 @@ def _relax(heap, size, g, state, parent, pos, bs, bo, u, out_v, out_c, out_p, co
         ht = _bound(et, x, y, z, goal_pt, delta_goal)
         detour = es + et
         key = _quantise(cost + sign * 0.5 * (ht - hs))
-        if was_open:  # a lower label: its entry moves up (``heap_kernel.heap_lower``)
-            heap_lower(heap, key, ht if sign > 0 else hs, v, pos, bs)
-        else:
-            size = heap_insert(heap, size, key, ht if sign > 0 else hs, v, pos, bs)
+        # a lower label of an open node moves its entry up (``heap_kernel.heap_lower``), else a push
+        size = heap_update(heap, size, key, ht if sign > 0 else hs, v, pos, bs, was_open)
         if state[bo + v] != UNSEEN:
             through = cost + g[bo + v]
             mu = meet_state[0]
@@ -134,33 +123,6 @@ def _relax(heap, size, g, state, parent, pos, bs, bo, u, out_v, out_c, out_p, co
                 meet_state[1] = v
                 meet_state[2] = detour
     return size
-
-
-@njit_no_refcount_inline
-def _step(heap, size, bs, bo, sign, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_start,
-          delta_goal, meet_state, out_v, out_c, out_p, pu, pv):  # fmt: skip
-    """One expansion on the side whose heap is given (forward: ``bs = 0``, ``bo = m``, ``sign = 1``): pop,
-    close, expand, relax; return the heap's new size. The heap has room for the pushes."""
-    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
-    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
-    n_grid = clearance.shape[0]
-    u, size = heap_take(heap, size, pos, bs)
-    state[bs + u] = CLOSED
-    if u >= n_grid:
-        count = expand_virtual(
-            u, g, state, bs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
-        )
-        for q in range(count):
-            padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
-    else:
-        count = expand_grid(
-            u, g, state, bs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance,
-            r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs,
-            stamps, scratch, pu, pv,
-        )  # fmt: skip
-    return _relax(heap, size, g, state, parent, pos, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state, n_grid,
-                  start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
 
 
 _GROW_F = 3
@@ -175,14 +137,21 @@ def _run(heap_f, heap_r, sizes, g, state, parent, pos, m, grid, links, geo, r, s
     """The search loop (``bidirectional_kernel``) from the heap sizes and expansion count in ``sizes`` until it
     ends (``FOUND``: a queue ran empty or the stop rule holds; ``BUDGET``) or a heap needs room for the pushes
     (``_GROW_F``, ``_GROW_R``: the caller grows it and calls again; this function allocates nothing). One
-    function without reference counting with the step inlined: called per expansion, the step's arguments (each
-    array a struct of seven words) were pushed onto the stack and read back every time."""
+    function without reference counting with the pop, the expansion and the relaxation inlined: called per
+    expansion, a step's arguments (each array a struct of seven words) were pushed onto the stack and read back
+    every time. They are inlined here, not through a step function inlined in turn: numba copies an inlined
+    function's IR block by block with its whole scope (quadratic in its size), so a step holding the expansion
+    and the relaxation cost their copies twice over (about 2 s of a fresh checkout's compile time)."""
+    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
+    n_grid = clearance.shape[0]
     zero = m - m  # the forward side's offset, typed as m is
     size_f, size_r, expansions = sizes[0], sizes[1], sizes[2]
     code = FOUND
     while True:
-        size_f = _clean(heap_f, size_f, state, pos, zero)
-        size_r = _clean(heap_r, size_r, state, pos, m)
+        # the heaps hold open nodes only (a node is closed when popped, never pushed again, and an improved one's
+        # entry is lowered in place), so the tops need no cleaning
         if size_f == 0 or size_r == 0 or heap_f[0, 0] + heap_r[0, 0] >= meet_state[0]:
             break
         if expansions >= max_expansions:
@@ -200,8 +169,22 @@ def _run(heap_f, heap_r, sizes, g, state, parent, pos, m, grid, links, geo, r, s
                 break
             heap, size, bs, bo, sign = heap_r, size_r, m, zero, -1.0
         expansions += 1
-        size = _step(heap, size, bs, bo, sign, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt,
-                     delta_start, delta_goal, meet_state, out_v, out_c, out_p, pu, pv)  # fmt: skip
+        u, size = heap_take(heap, size, pos, bs)
+        state[bs + u] = CLOSED
+        if u >= n_grid:
+            count = expand_virtual(
+                u, g, state, bs, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+            )
+            for q in range(count):
+                padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+        else:
+            count = expand_grid(
+                u, g, state, bs, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance,
+                r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs,
+                stamps, scratch, pu, pv,
+            )  # fmt: skip
+        size = _relax(heap, size, g, state, parent, pos, bs, bo, u, out_v, out_c, out_p, count, sign, meet_state,
+                      n_grid, start_pt, goal_pt, delta_start, delta_goal)  # fmt: skip
         if bs == zero:
             size_f = size
         else:

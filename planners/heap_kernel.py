@@ -21,6 +21,7 @@ __all__ = [
     "heap_lower",
     "heap_new",
     "heap_take",
+    "heap_update",
     "insert_entry",
     "take_entry",
 ]
@@ -91,6 +92,15 @@ def heap_insert(heap, size, key, tie, node, pos, base):
 def heap_lower(heap, key, tie, node, pos, base):
     """Give the entry of ``node`` (in the heap) the key ``(key, tie)``, which orders no later than its own."""
     _sift_up(heap, pos[base + node], key, tie, float(node), pos, base)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def heap_update(heap, size, key, tie, node, pos, base, in_heap):
+    """``heap_lower`` when ``in_heap``, else ``heap_insert``; return the new size. One inlined sift-up for both:
+    a search that called both compiled two copies of it (each inlined call site is compiled again)."""
+    hole = pos[base + node] if in_heap else size
+    _sift_up(heap, hole, key, tie, float(node), pos, base)
+    return size if in_heap else size + 1
 
 
 @njit(cache=True, nogil=True, inline="always")
