@@ -33,29 +33,11 @@ BUDGET = 2
 
 
 @njit_no_refcount_inline
-def _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c, out_p,
-          pu, pv):  # fmt: skip
-    """Expand node ``u`` and push its improved neighbours; return the heap's new size. Compiled without reference
-    counting (it allocates nothing): numba counts a reference of every array per call and per inlined use, each
-    an atomic operation."""
-    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
-    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
-    n_grid = clearance.shape[0]
+def _relax(heap, size, u, g, state, parent, pos, n_grid, start_pt, goal_pt, delta_goal, out_v, out_c, out_p, count):
+    """Label the ``count`` improved neighbours of ``u`` (``out_v``, ``out_c``, ``out_p``) and push them; return
+    the heap's new size."""
     zero = n_grid - n_grid  # the label offset, typed as the bidirectional search's (one compiled expansion for both)
     start, goal = n_grid, n_grid + 1
-    if u >= n_grid:
-        count = expand_virtual(
-            u, g, state, zero, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
-        )
-        for q in range(count):
-            padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
-    else:
-        count = expand_grid(
-            u, g, state, zero, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-            start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps,
-            scratch, pu, pv,
-        )  # fmt: skip
     gu = g[u]
     for q in range(count):
         v = out_v[q]
@@ -123,8 +105,10 @@ def _run(heap, sizes, g, state, parent, pos, grid, links, geo, r, start_pt, goal
     """The search loop (``astar_kernel``) from the heap size and expansion count in ``sizes`` until it ends
     (``FOUND``, ``NO_PATH``, ``BUDGET``) or the heap needs room for the pushes (``_GROW``: the
     caller grows it and calls again; this function allocates nothing). One function without reference counting
-    with the step inlined (see ``bidirectional_kernel._run``)."""
-    clearance = grid[7]
+    with the pop, the expansion and the relaxation inlined into it directly (see ``bidirectional_kernel._run``)."""
+    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
     goal = n_grid + 1
     base = n_grid - n_grid
@@ -145,7 +129,19 @@ def _run(heap, sizes, g, state, parent, pos, grid, links, geo, r, start_pt, goal
             code = BUDGET
             break
         expansions += 1
-        size = _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v,
-                     out_c, out_p, pu, pv)  # fmt: skip
+        if u >= n_grid:
+            count = expand_virtual(
+                u, g, state, base, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+            )
+            for q in range(count):
+                padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+        else:
+            count = expand_grid(
+                u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res,
+                clearance, r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds,
+                params, aabbs, stamps, scratch, pu, pv,
+            )  # fmt: skip
+        size = _relax(heap, size, u, g, state, parent, pos, n_grid, start_pt, goal_pt, delta_goal, out_v, out_c, out_p,
+                      count)  # fmt: skip
     sizes[0], sizes[1] = size, expansions
     return code

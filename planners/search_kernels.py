@@ -52,6 +52,7 @@ __all__ = [
     "octile_slack",
     "octile_to",
     "pad_clearance",
+    "padded_path",
     "padded_position",
     "position",
     "trace",
@@ -101,6 +102,24 @@ def padded_position(v, n_grid, pshape, pad, origin, res, start_pt, goal_pt, out)
         out[0] = origin[0] + (v // (py * pz) - pad) * res
         out[1] = origin[1] + ((v // pz) % py - pad) * res
         out[2] = origin[2] + (v % pz - pad) * res
+
+
+@njit(cache=True, nogil=True)
+def padded_path(nodes, pshape, pad, origin, res, start_pt, goal_pt):
+    """The ENU points ``(n, 3)`` of a search's path ``S, ..., G`` of padded-grid ids: the exact start and goal at
+    the ends, the grid nodes at ``origin + index * res`` (the operations of ``World.node_position``, so the same
+    bits). One call instead of the numpy steps it replaced (about 40-90 us per search on paper-map4)."""
+    n = nodes.shape[0]
+    out = np.empty((n, 3))
+    py, pz = pshape[1], pshape[2]
+    for q in range(1, n - 1):
+        v = nodes[q]
+        out[q, 0] = origin[0] + float(v // (py * pz) - pad) * res
+        out[q, 1] = origin[1] + float((v // pz) % py - pad) * res
+        out[q, 2] = origin[2] + float(v % pz - pad) * res
+    copy3(start_pt, out[0])
+    copy3(goal_pt, out[n - 1])
+    return out
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -278,20 +297,27 @@ def pad_clearance(clearance, shape, pad, out):
 
     The searches index this padded grid, so a move's neighbour is ``u + offset`` with no bounds test: a move
     of at most ``pad`` cells per axis from an inner node lands inside the padded grid, on a padding node at
-    worst, which the clearance test rejects.
+    worst, which the clearance test rejects. Each entry is written once, in order (a fill of the whole grid
+    before the copy of the inner nodes wrote most of it twice); loops, not np.full (each signature of numba's
+    array constructors compiles on a fresh checkout, 0.1-0.2 s) nor slice assignments (see ``copy3``).
     """
     nx, ny, nz = shape[0], shape[1], shape[2]
-    py, pz = ny + 2 * pad, nz + 2 * pad
-    # loops, not np.full (each signature of numba's array constructors compiles on a fresh checkout, 0.1-0.2 s;
-    # the first plan compiled four of np.full's) nor slice assignments (see copy3)
-    for q in range((nx + 2 * pad) * py * pz):
-        out[q] = -1.0
-    for i in range(nx):
-        for j in range(ny):
+    px, py, pz = nx + 2 * pad, ny + 2 * pad, nz + 2 * pad
+    for pi in range(px):
+        for pj in range(py):
+            dst = (pi * py + pj) * pz
+            i, j = pi - pad, pj - pad
+            if i < 0 or i >= nx or j < 0 or j >= ny:
+                for k in range(pz):
+                    out[dst + k] = -1.0
+                continue
             src = (i * ny + j) * nz
-            dst = ((i + pad) * py + j + pad) * pz + pad
+            for k in range(pad):
+                out[dst + k] = -1.0
             for k in range(nz):
-                out[dst + k] = clearance[src + k]
+                out[dst + pad + k] = clearance[src + k]
+            for k in range(pad + nz, pz):
+                out[dst + k] = -1.0
 
 
 @njit_no_refcount_inline

@@ -250,7 +250,7 @@ def test_pooled_link_indices_are_cleared_after_every_search() -> None:
         with search._pool_lock:
             assert search._pool
             for work in search._pool:
-                assert not np.any(work[5]) and not np.any(work[6])
+                assert not np.any(work[4]) and not np.any(work[5])
 
 
 def test_a_larger_lattice_replaces_the_pooled_arrays_that_do_not_fit() -> None:
@@ -262,7 +262,7 @@ def test_a_larger_lattice_replaces_the_pooled_arrays_that_do_not_fit() -> None:
     small = work_arrays(10, 1)
     return_work_arrays(small)
     large = work_arrays(1000, 2)  # the small set does not fit: replaced, not kept beside it
-    assert large[0].shape[0] >= 2 * 1002 and large[3].shape[0] >= 1000
+    assert large[0].shape[0] >= 2 * 1002 and large[4].shape[0] >= 1000
     with search._pool_lock:
         assert search._pool == []
     return_work_arrays(large)
