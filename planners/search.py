@@ -204,13 +204,22 @@ def _links(
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
     """Flat ids and lengths of the checked segments joining ``point`` to the grid (one kernel call; the numpy
     version, ``_links_numpy``, cost about 0.4 ms per end point in array set-up)."""
+    flat, _, cost = _padded_links(checker, point, moves, move_reach_xy, 0)
+    return flat, cost
+
+
+def _padded_links(
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64], move_reach_xy: float | None, pad: int
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """``_links``, with the linked nodes' ids on the grid padded by ``pad`` (``_to_padded``) between them."""
     w = checker.world
     lo, hi, reach_xy = _link_box(checker, point, moves, move_reach_xy)
     p = np.ascontiguousarray(point, dtype=np.float64)
-    flat, cost = link_nodes(
-        p, lo, hi, reach_xy, w.tan_pitch, w.shape, w.origin_m, w.resolution_m, w.clearance_m, w.r_safe_m, *checker.geo()
-    )
-    return np.asarray(flat), np.asarray(cost)
+    flat, padded, cost = link_nodes(
+        p, lo, hi, reach_xy, w.tan_pitch, w.shape, pad, w.origin_m, w.resolution_m, w.clearance_m, w.r_safe_m,
+        *checker.geo(),
+    )  # fmt: skip
+    return np.asarray(flat), np.asarray(padded), np.asarray(cost)
 
 
 def _links_numpy(
@@ -283,13 +292,12 @@ def grid_search(
     goal = np.asarray(goal_enu_m, dtype=np.float64)
     shape = (int(w.shape[0]), int(w.shape[1]), int(w.shape[2]))
     lattice = _lattice(params.neighbourhood, float(w.max_pitch_deg), shape, float(w.resolution_m))
-    start_nodes, start_node_cost = _links(checker, start, lattice.moves, lattice.reach_xy)
-    goal_nodes, goal_node_cost = _links(checker, goal, lattice.moves, lattice.reach_xy)
+    pad = lattice.pad
+    start_nodes, start_padded, start_node_cost = _padded_links(checker, start, lattice.moves, lattice.reach_xy, pad)
+    goal_nodes, goal_padded, goal_node_cost = _padded_links(checker, goal, lattice.moves, lattice.reach_xy, pad)
     direct = float(np.linalg.norm(goal - start))
     direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
     direct_cost = direct if direct_ok else math.inf
-    pad = lattice.pad
-    start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
     delta_start = octile_slack(start, start_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
     delta_goal = octile_slack(goal, goal_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
     g, parent, state, pos, start_index, goal_index = work = work_arrays(

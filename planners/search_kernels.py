@@ -393,15 +393,18 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
 
 
 @njit(cache=True, nogil=True)
-def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, origin, res, clearance, r, cells, cell_start, cell_items,
-               kinds, params, aabbs, stamps, scratch):  # fmt: skip
-    """Flat ids (ascending) and lengths of the flyable segments from ``point`` to the free grid nodes of the index
-    box ``[lo, hi]`` within ``reach_xy`` horizontally and within the pitch limit (``search._links``)."""
+def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, pad, origin, res, clearance, r, cells, cell_start,
+               cell_items, kinds, params, aabbs, stamps, scratch):  # fmt: skip
+    """Flat ids (ascending), their ids on the grid padded by ``pad`` (``pad_clearance``) and lengths of the
+    flyable segments from ``point`` to the free grid nodes of the index box ``[lo, hi]`` within ``reach_xy``
+    horizontally and within the pitch limit (``search._links``)."""
     count = (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1)
     flat = np.empty(max(count, 0), dtype=np.int64)
+    padded = np.empty(max(count, 0), dtype=np.int64)
     cost = np.empty(max(count, 0))
     pv = np.empty(3)
     ny, nz = shape[1], shape[2]
+    py, pz = ny + 2 * pad, nz + 2 * pad
     n = 0
     for i in range(lo[0], hi[0] + 1):
         for j in range(lo[1], hi[1] + 1):
@@ -419,9 +422,10 @@ def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, origin, res, clearance
                 if segment_free(point, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps,
                                 scratch):  # fmt: skip
                     flat[n] = f
+                    padded[n] = ((i + pad) * py + j + pad) * pz + k + pad
                     cost[n] = math.sqrt(dx * dx + dy * dy + dz * dz)
                     n += 1
-    return flat[:n].copy(), cost[:n].copy()
+    return flat[:n].copy(), padded[:n].copy(), cost[:n].copy()
 
 
 @njit(cache=True, nogil=True)

@@ -267,3 +267,54 @@ def test_a_larger_lattice_replaces_the_pooled_arrays_that_do_not_fit() -> None:
         assert search._pool == []
     return_work_arrays(large)
     assert work_arrays(10, 1)[0] is large[0]  # the large set serves the small lattice too
+
+
+@pytest.mark.parametrize("pad", [1, 2, 3])
+def test_padded_clearance_matches_the_field_grown_by_never_free_nodes(pad: int) -> None:
+    """``World.padded_clearance`` (written once per entry) is the clearance field with ``pad`` nodes of ``-1`` on
+    every side, kept on the world after the first call, and built with the world when asked for."""
+    scenario = load_scenario(_small_world(6))
+    w = build_world(scenario)
+    got = w.padded_clearance(pad)
+    shape = tuple(int(v) for v in w.shape)
+    want = np.full(tuple(n + 2 * pad for n in shape), -1.0)
+    want[pad:-pad, pad:-pad, pad:-pad] = w.clearance_m.reshape(shape)
+    np.testing.assert_array_equal(got, want.reshape(-1))
+    assert w.padded_clearance(pad) is got
+    built = build_world(scenario, search_pad_cells=pad)
+    assert built._padded.keys() == {pad}
+    np.testing.assert_array_equal(built._padded[pad], got)
+
+
+@pytest.mark.parametrize("pad", [0, 1, 2])
+def test_link_kernel_returns_the_padded_ids_of_its_nodes(pad: int) -> None:
+    from planners.search import _padded_links, _to_padded
+
+    checker = CollisionChecker(build_world(load_scenario(_small_world(7))))
+    moves = move_set(26, 45.0)
+    rng = np.random.default_rng(pad)
+    for point in rng.uniform([0.2, 0.2, 0.2], [11.8, 11.8, 5.8], size=(20, 3)):
+        flat, padded, cost = _padded_links(checker, point, moves, None, pad)
+        want_flat, want_cost = _links(checker, point, moves)
+        np.testing.assert_array_equal(flat, want_flat)
+        np.testing.assert_array_equal(cost, want_cost)
+        np.testing.assert_array_equal(padded, _to_padded(flat, checker.world.shape, pad))
+
+
+def test_padded_path_gives_the_node_positions_bit_for_bit() -> None:
+    """The path points of padded-grid ids (``search_kernels.padded_path``) are those of ``World.node_position``
+    on the unpadded indices, with the exact start and goal at the ends."""
+    from planners.search_kernels import padded_path
+
+    w = build_world(load_scenario(_small_world(8)), node_offset=0.0, resolution_m=0.37)
+    pad = 2
+    shape = w.shape
+    py, pz = shape[1] + 2 * pad, shape[2] + 2 * pad
+    rng = np.random.default_rng(8)
+    idx = np.stack([rng.integers(0, shape[k], 40) for k in range(3)], axis=-1)
+    inner = ((idx[:, 0] + pad) * py + idx[:, 1] + pad) * pz + idx[:, 2] + pad
+    start, goal = np.array([0.3, 0.4, 0.7]), np.array([11.6, 11.7, 5.2])
+    nodes = np.concatenate([[-1], inner, [-2]]).astype(np.int64)  # the ends' ids are not read
+    got = padded_path(nodes, shape + 2 * pad, pad, w.origin_m, w.resolution_m, start, goal)
+    want = np.vstack([start[None, :], w.node_position(idx), goal[None, :]])
+    np.testing.assert_array_equal(got, want)
