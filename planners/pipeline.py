@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from planners.admission import LatticeLimits, admit, lattice_shape
+from planners.admission import LatticeLimits, admit
 from planners.baselines import BASELINES, Baseline
 from planners.inflection import PruneParams, prune_path, slide_vertices, turning_points
 from planners.metrics import PathMetrics, measure_path
 from planners.scenario import Scenario
-from planners.search import SearchOutcome, SearchParams, SearchResult, grid_search, search_pad
+from planners.search import SearchOutcome, SearchParams, SearchResult, grid_search
 from planners.tangent_smoothing import SmoothParams, smooth_path
 from planners.turn_search import turn_prune, turn_search
 from planners.world import CollisionChecker, Points3, build_world
@@ -311,13 +311,6 @@ def _fits(scenario: Scenario, limits: LatticeLimits, res: float, offset: float) 
     return True
 
 
-def _search_pad(scenario: Scenario, neighbourhood: int, res: float, offset: float) -> int:
-    """The padding of the search's clearance field on this lattice (``search.search_pad``), built with the world."""
-    low = np.asarray(scenario.bounds.min_enu_m, dtype=np.float64)
-    high = np.asarray(scenario.bounds.max_enu_m, dtype=np.float64)
-    return search_pad(neighbourhood, scenario.vehicle.max_pitch_deg, lattice_shape(low, high, res, offset))
-
-
 def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanResult:
     """Plan a flyable path for the scenario with a registered planner; ``params`` override its defaults.
 
@@ -343,13 +336,7 @@ def plan(scenario: Scenario, planner: str = "msf-mtpo", **params: Any) -> PlanRe
             break
         attempts += 1
         checker = CollisionChecker(
-            build_world(
-                scenario,
-                longest_move_cells=longest,
-                node_offset=offset,
-                resolution_m=res,
-                search_pad_cells=_search_pad(scenario, settings.neighbourhood, res, offset),
-            )
+            build_world(scenario, longest_move_cells=longest, node_offset=offset, resolution_m=res)
         )
         clock.lap("world")
         if not checker.is_valid(start):

@@ -21,18 +21,10 @@ import numpy.typing as npt
 from planners.astar_kernel import astar_kernel
 from planners.bidirectional_kernel import bidirectional_kernel
 from planners.neighbourhood import NEIGHBOURHOODS, move_set
-from planners.search_kernels import link_nodes, octile_slack, padded_path
+from planners.search_kernels import link_nodes, octile_slack, pad_clearance, padded_path
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
-__all__ = [
-    "SearchOutcome",
-    "SearchParams",
-    "SearchResult",
-    "grid_search",
-    "return_work_arrays",
-    "search_pad",
-    "work_arrays",
-]
+__all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search", "return_work_arrays", "work_arrays"]
 
 # The reach a max_pitch_deg of 0.34 deg needs. Below it (down to the 0.1 deg the reader accepts) the candidates stay
 # bounded (513 x 513 x 4 nodes), and a start or goal between node layers may find no link where a longer one exists.
@@ -64,15 +56,15 @@ os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 def _fits_work(arrays: tuple[npt.NDArray[Any], ...], n: int, n_padded: int) -> bool:
-    return bool(arrays[0].shape[0] >= n and arrays[4].shape[0] >= n_padded)
+    return bool(arrays[0].shape[0] >= n and arrays[3].shape[0] >= n_padded)
 
 
 def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[Any], ...]:
     """Borrow work arrays of the grid searches for ``n_padded`` padded nodes: labels ``g``, parents, node states
-    (``sides`` blocks of ``n_padded + 2``) and the heap rows of the nodes, of any content; then the start's and
-    the goal's link index per padded node, all zero (a borrower sets the entries of its links and clears them
-    again before it gives the set back). Give them back with ``return_work_arrays`` when the search is over. (The
-    padded clearance field is the world's: ``World.padded_clearance``.)
+    (``sides`` blocks of ``n_padded + 2``), the padded clearance field and the heap rows of the nodes, of any
+    content; then the start's and the goal's link index per padded node, all zero (a borrower sets the entries of
+    its links and clears them again before it gives the set back). Give them back with ``return_work_arrays``
+    when the search is over.
 
     The pool keeps sets between searches, in any thread: fresh arrays of a large lattice are fresh pages, each
     zeroed by the kernel on first touch (on the 200 x 200 x 50 map 20k page faults a plan, a quarter of its time),
@@ -89,11 +81,12 @@ def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[Any], ...]:
         # compare the arrays)
         largest = _pool.pop(max(range(len(_pool)), key=lambda q: _pool[q][0].shape[0])) if _pool else None
     size = max(n, largest[0].shape[0] if largest is not None else 0)
-    padded = max(n_padded, largest[4].shape[0] if largest is not None else 0)
+    padded = max(n_padded, largest[3].shape[0] if largest is not None else 0)
     return (
         np.empty(size),
         np.empty(size, dtype=np.int64),
         np.empty(size, dtype=np.uint8),
+        np.empty(padded),
         np.empty(size, dtype=np.int64),
         np.zeros(padded, dtype=np.int32),
         np.zeros(padded, dtype=np.int32),
@@ -102,7 +95,7 @@ def work_arrays(n_padded: int, sides: int) -> tuple[npt.NDArray[Any], ...]:
 
 def return_work_arrays(arrays: tuple[npt.NDArray[Any], ...]) -> None:
     """Give back a set of ``work_arrays`` (kept for the next search when not too large and the pool not full)."""
-    if 25 * arrays[0].shape[0] + 8 * arrays[4].shape[0] > _KEEP_WORK_BYTES:
+    if 25 * arrays[0].shape[0] + 16 * arrays[3].shape[0] > _KEEP_WORK_BYTES:
         return
     with _pool_lock:
         if len(_pool) < _KEEP_WORK_SETS:
@@ -260,12 +253,6 @@ class _Lattice:
     reach_xy: float
 
 
-def search_pad(neighbourhood: int, max_pitch_deg: float, shape: npt.NDArray[np.int64]) -> int:
-    """The padding (nodes per side) of the grid searches' clearance field for this move set on a grid of
-    ``shape`` (``World.padded_clearance``, ``build_world``'s ``search_pad_cells``)."""
-    return _lattice(neighbourhood, float(max_pitch_deg), (int(shape[0]), int(shape[1]), int(shape[2])), 1.0).pad
-
-
 @lru_cache(maxsize=64)
 def _lattice(neighbourhood: int, max_pitch_deg: float, shape: tuple[int, int, int], res: float) -> _Lattice:
     moves = fitting_moves(move_set(neighbourhood, max_pitch_deg), shape)
@@ -300,14 +287,15 @@ def grid_search(
     direct_cost = direct if direct_ok else math.inf
     delta_start = octile_slack(start, start_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
     delta_goal = octile_slack(goal, goal_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
-    g, parent, state, pos, start_index, goal_index = work = work_arrays(
+    g, parent, state, padded, pos, start_index, goal_index = work = work_arrays(
         lattice.n_padded, 2 if params.bidirectional else 1
     )
     try:
         # ids into the link lists, 1-based (0: not joined); the pooled arrays are all zero between searches
         start_index[start_padded] = np.arange(1, len(start_padded) + 1)
         goal_index[goal_padded] = np.arange(1, len(goal_padded) + 1)
-        clearance = w.padded_clearance(pad)  # built with the world (``build_world``'s ``search_pad_cells``)
+        clearance = padded[: lattice.n_padded]
+        pad_clearance(w.clearance_m, w.shape, pad, clearance)
         grid = (lattice.pshape, pad, lattice.moves, lattice.offsets, lattice.move_len, w.origin_m, w.resolution_m,
                 clearance)  # fmt: skip
         links = (start_index, goal_index, start_padded, start_node_cost, goal_padded, goal_node_cost, direct_cost)

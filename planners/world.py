@@ -16,7 +16,7 @@ and ``MotionValidator`` in one object).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,6 @@ import numpy.typing as npt
 
 from planners.admission import lattice_shape, packed_clipped
 from planners.scenario import Scenario
-from planners.search_kernels import pad_clearance
 from planners.world_kernels import (
     build_broadphase,
     clearance_field,
@@ -61,19 +60,6 @@ class World:
     clearance_m: npt.NDArray[np.float64]
     r_safe_m: float
     max_pitch_deg: float
-    _padded: dict[int, npt.NDArray[np.float64]] = field(default_factory=dict, repr=False)
-
-    def padded_clearance(self, pad: int) -> npt.NDArray[np.float64]:
-        """The clearance field on the grid grown by ``pad`` never-free nodes on every side, the layout the grid
-        searches index (``search_kernels.pad_clearance``); computed once per world and ``pad``, then kept
-        (read-only: the searches share it, in any thread)."""
-        kept = self._padded.get(pad)
-        if kept is None:
-            shape = self.shape
-            kept = np.empty((int(shape[0]) + 2 * pad) * (int(shape[1]) + 2 * pad) * (int(shape[2]) + 2 * pad))
-            pad_clearance(self.clearance_m, shape, pad, kept)
-            self._padded[pad] = kept
-        return kept
 
     @property
     def tan_pitch(self) -> float:
@@ -90,16 +76,13 @@ def build_world(
     longest_move_cells: float = math.sqrt(3.0),
     node_offset: float = 0.5,
     resolution_m: float | None = None,
-    search_pad_cells: int = 0,
 ) -> World:
     """Build the world model of a scenario (grid, broad phase, clearance field).
 
     The clearance field only has to resolve distances up to ``r_safe`` plus half the longest move to prove moves
     free, so it is capped there (``longest_move_cells`` in grid cells: sqrt(3) for 26 moves, sqrt(12) for 98).
     ``node_offset`` places the nodes within their cells, in cells (0.5: centres; 0: corners).
-    ``resolution_m`` overrides the scenario's cell size. ``search_pad_cells > 0`` builds the padded clearance
-    field of the grid searches with that padding too (``World.padded_clearance``: its moves' longest axis step,
-    ``search.search_pad``), as part of the world, so that no search on the world pads it again.
+    ``resolution_m`` overrides the scenario's cell size.
     """
     if not 0.0 <= node_offset < 1.0:
         raise ValueError(f"node_offset: must be in [0, 1), got {node_offset!r}")
@@ -116,7 +99,7 @@ def build_world(
     cap = r_safe + 0.5 * longest_move_cells * res + 0.01
     clearance = clearance_field(origin, res, shape, kinds, params, aabbs, cap)
     cell_start, cell_items = build_broadphase(origin, res, cells, aabbs, r_safe + 1e-6)
-    world = World(
+    return World(
         origin_m=origin,
         lower_m=lower,
         upper_m=upper,
@@ -132,9 +115,6 @@ def build_world(
         r_safe_m=r_safe,
         max_pitch_deg=scenario.vehicle.max_pitch_deg,
     )
-    if search_pad_cells > 0:
-        world.padded_clearance(search_pad_cells)
-    return world
 
 
 def pitch_ok(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], tan_pitch: float) -> bool:

@@ -250,7 +250,7 @@ def test_pooled_link_indices_are_cleared_after_every_search() -> None:
         with search._pool_lock:
             assert search._pool
             for work in search._pool:
-                assert not np.any(work[4]) and not np.any(work[5])
+                assert not np.any(work[5]) and not np.any(work[6])
 
 
 def test_a_larger_lattice_replaces_the_pooled_arrays_that_do_not_fit() -> None:
@@ -262,7 +262,7 @@ def test_a_larger_lattice_replaces_the_pooled_arrays_that_do_not_fit() -> None:
     small = work_arrays(10, 1)
     return_work_arrays(small)
     large = work_arrays(1000, 2)  # the small set does not fit: replaced, not kept beside it
-    assert large[0].shape[0] >= 2 * 1002 and large[4].shape[0] >= 1000
+    assert large[0].shape[0] >= 2 * 1002 and large[3].shape[0] >= 1000
     with search._pool_lock:
         assert search._pool == []
     return_work_arrays(large)
@@ -270,20 +270,19 @@ def test_a_larger_lattice_replaces_the_pooled_arrays_that_do_not_fit() -> None:
 
 
 @pytest.mark.parametrize("pad", [1, 2, 3])
-def test_padded_clearance_matches_the_field_grown_by_never_free_nodes(pad: int) -> None:
-    """``World.padded_clearance`` (written once per entry) is the clearance field with ``pad`` nodes of ``-1`` on
-    every side, kept on the world after the first call, and built with the world when asked for."""
-    scenario = load_scenario(_small_world(6))
-    w = build_world(scenario)
-    got = w.padded_clearance(pad)
+def test_padded_clearance_is_the_field_grown_by_never_free_nodes(pad: int) -> None:
+    """``search_kernels.pad_clearance`` (each entry written once) gives the clearance field with ``pad`` nodes of
+    ``-1`` on every side, and leaves the rest of a larger buffer alone."""
+    from planners.search_kernels import pad_clearance
+
+    w = build_world(load_scenario(_small_world(6)))
     shape = tuple(int(v) for v in w.shape)
     want = np.full(tuple(n + 2 * pad for n in shape), -1.0)
     want[pad:-pad, pad:-pad, pad:-pad] = w.clearance_m.reshape(shape)
-    np.testing.assert_array_equal(got, want.reshape(-1))
-    assert w.padded_clearance(pad) is got
-    built = build_world(scenario, search_pad_cells=pad)
-    assert built._padded.keys() == {pad}
-    np.testing.assert_array_equal(built._padded[pad], got)
+    out = np.full(want.size + 5, 7.0)
+    pad_clearance(w.clearance_m, w.shape, pad, out)
+    np.testing.assert_array_equal(out[: want.size], want.reshape(-1))
+    np.testing.assert_array_equal(out[want.size :], 7.0)
 
 
 @pytest.mark.parametrize("pad", [0, 1, 2])
