@@ -282,9 +282,8 @@ def grid_search(
     pad = lattice.pad
     start_nodes, start_padded, start_node_cost = _padded_links(checker, start, lattice.moves, lattice.reach_xy, pad)
     goal_nodes, goal_padded, goal_node_cost = _padded_links(checker, goal, lattice.moves, lattice.reach_xy, pad)
-    direct = float(np.linalg.norm(goal - start))
     direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
-    direct_cost = direct if direct_ok else math.inf
+    direct_cost = float(np.linalg.norm(goal - start)) if direct_ok else math.inf
     delta_start = octile_slack(start, start_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
     delta_goal = octile_slack(goal, goal_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
     g, parent, state, padded, pos, start_index, goal_index = work = work_arrays(
@@ -310,9 +309,8 @@ def grid_search(
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
         return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
-    path = padded_path(nodes, lattice.pshape, pad, w.origin_m, w.resolution_m, start, goal)
-    cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-    return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
+    path, cost = padded_path(nodes, lattice.pshape, pad, w.origin_m, w.resolution_m, start, goal)
+    return SearchResult(outcome=outcome, path_enu_m=path, cost_m=float(cost), expansions=int(expansions))
 
 
 def _octile_slack(world: World, point: Points3, nodes: npt.NDArray[np.int64]) -> float:

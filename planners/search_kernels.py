@@ -106,9 +106,11 @@ def padded_position(v, n_grid, pshape, pad, origin, res, start_pt, goal_pt, out)
 
 @njit(cache=True, nogil=True)
 def padded_path(nodes, pshape, pad, origin, res, start_pt, goal_pt):
-    """The ENU points ``(n, 3)`` of a search's path ``S, ..., G`` of padded-grid ids: the exact start and goal at
-    the ends, the grid nodes at ``origin + index * res`` (the operations of ``World.node_position``, so the same
-    bits). One call instead of the numpy steps it replaced (about 40-90 us per search on paper-map4)."""
+    """The ENU points ``(n, 3)`` of a search's path ``S, ..., G`` of padded-grid ids and its length (m): the exact
+    start and goal at the ends, the grid nodes at ``origin + index * res`` (the operations of
+    ``World.node_position``, so the same bits); the length summed segment by segment (numpy's pairwise sum may
+    differ in the last bits). One call instead of the numpy steps it replaced (40-90 us per search on
+    paper-map4)."""
     n = nodes.shape[0]
     out = np.empty((n, 3))
     py, pz = pshape[1], pshape[2]
@@ -119,7 +121,13 @@ def padded_path(nodes, pshape, pad, origin, res, start_pt, goal_pt):
         out[q, 2] = origin[2] + float(v % pz - pad) * res
     copy3(start_pt, out[0])
     copy3(goal_pt, out[n - 1])
-    return out
+    length = 0.0
+    for q in range(1, n):
+        dx = out[q, 0] - out[q - 1, 0]
+        dy = out[q, 1] - out[q - 1, 1]
+        dz = out[q, 2] - out[q - 1, 2]
+        length += math.sqrt(dx * dx + dy * dy + dz * dz)
+    return out, length
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -302,7 +302,7 @@ def test_link_kernel_returns_the_padded_ids_of_its_nodes(pad: int) -> None:
 
 def test_padded_path_gives_the_node_positions_bit_for_bit() -> None:
     """The path points of padded-grid ids (``search_kernels.padded_path``) are those of ``World.node_position``
-    on the unpadded indices, with the exact start and goal at the ends."""
+    on the unpadded indices, with the exact start and goal at the ends; its length is the polyline's."""
     from planners.search_kernels import padded_path
 
     w = build_world(load_scenario(_small_world(8)), node_offset=0.0, resolution_m=0.37)
@@ -314,6 +314,7 @@ def test_padded_path_gives_the_node_positions_bit_for_bit() -> None:
     inner = ((idx[:, 0] + pad) * py + idx[:, 1] + pad) * pz + idx[:, 2] + pad
     start, goal = np.array([0.3, 0.4, 0.7]), np.array([11.6, 11.7, 5.2])
     nodes = np.concatenate([[-1], inner, [-2]]).astype(np.int64)  # the ends' ids are not read
-    got = padded_path(nodes, shape + 2 * pad, pad, w.origin_m, w.resolution_m, start, goal)
+    got, length = padded_path(nodes, shape + 2 * pad, pad, w.origin_m, w.resolution_m, start, goal)
     want = np.vstack([start[None, :], w.node_position(idx), goal[None, :]])
     np.testing.assert_array_equal(got, want)
+    assert length == pytest.approx(float(np.sum(np.linalg.norm(np.diff(want, axis=0), axis=1))), rel=1e-12)
