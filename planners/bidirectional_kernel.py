@@ -231,7 +231,8 @@ def bidirectional_kernel(grid, links, geo, r, start_pt, goal_pt, max_expansions,
     heap_r[0, 0], heap_r[0, 1], heap_r[0, 2] = key_g, 0.0, float(goal)
     pos[start] = 0
     pos[m + goal] = 0
-    meet_state = np.array([math.inf, -1.0, math.inf])  # mu, meeting node, its detour
+    meet_state = np.empty(3)  # mu, meeting node, its detour (not np.array of a list: another constructor to compile)
+    meet_state[0], meet_state[1], meet_state[2] = math.inf, -1.0, math.inf
     sizes = np.empty(3, dtype=np.int64)  # heap sizes and expansions, carried across _run's returns
     sizes[0], sizes[1], sizes[2] = 1, 1, 0
     while True:

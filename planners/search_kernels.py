@@ -18,11 +18,15 @@ passing tuples through the hot calls measure twice as slow) unpacks them once:
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
 
 Each search's loop is one such function (``_run`` of ``astar_kernel`` and ``bidirectional_kernel``) into which the
-step, ``expand_grid`` and the relaxation are inlined (``nrt_free.njit_no_refcount_inline``): as calls, each
+pop, ``expand_grid`` and the relaxation are inlined (``nrt_free.njit_no_refcount_inline``): as calls, each
 expansion pushed their arguments (each array a struct of seven words, about 60 words per call) onto the stack and
 read them back; inlined, the searches took 0.67-0.73x the time (side by side, paper maps 4-6), with the same
-paths node for node. The exact move test (``_block_blocked``) stays a call: inlined, it cost 2 s more compile time
-on a fresh checkout and measured no faster.
+paths node for node. They are inlined into the loop directly, not through a step function inlined in turn: numba
+inlines by copying the callee's IR block by block, each block with the whole scope of its variables, so the cost
+grows with the square of what is inlined, and a step holding the expansion and the relaxation cost their copies
+twice over (the bidirectional loop compiled in 4.8 s of CPU with the step, 2.8 s without). The exact move test
+(``_block_blocked``) stays a call: inlined, it cost 2 s more compile time on a fresh checkout and measured no
+faster.
 """
 
 from __future__ import annotations

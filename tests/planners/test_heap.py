@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take
+from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take, heap_update
 
 # keys and ties from a few values, so that equal keys and equal ties (the cases the order must settle) are common
 _ops = st.lists(
@@ -67,10 +67,13 @@ _indexed_ops = st.lists(
 
 
 @settings(max_examples=200, deadline=None)
-@given(_indexed_ops, st.sampled_from([0, 7]))
-def test_indexed_heap_pops_what_stale_entries_would(ops: list[tuple[str, int, float, float]], base: int) -> None:
+@given(_indexed_ops, st.sampled_from([0, 7]), st.booleans())
+def test_indexed_heap_pops_what_stale_entries_would(
+    ops: list[tuple[str, int, float, float]], base: int, combined: bool
+) -> None:
     """``heap_insert``/``heap_lower``/``heap_take`` (an improved node's entry lowered in place) pop the live entries
-    in the order of a heap that pushes the improved entry again and skips the stale one, and keep ``pos``."""
+    in the order of a heap that pushes the improved entry again and skips the stale one, and keep ``pos``; so does
+    ``heap_update`` (``combined``: the searches' one call for both)."""
     heap = heap_new(64)
     pos = np.full(base + 41, -1, dtype=np.int64)
     size = 0
@@ -78,9 +81,11 @@ def test_indexed_heap_pops_what_stale_entries_would(ops: list[tuple[str, int, fl
     best: dict[int, tuple[float, float]] = {}  # the live entry of each node in the heap
     for op, node, key, tie in ops:
         if op == "insert":
-            if node in best:
-                if (key, tie) > best[node]:
-                    continue  # only lower: what a search does
+            if node in best and (key, tie) > best[node]:
+                continue  # only lower: what a search does
+            if combined:
+                size = heap_update(heap, size, key, tie, node, pos, base, node in best)
+            elif node in best:
                 heap_lower(heap, key, tie, node, pos, base)
             else:
                 size = heap_insert(heap, size, key, tie, node, pos, base)
