@@ -141,11 +141,7 @@ class CollisionChecker:
         p = np.asarray(point)
         if p.shape == (3,):  # in Python floats (the same comparisons): numpy's calls cost 5-10 us per point
             lo, hi, q = w.lower_m.tolist(), w.upper_m.tolist(), p.tolist()
-            return (
-                lo[0] - 1e-9 <= q[0] <= hi[0] + 1e-9
-                and lo[1] - 1e-9 <= q[1] <= hi[1] + 1e-9
-                and (lo[2] - 1e-9 <= q[2] <= hi[2] + 1e-9)
-            )
+            return all(lo[k] - 1e-9 <= q[k] <= hi[k] + 1e-9 for k in range(3))
         return bool(np.all(p >= w.lower_m - 1e-9) and np.all(p <= w.upper_m + 1e-9))
 
     def clearance(self, point: npt.NDArray[np.float64]) -> float:

@@ -140,3 +140,17 @@ def test_broadphase_of_many_cells_lists_in_obstacle_order() -> None:
     counts = np.bincount(both[:, 0], minlength=int(np.prod(cells)))
     np.testing.assert_array_equal(cell_start, np.concatenate([[0], np.cumsum(counts)]))
     np.testing.assert_array_equal(cell_items, both[:, 1])
+
+
+def test_in_bounds_of_one_point_is_the_numpy_test() -> None:
+    """``in_bounds`` compares a single point in Python floats: the same answers as the numpy comparison, at the
+    bounds within 1e-9, just outside, and for nan."""
+    checker = CollisionChecker(build_world(load_scenario(worlds.cylinder_forest(0))))
+    w = checker.world
+    rng = np.random.default_rng(3)
+    lo, hi = w.lower_m, w.upper_m
+    points = [rng.uniform(lo - 1.0, hi + 1.0) for _ in range(200)]
+    points += [lo.copy(), hi.copy(), lo - 5e-10, hi + 5e-10, lo - 2e-9, hi + 2e-9, np.array([math.nan, 1.0, 1.0])]
+    for p in points:
+        want = bool(np.all(p >= lo - 1e-9) and np.all(p <= hi + 1e-9))
+        assert checker.in_bounds(p) is want
