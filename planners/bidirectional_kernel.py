@@ -35,7 +35,6 @@ from planners.search_kernels import (
     heuristic,
     octile_to,
     padded_position,
-    trace_from,
 )
 
 __all__ = ["bidirectional_kernel"]
@@ -73,17 +72,29 @@ def _quantise(key):
     return math.floor(key * 1e9 + 0.5) * 1e-9
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _join(parent, m, meet, start, goal):
     """Node ids S..meet from the forward tree (``parent[v]``), then meet..G from the reverse tree
-    (``parent[m + v]``)."""
-    head = trace_from(parent, m - m, meet, start)  # m - m: typed as m (a literal 0 compiles a second version)
-    tail = trace_from(parent, m, meet, goal)[::-1]
-    out = np.empty(head.shape[0] + tail.shape[0] - 1, dtype=np.int64)
-    for q in range(head.shape[0]):  # loops, not slice assignments: see search_kernels.copy3
-        out[q] = head[q]
-    for q in range(1, tail.shape[0]):
-        out[head.shape[0] + q - 1] = tail[q]
+    (``parent[m + v]``). Inlined, with its own loops: as a call to ``search_kernels.trace_from`` twice, the two
+    functions compiled on a fresh checkout for 0.3 s."""
+    head, v = 1, meet
+    while v != start:
+        v = parent[v]
+        head += 1
+    tail, v = 1, meet
+    while v != goal:
+        v = parent[m + v]
+        tail += 1
+    out = np.empty(head + tail - 1, dtype=np.int64)
+    v = meet
+    for q in range(head - 1, -1, -1):
+        out[q] = v
+        if q > 0:
+            v = parent[v]
+    v = meet
+    for q in range(head, head + tail - 1):
+        v = parent[m + v]
+        out[q] = v
     return out
 
 

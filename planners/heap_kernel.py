@@ -27,9 +27,10 @@ __all__ = [
 ]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def heap_new(capacity):
-    """An empty heap array of ``capacity`` rows (at least 16); the caller keeps the size."""
+    """An empty heap array of ``capacity`` rows (at least 16); the caller keeps the size. Inlined: one function
+    less to compile on a fresh checkout."""
     return np.empty((max(capacity, 16), 3))
 
 
