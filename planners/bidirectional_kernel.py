@@ -168,9 +168,9 @@ def _run(heap_f, heap_r, sizes, g, state, parent, pos, m, grid, links, geo, r, s
         if expansions >= max_expansions:
             code = BUDGET
             break
-        # one call site with plain int offsets: a literal 0 here compiled the step (and all it calls) twice
+        # one inlined expansion with plain int offsets: a literal 0 here compiled it (and all it calls) twice
         if heap_f[0, 0] <= heap_r[0, 0]:
-            if size_f + width > heap_f.shape[0]:  # room for the pushes first: the step allocates nothing
+            if size_f + width > heap_f.shape[0]:  # room for the pushes first: the loop allocates nothing
                 code = _GROW_F
                 break
             heap, size, bs, bo, sign = heap_f, size_f, zero, m, 1.0

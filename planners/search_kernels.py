@@ -345,7 +345,7 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
     ``OPEN`` (``g`` holds its label) or ``CLOSED`` per node; node ``v``'s are at ``base + v`` (the bidirectional
     search keeps both sides in one array). Tests run cheapest first: neighbour clearance (which rejects the
     padding), closed, cost improvement, the clearance-field proof, the exact capsule test. Compiled without
-    reference counting (``_nrt=False``: it allocates nothing), as are the move test and the searches' steps:
+    reference counting (``_nrt=False``: it allocates nothing), as are the move test and the searches' loops:
     numba counts a reference of every array argument per call and per inlined use, each an atomic operation
     (gdb: 85.7k on one paper-map4 search of 1275 expansions, 6.8k without).
     """
