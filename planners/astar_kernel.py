@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.heap_kernel import heap_grow, heap_insert, heap_lower, heap_new, heap_take, insert_entry
+from planners.heap_kernel import heap_grow, heap_new, heap_take, heap_update, insert_entry
 from planners.nrt_free import njit_no_refcount, njit_no_refcount_inline
 from planners.search_kernels import (
     CLOSED,
@@ -33,29 +33,11 @@ BUDGET = 2
 
 
 @njit_no_refcount_inline
-def _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v, out_c, out_p,
-          pu, pv):  # fmt: skip
-    """Expand node ``u`` and push its improved neighbours; return the heap's new size. Compiled without reference
-    counting (it allocates nothing): numba counts a reference of every array per call and per inlined use, each
-    an atomic operation."""
-    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
-    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
-    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
-    n_grid = clearance.shape[0]
+def _relax(heap, size, u, g, state, parent, pos, n_grid, start_pt, goal_pt, delta_goal, out_v, out_c, out_p, count):
+    """Label the ``count`` improved neighbours of ``u`` (``out_v``, ``out_c``, ``out_p``) and push them; return
+    the heap's new size."""
     zero = n_grid - n_grid  # the label offset, typed as the bidirectional search's (one compiled expansion for both)
     start, goal = n_grid, n_grid + 1
-    if u >= n_grid:
-        count = expand_virtual(
-            u, g, state, zero, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
-        )
-        for q in range(count):
-            padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
-    else:
-        count = expand_grid(
-            u, g, state, zero, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res, clearance, r,
-            start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds, params, aabbs, stamps,
-            scratch, pu, pv,
-        )  # fmt: skip
     gu = g[u]
     for q in range(count):
         v = out_v[q]
@@ -70,10 +52,8 @@ def _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, g
             h = heuristic(goal_pt, goal_pt, delta_goal)
         else:  # scalars, not the row view out_p[q]
             h = heuristic_at(out_p[q, 0], out_p[q, 1], out_p[q, 2], goal_pt, delta_goal)
-        if was_open:  # a lower label: its entry moves up (``heap_kernel.heap_lower``)
-            heap_lower(heap, cost + h, h, v, pos, zero)
-        else:
-            size = heap_insert(heap, size, cost + h, h, v, pos, zero)
+        # a lower label of an open node moves its entry up (``heap_kernel.heap_lower``), else a push
+        size = heap_update(heap, size, cost + h, h, v, pos, zero, was_open)
     return size
 
 
@@ -125,8 +105,10 @@ def _run(heap, sizes, g, state, parent, pos, grid, links, geo, r, start_pt, goal
     """The search loop (``astar_kernel``) from the heap size and expansion count in ``sizes`` until it ends
     (``FOUND``, ``NO_PATH``, ``BUDGET``) or the heap needs room for the pushes (``_GROW``: the
     caller grows it and calls again; this function allocates nothing). One function without reference counting
-    with the step inlined (see ``bidirectional_kernel._run``)."""
-    clearance = grid[7]
+    with the pop, the expansion and the relaxation inlined into it directly (see ``bidirectional_kernel._run``)."""
+    pshape, pad, moves, offsets, move_len, origin, res, clearance = grid
+    cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch = geo
+    start_index, goal_index, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost = links
     n_grid = clearance.shape[0]
     goal = n_grid + 1
     base = n_grid - n_grid
@@ -147,7 +129,19 @@ def _run(heap, sizes, g, state, parent, pos, grid, links, geo, r, start_pt, goal
             code = BUDGET
             break
         expansions += 1
-        size = _step(heap, size, u, g, state, parent, pos, grid, links, geo, r, start_pt, goal_pt, delta_goal, out_v,
-                     out_c, out_p, pu, pv)  # fmt: skip
+        if u >= n_grid:
+            count = expand_virtual(
+                u, g, state, base, out_v, out_c, n_grid, start_nodes, start_cost, goal_nodes, goal_cost, direct_cost
+            )
+            for q in range(count):
+                padded_position(out_v[q], n_grid, pshape, pad, origin, res, start_pt, goal_pt, out_p[q])
+        else:
+            count = expand_grid(
+                u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offsets, move_len, origin, res,
+                clearance, r, start_index, start_cost, goal_index, goal_cost, cells, cell_start, cell_items, kinds,
+                params, aabbs, stamps, scratch, pu, pv,
+            )  # fmt: skip
+        size = _relax(heap, size, u, g, state, parent, pos, n_grid, start_pt, goal_pt, delta_goal, out_v, out_c, out_p,
+                      count)  # fmt: skip
     sizes[0], sizes[1] = size, expansions
     return code

@@ -138,7 +138,11 @@ class CollisionChecker:
 
     def in_bounds(self, point: npt.NDArray[np.float64]) -> bool:
         w = self.world
-        return bool(np.all(point >= w.lower_m - 1e-9) and np.all(point <= w.upper_m + 1e-9))
+        p = np.asarray(point)
+        if p.shape == (3,):  # in Python floats (the same comparisons): numpy's calls cost 5-10 us per point
+            lo, hi, q = w.lower_m.tolist(), w.upper_m.tolist(), p.tolist()
+            return all(lo[k] - 1e-9 <= q[k] <= hi[k] + 1e-9 for k in range(3))
+        return bool(np.all(p >= w.lower_m - 1e-9) and np.all(p <= w.upper_m + 1e-9))
 
     def clearance(self, point: npt.NDArray[np.float64]) -> float:
         """Exact distance (m) from a point to the nearest obstacle (``inf`` with none)."""
