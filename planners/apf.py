@@ -135,7 +135,7 @@ class ApfParams:
     osc_window_s: float = 4.0
     osc_swing_m: float = 0.15
     osc_extrema: int = 5
-    blocked_ahead_m: float = 10.0
+    blocked_ahead_m: float = 20.0  # 10: blockers 15 m ahead were seen 3.5 s after the follow start (T6)
     blocked_ahead_s: float = 5.0
     blocked_window_s: float = 1.0
     blocked_period_s: float = 0.25

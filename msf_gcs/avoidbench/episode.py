@@ -86,6 +86,41 @@ class Truth:
         t = np.asarray(self.t)
         return (t >= start_s) & (t <= end_s)
 
+    def blocking_onset_s(self, path_enu_m: Vec, start_s: float, end_s: float) -> float | None:
+        """The first time in ``[start_s, end_s]`` at which a mover stands on the global path ahead of the vehicle:
+        its centre within radius + vehicle radius of the polyline, slower than 0.5 m/s, projecting further along
+        the path than the vehicle (a hovering or crawling blocker; a mover passing through the path does not
+        block it)."""
+        if not self.radii.size or len(path_enu_m) < 2 or not self.t or end_s < start_s:
+            return None
+        t = np.asarray(self.t)
+        steps = np.flatnonzero((t >= start_s) & (t <= end_s))
+        steps = steps[np.rint(t[steps] * _TICK_HZ).astype(np.int64) < len(self.centres)]
+        if not steps.size:
+            return None
+        k = np.rint(t[steps] * _TICK_HZ).astype(np.int64)
+        centres = self.centres[k]  # (T, M, 3)
+        speed = np.linalg.norm(self.centres[np.minimum(k + 1, len(self.centres) - 1)] - centres, axis=2) * _TICK_HZ
+        gap, along = _to_path(centres, path_enu_m)  # (T, M)
+        _, own = _to_path(np.asarray(self.pos)[steps][:, None, :], path_enu_m)  # (T, 1)
+        blocking = (gap <= self.radii[None, :] + self.vehicle.radius_m) & (speed < 0.5) & (along >= own)
+        hit = np.flatnonzero(blocking.any(axis=1))
+        return float(t[steps[hit[0]]]) if hit.size else None
+
+
+def _to_path(points: Vec, path: Vec) -> tuple[Vec, Vec]:
+    """Distance of each point of ``points`` (..., 3) to the polyline ``path`` and the arc length of its nearest
+    point."""
+    a, ab = path[:-1], np.diff(path, axis=0)
+    length = np.linalg.norm(ab, axis=1)
+    s0 = np.concatenate(([0.0], np.cumsum(length)[:-1]))
+    rel = points[..., None, :] - a  # (..., S, 3)
+    u = np.clip(np.einsum("...sj,sj->...s", rel, ab) / np.maximum(length**2, 1e-12), 0.0, 1.0)
+    gap = np.linalg.norm(rel - u[..., None] * ab, axis=-1)
+    best = np.argmin(gap, axis=-1)
+    along = s0[best] + np.take_along_axis(u, best[..., None], axis=-1)[..., 0] * length[best]
+    return np.take_along_axis(gap, best[..., None], axis=-1)[..., 0], along
+
 
 def total_steering_deg(track: Vec, step_m: float = 0.1) -> float:
     """Total turning of a flown track resampled every ``step_m`` of arc length (NOTES: J3 on the flown track)."""
@@ -227,6 +262,7 @@ def _row(
     sim_events = [e["event"] for e in events]
     nominal_t = float(entry["nominal_time_s"])
     follow_s = end - start if math.isfinite(c.follow_end_s) else math.nan
+    onset = truth.blocking_onset_s(np.asarray(flight_plan.path_enu_m, dtype=np.float64), start, end)
     return {
         "index": entry["index"],
         "tier": entry["tier"],
@@ -265,6 +301,13 @@ def _row(
         "holds": stats.holds,
         "shield": stats.shield,
         "first_detection_s": _r(stats.first_detection_s - start if stats.first_detection_s is not None else None, 2),
+        "blocking_onset_s": _r(onset - start if onset is not None else None, 2),
+        "detection_latency_s": _r(
+            max(0.0, stats.first_detection_s - onset)
+            if onset is not None and stats.first_detection_s is not None
+            else None,
+            2,
+        ),
         "replan_ms_max": _r(max(stats.replan_ms) if stats.replan_ms else None, 2),
         "setpoints": setpoint_stats([t for t in c.setpoint_times if start <= t <= end], 1.0 / c.config.rate_hz),
     }

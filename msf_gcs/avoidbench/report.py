@@ -30,6 +30,8 @@ def _group(rows: list[dict[str, Any]], r_safe_m: float | None) -> dict[str, Any]
     statics = _values(rows, "min_static_m")
     replanned = [r for r in rows if r["replans"] > 0]
     detections = _values(rows, "first_detection_s")
+    blocked = [r for r in rows if r.get("blocking_onset_s") is not None]
+    in_time = sum(r.get("detection_latency_s") is not None and r["detection_latency_s"] <= 3.0 for r in blocked)
     n = len(rows)
     collided_certified = sum(r["outcome"] == "collision" for r in certified)
     return {
@@ -54,8 +56,12 @@ def _group(rows: list[dict[str, Any]], r_safe_m: float | None) -> dict[str, Any]
         "replans": sum(r["replans"] for r in rows),
         "episodes_replanned": len(replanned),
         "recovered_after_replan": sum(r["outcome"] == "success" for r in replanned),
-        "detections_within_3s": sum(d <= 3.0 for d in detections),
         "episodes_detected": len(detections),
+        # a mover standing on the path ahead (from the truth), and a stuck/oscillation/blocked event within 3 s of it
+        "episodes_blocked": len(blocked),
+        "detections_within_3s": in_time,
+        "detections_within_3s_of_follow_start": sum(d <= 3.0 for d in detections),
+        "blocked_detected_3s": f"{in_time}/{len(blocked)}" if blocked else None,
         "false_alarms_stuck_oscillation": sum(r["stuck"] + r["oscillations"] for r in rows),
         "limit_clamps": sum(r["limit_clamps"] for r in rows),
         "geofence_breaches": sum(r["geofence_breaches"] for r in rows),
@@ -95,6 +101,7 @@ _COLUMNS = (
     ("median_time_ratio", "time ratio"),
     ("median_length_ratio", "length ratio"),
     ("replans", "re-plans"),
+    ("blocked_detected_3s", "blocked: detected <= 3 s"),
     ("limit_clamps", "clamps"),
     ("geofence_breaches", "fence"),
     ("min_static_m", "min static m"),
@@ -119,7 +126,9 @@ def markdown(summary: dict[str, Any], tier_names: dict[str, str], command: str) 
         "ground believed. time/length ratios: median over successful episodes, flown from departure to the goal,",
         "against the nominal trajectory (the plan at cruise speed). p5 clearance: 5th percentile over episodes of the",
         "smallest vehicle-surface to mover-surface distance. coll. before departure: contacts during the vertical",
-        "take-off or the hover at the start, before any avoider flies (counted in collisions too).",
+        "take-off or the hover at the start, before any avoider flies (counted in collisions too). blocked: detected",
+        "<= 3 s: episodes in which a mover stood on the path ahead (slower than 0.5 m/s, from the truth) and a stuck,",
+        "oscillation or blocked event came at most 3 s after it first did (or before it).",
         "",
     ]
     return "\n".join(lines)

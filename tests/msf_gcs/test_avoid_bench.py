@@ -10,11 +10,13 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
-from msf_gcs.avoidbench import BenchFolderError, run_bench, total_steering_deg
+from msf_gcs.avoidbench import BenchFolderError, Truth, run_bench, total_steering_deg
 from msf_gcs.cli import main as msf_gcs
 from msf_gcs.suite import load_manifest
+from planners import load_scenario
 
 SUITE = Path(__file__).resolve().parents[1] / "fixtures" / "avoid-suite-100"
 
@@ -51,7 +53,10 @@ def test_ci_subset_blocking_tier_recovers_by_replanning(subset: tuple[Path, dict
     _, summary = subset
     stats = summary["by_tier"]["T6"]["apf"]
     assert stats["episodes_replanned"] == stats["episodes"] == stats["recovered_after_replan"], stats
-    assert stats["detections_within_3s"] == stats["episodes_detected"] == stats["episodes"], stats
+    assert stats["episodes_detected"] == stats["episodes"], stats
+    # from the truth: a mover stood on the path ahead in most episodes (the rest: slow crossers), detected in time
+    assert stats["detections_within_3s"] == stats["episodes_blocked"] > stats["episodes"] // 2, stats
+    assert stats["detections_within_3s_of_follow_start"] == stats["episodes"], stats
 
 
 def test_ci_subset_static_clearance_of_every_tier(subset: tuple[Path, dict[str, Any]]) -> None:
@@ -98,3 +103,45 @@ def test_total_steering_of_a_square_corner() -> None:
 
     track = np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [5.0, 5.0, 0.0]])
     assert total_steering_deg(track) == pytest.approx(90.0, abs=1.0)
+
+
+def test_blocking_onset_is_when_a_mover_stands_on_the_path_ahead() -> None:
+    """The blocking tier's detection figure starts when a mover hovers on the path ahead (from the truth): not
+    while it flies along the path, not where the vehicle has already passed."""
+    scenario = load_scenario(
+        {
+            "format": "msf-scenario/1",
+            "bounds": {"min": [0, 0, 0], "max": [40, 20, 10]},
+            "resolution_m": 1.0,
+            "start": [2, 10, 3],
+            "goal": [38, 10, 3],
+            "home": {"lat_deg": 47.397742, "lon_deg": 8.545594, "alt_amsl_m": 488.0},
+            "vehicle": {"radius_m": 0.3, "safety_margin_m": 0.2},
+            "obstacles": [],
+            "dynamic_obstacles": [
+                {  # flies 8 m along the path at 2 m/s towards the vehicle (4 s), hovers 10 s, leaves sideways
+                    "id": "b",
+                    "radius_m": 1.0,
+                    "motion": {
+                        "type": "waypoints",
+                        "points": [[30, 10, 3], [22, 10, 3], [22, 18, 3]],
+                        "speed_mps": 2.0,
+                        "dwell_s": [0.0, 10.0, 0.0],
+                        "loop": False,
+                    },
+                }
+            ],
+        }
+    )
+    path = np.array([[2.0, 10.0, 3.0], [38.0, 10.0, 3.0]])
+    for vehicle_x in (2.0, 25.0):  # before the blocker's hover point, then past it
+        truth = Truth(scenario, 30.0)
+        for k in range(0, 2001):
+            truth.t.append(k / 100.0)
+            truth.pos.append(np.array([vehicle_x, 10.0, 3.0]))
+        onset = truth.blocking_onset_s(path, 1.0, 20.0)
+        if vehicle_x < 22.0:
+            assert onset is not None and abs(onset - 4.0) <= 0.02, onset
+        else:
+            assert onset is None, onset
+    assert Truth(scenario, 30.0).blocking_onset_s(path, 1.0, 20.0) is None  # nothing flown
