@@ -60,6 +60,8 @@ def main() -> int:
     parser.add_argument("--base", type=Path, help="avoid-bench runs.jsonl of the defaults on the same suite")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--episodes", type=int, help="only the first N episodes of the suite")
+    parser.add_argument("--files", type=Path, help="only the episodes listed in this file (one index a line)")
     args = parser.parse_args()
     defaults = ApfParams()
     overrides: dict[str, Any] = {}
@@ -76,6 +78,11 @@ def main() -> int:
     manifest = json.loads((args.scenarios / "manifest.json").read_text())
     tiers = set(args.tiers.split(","))
     episodes = [e for e in manifest["episodes"] if e["tier"] in tiers]
+    if args.episodes is not None:
+        episodes = [e for e in episodes if e["index"] < args.episodes]
+    if args.files is not None:
+        wanted = {int(line) for line in args.files.read_text().split()}
+        episodes = [e for e in episodes if e["index"] in wanted]
     rows = []
     fly = partial(_fly, args.scenarios, manifest, overrides)
     with ProcessPoolExecutor(args.workers) as pool, args.out.open("w") as out:

@@ -46,6 +46,7 @@ from planners.apf_field import (
     row_norms,
 )
 from planners.apf_kernels import band_force, nearest_static, shape
+from planners.apf_reach import TurnMemory, reach_growth, update_turns
 from planners.apf_shield import ShieldLimits, shield
 from planners.geometry import pack_obstacles
 from planners.scenario import Scenario, VehicleLimits
@@ -112,6 +113,11 @@ class ApfParams:
     stale_growth: float = 0.5  # ... its uncertainty grows faster by this times its speed per second beyond it
     report_lag_s: float = 0.0  # age a report has beyond its tslc (whole seconds, rounded down): extrapolated ...
     lag_inflate_s: float = 0.0  # ... or covered: the track's uncertainty grows by its speed times this
+    turn_grow: float = 0.0  # the shield's tube of a track seen turning grows faster by this times its speed ...
+    reach_cap_s: float = 1.0  # ... (every tube grows only this long when turn_grow > 0; planners.apf_reach)
+    turn_rate_lo_dps: float = 25.0  # a track turning at most this counts as flying straight ...
+    turn_rate_hi_dps: float = 60.0  # ... and at this or more as turning (linear between)
+    turn_decay_s: float = 3.0  # an observed turn rate decays with this time constant
     threat_hold_s: float = 2.0
     follow_tol_mps: float = 0.25  # the command counts as the vehicle's velocity while within this of it
     stale_after_s: float = 0.5
@@ -159,7 +165,8 @@ class ApfParams:
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
-            "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s",
+            "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s", "turn_grow",
+            "turn_rate_lo_dps",
         )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
@@ -173,12 +180,16 @@ class ApfParams:
             "blocking_max_speed_mps", "overtake_cos", "overtake_frac",
             "replan_interval_s",
             "replan_inflate_cap_m", "replan_near_m", "hold_retry_s", "carrot_time_s", "shield_hold_s", "calm_offset_m",
-            "tangent_time_s", "follow_tol_mps",
+            "tangent_time_s", "follow_tol_mps", "reach_cap_s", "turn_decay_s",
         )  # fmt: skip
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+        if not self.turn_rate_hi_dps > self.turn_rate_lo_dps:
+            raise ValueError(
+                f"turn_rate_hi_dps: must be > turn_rate_lo_dps ({self.turn_rate_lo_dps!r}), got {self.turn_rate_hi_dps!r}"
+            )
         for name in ("speed_frac", "accel_frac", "yaw_frac", "pitch_frac", "brake_frac"):
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
@@ -300,6 +311,7 @@ class ApfState:
     shield_interventions: int = 0
     blocked_checked_s: float = -math.inf
     near_cache: tuple[Vec, float, npt.NDArray[np.int64], Vec] | None = None
+    turns: TurnMemory | None = None  # each track's observed turn rate (planners.apf_reach), when turn_grow > 0
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -556,6 +568,8 @@ def step(
     # shaping from it, and rolling it out in the shield, would assume a course change the vehicle never made)
     v_prev = state.v_cmd if not first and norm3(state.v_cmd - vel) <= params.follow_tol_mps else vel
     st = replace(state, t_s=t_s, p_ref=pos, path_since_s=t_s if first else state.path_since_s)
+    if params.turn_grow > 0.0:
+        st = replace(st, turns=_turns(state.turns, tracks, params))
     events: list[ApfEvent] = []
     if not fresh and st.mode not in (ApfMode.DONE,) and st.hold_reason != "own state stale":
         st = replace(_enter_hold(st, t_s, "own state stale"), hold_since_s=t_s)
@@ -577,6 +591,13 @@ def step(
         events.extend(_mode_events(state, st, t_s))
         return StepResult(command=command, state=st, events=tuple(events), replan=request)
     return _fly(state, st, pos, vel, v_prev, tracks, world, params, lim, dt, events, want_filter)
+
+
+def _turns(memory: TurnMemory | None, tracks: Tracks, p: ApfParams) -> TurnMemory:
+    return update_turns(
+        memory, tracks.ids, np.asarray(tracks.t_s, dtype=np.float64), np.asarray(tracks.vel_enu_mps),
+        decay_s=p.turn_decay_s, initial_rad_s=math.radians(p.turn_rate_hi_dps),
+    )  # fmt: skip
 
 
 def _no_blocking() -> tuple[npt.NDArray[np.int64], Vec]:
@@ -607,6 +628,7 @@ def _shield_limits(world: ApfWorld, lim: _Limits, p: ApfParams) -> ShieldLimits:
         hold_s=p.shield_hold_s,
         horizon_s=p.shield_horizon_s,
         lag_s=p.static_lag_s,
+        grow_cap_s=p.reach_cap_s if p.turn_grow > 0.0 else math.inf,
     )
 
 
@@ -698,6 +720,11 @@ def _fly(
         v_want = np.asarray(want_filter(pos, vel, v_want, tracks, t_s), dtype=np.float64)
     need = seen.radius + vehicle.radius_m + p.dyn_margin_m + seen.sigma
     grow = p.sigma_growth * row_norms(seen.vel) if seen.vel.size else np.zeros(0)
+    if p.turn_grow > 0.0 and st.turns is not None and grow.size:
+        grow = grow + reach_growth(
+            row_norms(seen.vel), st.turns.rate_rad_s, p.turn_grow,
+            math.radians(p.turn_rate_lo_dps), math.radians(p.turn_rate_hi_dps),
+        )  # fmt: skip
     closing = (row_norms(seen.vel) + lim.max_speed_mps) * p.shield_horizon_s if seen.vel.size else grow
     near = row_norms(seen.pos - pos) - need - grow * p.shield_horizon_s < closing
     # Following the path with no track near: the path itself keeps r_safe (it was checked exactly), and a straight

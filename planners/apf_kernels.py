@@ -229,6 +229,7 @@ def _dynamic_one(
     """The smallest dynamic margin of one candidate held for ``horizon_s`` (see ``rollout_margins``)."""
     max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
     dt, horizon_s = timing[0], timing[2]
+    grow_cap = timing[4] if timing.shape[0] > 4 else math.inf  # the tubes stop growing after this (s)
     dv, turn = max_accel * dt, yaw_rate * dt
     steps = math.ceil(horizon_s / dt - 1e-9)
     x, y, z = p0[0], p0[1], p0[2]
@@ -242,7 +243,7 @@ def _dynamic_one(
             ox = track_pos[i, 0] + track_vel[i, 0] * t - x
             oy = track_pos[i, 1] + track_vel[i, 1] * t - y
             oz = track_pos[i, 2] + track_vel[i, 2] * t - z
-            m = math.sqrt(ox * ox + oy * oy + oz * oz) - track_need[i] - track_grow[i] * t
+            m = math.sqrt(ox * ox + oy * oy + oz * oz) - track_need[i] - track_grow[i] * min(t, grow_cap)
             dyn = min(dyn, m)
     return dyn
 
@@ -353,11 +354,11 @@ def rollout_margins(
     """Worst static and dynamic margins of each candidate velocity over a short look-ahead.
 
     ``limits`` = (max_speed, max_accel, max_yaw_rate, pitch_slope, static_need_m, fence_side_m, fence_top_m,
-    fence_floor_m); ``timing`` = (dt_s, hold_static_s, horizon_s). Static: the vehicle flies the candidate for
+    fence_floor_m); ``timing`` = (dt_s, hold_static_s, horizon_s[, lag_s[, grow_cap_s]]). Static: the vehicle flies the candidate for
     ``hold_static_s`` then brakes to a stop (both with the limits applied step by step); its distance to every
     solid must stay >= ``static_need_m``, and it must stay the fence margins inside the bounds' sides, ceiling and
     floor. Dynamic: it flies the candidate for ``horizon_s``; each track moves at constant
-    velocity and must keep a centre distance >= ``track_need + track_grow * t``. Returns ``(K, 2)``: the smallest
+    velocity and must keep a centre distance >= ``track_need + track_grow * min(t, grow_cap_s)``. Returns ``(K, 2)``: the smallest
     static and dynamic margins (m; negative = violated).
     """
     out = np.empty((candidates.shape[0], 2))

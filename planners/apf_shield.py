@@ -60,6 +60,7 @@ class ShieldLimits:
     hold_s: float
     horizon_s: float
     lag_s: float = 0.0  # the static rollouts count a step closing on a solid at c m/s this times c nearer
+    grow_cap_s: float = math.inf  # the tracks' tubes grow only this long (planners.apf_reach)
 
     def limits_array(self) -> Vec:
         return np.array(
@@ -197,7 +198,7 @@ def shield(
         np.ascontiguousarray(track_vel, dtype=np.float64).reshape(-1, 3),
         np.ascontiguousarray(track_need, dtype=np.float64),
         np.ascontiguousarray(track_grow, dtype=np.float64),
-        np.array([limits.dt_s, limits.hold_s, limits.horizon_s, limits.lag_s]),
+        np.array([limits.dt_s, limits.hold_s, limits.horizon_s, limits.lag_s, limits.grow_cap_s]),
     )
     lim, timing = rest[0], rest[9]
 

@@ -1,0 +1,118 @@
+"""Turn-aware reach of the tracks (``planners.apf_reach``) and the shield's capped, faster-growing tubes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.apf import ApfParams
+from planners.apf_kernels import dynamic_margins
+from planners.apf_reach import TurnMemory, reach_growth, update_turns
+
+DECAY = 3.0
+HI = math.radians(60.0)
+
+
+def _vel(course_deg: float, speed: float = 2.0) -> np.ndarray:
+    c = math.radians(course_deg)
+    return np.array([[speed * math.cos(c), speed * math.sin(c), 0.0]])
+
+
+def _see(memory: TurnMemory | None, t: float, course_deg: float, speed: float = 2.0) -> TurnMemory:
+    return update_turns(memory, ("a",), np.array([t]), _vel(course_deg, speed), decay_s=DECAY, initial_rad_s=HI)
+
+
+def test_a_new_track_counts_as_turning() -> None:
+    memory = _see(None, 0.0, 30.0)
+    assert memory.rate_rad_s[0] == pytest.approx(HI)
+
+
+def test_a_straight_track_is_trusted_again_and_a_turn_is_remembered() -> None:
+    memory = _see(None, 0.0, 30.0)
+    for k in range(1, 13):  # 6 s of reports at 2 Hz on one course
+        memory = _see(memory, 0.5 * k, 30.0)
+    assert memory.rate_rad_s[0] == pytest.approx(HI * math.exp(-6.0 / DECAY))
+    memory = _see(memory, 6.5, 120.0)  # 90 deg in 0.5 s
+    assert memory.rate_rad_s[0] == pytest.approx(math.radians(90.0) / 0.5)
+    again = _see(memory, 7.0, 120.0)
+    assert again.rate_rad_s[0] == pytest.approx(math.radians(180.0) * math.exp(-0.5 / DECAY))
+
+
+def test_no_new_report_changes_nothing() -> None:
+    memory = _see(_see(None, 0.0, 0.0), 0.5, 10.0)
+    same = _see(memory, 0.5, 10.0)
+    assert same.rate_rad_s[0] == memory.rate_rad_s[0] and same.t_s[0] == 0.5
+
+
+def test_a_course_wraps_round_north() -> None:
+    memory = _see(_see(None, 0.0, 179.0), 0.5, -179.0)  # 2 deg, not 358
+    assert memory.rate_rad_s[0] == pytest.approx(max(HI * math.exp(-0.5 / DECAY), math.radians(2.0) / 0.5))
+
+
+def test_a_hovering_track_has_no_course_to_turn() -> None:
+    memory = _see(None, 0.0, 0.0, speed=0.1)
+    memory = _see(memory, 0.5, 170.0, speed=0.1)
+    assert memory.rate_rad_s[0] == pytest.approx(HI * math.exp(-0.5 / DECAY))
+
+
+def test_tracks_are_matched_by_id_and_forgotten_when_gone() -> None:
+    ids = ("a", "b")
+    vel = np.vstack([_vel(0.0), _vel(90.0)])
+    first = update_turns(None, ids, np.zeros(2), vel, decay_s=DECAY, initial_rad_s=0.0)
+    vel2 = np.vstack([_vel(0.0), _vel(45.0), _vel(0.0)])
+    second = update_turns(
+        first, ("c", "b", "a"), np.array([0.5, 0.5, 0.5]), vel2, decay_s=DECAY, initial_rad_s=HI
+    )
+    assert second.ids == ("c", "b", "a")
+    assert second.rate_rad_s[0] == pytest.approx(HI)  # new
+    assert second.rate_rad_s[1] == pytest.approx(math.radians(45.0) / 0.5)
+    assert second.rate_rad_s[2] == pytest.approx(0.0)
+
+
+def test_reach_growth_scales_with_speed_and_the_turn_rate() -> None:
+    lo, hi = math.radians(25.0), math.radians(60.0)
+    rates = np.array([0.0, lo, 0.5 * (lo + hi), hi, 10.0])
+    out = reach_growth(np.full(5, 2.0), rates, 1.0, lo, hi)
+    assert out.tolist() == pytest.approx([0.0, 0.0, 1.0, 2.0, 2.0])
+    assert reach_growth(np.array([3.0]), np.array([hi]), 0.5, lo, hi)[0] == pytest.approx(1.5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    courses=st.lists(st.floats(-720.0, 720.0), min_size=2, max_size=12),
+    gaps=st.lists(st.floats(0.05, 4.0), min_size=12, max_size=12),
+)
+def test_the_rate_is_finite_non_negative_and_bounded_by_the_largest_jump(courses: list[float], gaps: list[float]) -> None:
+    memory, t, bound = _see(None, 0.0, courses[0]), 0.0, HI
+    for course, gap, before in zip(courses[1:], gaps, courses, strict=False):
+        t += gap
+        memory = _see(memory, t, course)
+        turn = abs((math.radians(course - before) + math.pi) % (2.0 * math.pi) - math.pi)
+        bound = max(bound, turn / gap if gap <= 3.0 else 0.0)
+        rate = float(memory.rate_rad_s[0])
+        assert math.isfinite(rate) and 0.0 <= rate <= bound + 1e-9
+
+
+def test_the_tube_stops_growing_after_the_cap() -> None:
+    """A track parked 3 m ahead of a hovering vehicle: its tube grows 1 m/s; the least margin over a 2 s horizon
+    is 3 - 1 - 2 = 0 without a cap, 3 - 1 - 0.5 with a 0.5 s cap."""
+    p0, v0, cand = np.zeros(3), np.zeros(3), np.zeros((1, 3))
+    limits = np.array([5.0, 3.0, 1.5, 1.0, 0.5, 0.1, 0.5, 0.05])
+    track = (np.array([[3.0, 0.0, 0.0]]), np.zeros((1, 3)), np.array([1.0]), np.array([1.0]))
+    plain = dynamic_margins(p0, v0, cand, limits, *track, np.array([0.1, 0.5, 2.0, 0.2]))
+    capped = dynamic_margins(p0, v0, cand, limits, *track, np.array([0.1, 0.5, 2.0, 0.2, 0.5]))
+    assert plain[0] == pytest.approx(0.0, abs=1e-9)
+    assert capped[0] == pytest.approx(1.5, abs=1e-9)
+
+
+def test_params_check_the_turn_fields() -> None:
+    with pytest.raises(ValueError, match="turn_rate_hi_dps"):
+        ApfParams(turn_rate_lo_dps=50.0, turn_rate_hi_dps=40.0)
+    with pytest.raises(ValueError, match="turn_grow"):
+        ApfParams(turn_grow=-1.0)
+    with pytest.raises(ValueError, match="reach_cap_s"):
+        ApfParams(reach_cap_s=0.0)
