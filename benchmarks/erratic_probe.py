@@ -38,6 +38,17 @@ def main() -> int:
         overrides[name] = type(default)(float(text)) if not isinstance(default, bool) else text in ("1", "true")
     ticks: list[dict[str, Any]] = []
     make = episode_module.make_avoider
+    import planners.apf as apf_module
+
+    choices: list[Any] = []
+    real_shield = apf_module.shield
+
+    def spy(*a: Any, **k: Any) -> Any:
+        choice = real_shield(*a, **k)
+        choices.append((a[2], choice, a[4].shape[0]))
+        return choice
+
+    apf_module.shield = spy  # type: ignore[assignment]
 
     def recording(*a: Any, **k: Any) -> Any:
         avoider = make(*a, **k)
@@ -45,6 +56,7 @@ def main() -> int:
 
         def step(own: Any, tracks: Any, t_s: float) -> Any:
             before = avoider.state.shield_interventions  # type: ignore[attr-defined]
+            choices.clear()
             out = inner(own, tracks, t_s)
             after = avoider.state.shield_interventions  # type: ignore[attr-defined]
             ticks.append(
@@ -60,6 +72,7 @@ def main() -> int:
                     "tvel": tracks.vel_enu_mps.copy(),
                     "tt": tracks.t_s.copy(),
                     "events": [f"{e.kind} {e.detail}" for e in out.events],
+                    "choice": choices[-1] if choices else None,
                 }
             )
             return out
@@ -104,6 +117,15 @@ def main() -> int:
             line += f" tv {np.round(true_v[:2], 1)} rv {np.round(tick['tvel'][i][:2], 1)}"
         else:
             line += " (no track)"
+        if tick["choice"] is not None and tick["shield"]:
+            want, choice, n_near = tick["choice"]
+            m = choice.margins
+            ok_dyn = int(np.sum(m[:, 1] >= 0.0))
+            ok_both = int(np.sum((m[:, 0] >= 0.0) & (m[:, 1] >= 0.0)))
+            line += (
+                f" | want {np.round(want, 1)} k {choice.index} m {np.round(m[choice.index], 2)}"
+                f" dyn-ok {ok_dyn}/{len(m)} both-ok {ok_both} near {n_near} best-dyn {np.nanmax(m[:, 1]):.2f}"
+            )
         if tick["events"]:
             line += " " + ";".join(tick["events"])
         print(line)

@@ -118,6 +118,10 @@ class ApfParams:
     turn_rate_lo_dps: float = 25.0  # a track turning at most this counts as flying straight ...
     turn_rate_hi_dps: float = 60.0  # ... and at this or more as turning (linear between)
     turn_decay_s: float = 3.0  # an observed turn rate decays with this time constant
+    shield_latest: bool = False  # no candidate safe: the shield takes the one that enters a tube latest
+    hurry_speed_mps: float = 0.0  # > cruise: the speed flown while a track seen turning, at least ...
+    hurry_track_mps: float = 1.0  # ... this fast, is within ...
+    hurry_range_m: float = 8.0  # ... this of the vehicle (less time among erratic movers); 0: off
     threat_hold_s: float = 2.0
     follow_tol_mps: float = 0.25  # the command counts as the vehicle's velocity while within this of it
     stale_after_s: float = 0.5
@@ -160,13 +164,13 @@ class ApfParams:
     def __post_init__(self) -> None:
         if self.repulsion not in _REPULSIONS:
             raise ValueError(f"repulsion: must be one of {', '.join(_REPULSIONS)}, got {self.repulsion!r}")
-        for name in ("shield_dynamic", "shield_static", "shield_follow", "calm_brake", "replan"):
+        for name in ("shield_dynamic", "shield_static", "shield_follow", "calm_brake", "replan", "shield_latest"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
             "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s", "turn_grow",
-            "turn_rate_lo_dps",
+            "turn_rate_lo_dps", "hurry_speed_mps", "hurry_track_mps", "hurry_range_m",
         )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
@@ -568,7 +572,7 @@ def step(
     # shaping from it, and rolling it out in the shield, would assume a course change the vehicle never made)
     v_prev = state.v_cmd if not first and norm3(state.v_cmd - vel) <= params.follow_tol_mps else vel
     st = replace(state, t_s=t_s, p_ref=pos, path_since_s=t_s if first else state.path_since_s)
-    if params.turn_grow > 0.0:
+    if params.turn_grow > 0.0 or params.hurry_speed_mps > 0.0:
         st = replace(st, turns=_turns(state.turns, tracks, params))
     events: list[ApfEvent] = []
     if not fresh and st.mode not in (ApfMode.DONE,) and st.hold_reason != "own state stale":
@@ -629,6 +633,7 @@ def _shield_limits(world: ApfWorld, lim: _Limits, p: ApfParams) -> ShieldLimits:
         horizon_s=p.shield_horizon_s,
         lag_s=p.static_lag_s,
         grow_cap_s=p.reach_cap_s if p.turn_grow > 0.0 else math.inf,
+        latest_violation=p.shield_latest,
     )
 
 
@@ -645,6 +650,20 @@ def _speed(st: ApfState, s_m: float, d_goal: float, vehicle: VehicleLimits, lim:
     if floor > 0.0 and d_goal > floor**2 / (2.0 * lim.brake_mps2) + p.goal_accept_m:
         v_ref = max(v_ref, floor)
     return v_ref
+
+
+def _hurry(st: ApfState, pos: Vec, seen: _Seen, lim: _Limits, p: ApfParams) -> _Limits:
+    """The limits with the cruise speed raised to ``hurry_speed_mps`` while a fast track seen turning is near
+    (``planners.apf_reach``: every second among erratic movers is a chance for one to turn into the vehicle)."""
+    if p.hurry_speed_mps <= lim.cruise_mps or st.turns is None or not seen.vel.size:
+        return lim
+    speed = row_norms(seen.vel)
+    turning = reach_growth(np.ones_like(speed), st.turns.rate_rad_s, 1.0, math.radians(p.turn_rate_lo_dps),
+                           math.radians(p.turn_rate_hi_dps)) > 0.0  # fmt: skip
+    near = row_norms(seen.pos - pos) - seen.radius <= p.hurry_range_m
+    if not np.any(turning & near & (speed >= p.hurry_track_mps)):
+        return lim
+    return replace(lim, cruise_mps=min(p.hurry_speed_mps, lim.max_speed_mps))
 
 
 def _climbable(v: Vec, tangent: Vec, to_goal: Vec, slope: float) -> Vec:
@@ -715,7 +734,8 @@ def _fly(
     raw = attraction(pos, goal, carrot, p.eta_goal, p.eta_path, p.d1_m) + rep + band
     w = 1.0 - math.exp(-dt / p.filter_tau_s)
     force = w * raw + (1.0 - w) * st.force
-    v_want = _climbable(_unit(force) * _speed(st, s_m, d_goal, vehicle, lim, p), tangent, goal - pos, lim.slope)
+    v_ref = _speed(st, s_m, d_goal, vehicle, _hurry(st, pos, seen, lim, p), p)
+    v_want = _climbable(_unit(force) * v_ref, tangent, goal - pos, lim.slope)
     if want_filter is not None:
         v_want = np.asarray(want_filter(pos, vel, v_want, tracks, t_s), dtype=np.float64)
     need = seen.radius + vehicle.radius_m + p.dyn_margin_m + seen.sigma

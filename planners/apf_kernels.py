@@ -33,6 +33,7 @@ __all__ = [
     "shape",
     "shape_velocity",
     "static_margins",
+    "violation_times",
     "warm_up",
 ]
 
@@ -249,6 +250,66 @@ def _dynamic_one(
 
 
 @njit(cache=True, nogil=True)
+def _violation_one(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    cx: float,
+    cy: float,
+    cz: float,
+    limits: npt.NDArray[np.float64],
+    track_pos: npt.NDArray[np.float64],
+    track_vel: npt.NDArray[np.float64],
+    track_need: npt.NDArray[np.float64],
+    track_grow: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> float:
+    """The first time (s) at which one candidate, rolled out as in ``_dynamic_one``, enters a track's tube
+    (``inf`` if it never does within ``horizon_s``)."""
+    max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
+    dt, horizon_s = timing[0], timing[2]
+    grow_cap = timing[4] if timing.shape[0] > 4 else math.inf
+    dv, turn = max_accel * dt, yaw_rate * dt
+    steps = math.ceil(horizon_s / dt - 1e-9)
+    x, y, z = p0[0], p0[1], p0[2]
+    vx, vy, vz = v0[0], v0[1], v0[2]
+    for j in range(1, steps + 1):
+        vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
+        x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
+        t = j * dt
+        for i in range(track_pos.shape[0]):
+            ox = track_pos[i, 0] + track_vel[i, 0] * t - x
+            oy = track_pos[i, 1] + track_vel[i, 1] * t - y
+            oz = track_pos[i, 2] + track_vel[i, 2] * t - z
+            if math.sqrt(ox * ox + oy * oy + oz * oz) < track_need[i] + track_grow[i] * min(t, grow_cap):
+                return t
+    return math.inf
+
+
+@njit(cache=True, nogil=True)
+def violation_times(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    candidates: npt.NDArray[np.float64],
+    limits: npt.NDArray[np.float64],
+    track_pos: npt.NDArray[np.float64],
+    track_vel: npt.NDArray[np.float64],
+    track_need: npt.NDArray[np.float64],
+    track_grow: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]:
+    """For each candidate, the first time it enters a track's tube (``inf``: never within the horizon), ``(K,)``:
+    when no candidate is safe, the one that stays out longest leaves the most time to the next ticks (a margin
+    taken over the whole horizon would let a far, uncertain violation outweigh an imminent one)."""
+    out = np.empty(candidates.shape[0])
+    for k in range(candidates.shape[0]):
+        out[k] = _violation_one(
+            p0, v0, candidates[k, 0], candidates[k, 1], candidates[k, 2], limits, track_pos, track_vel,
+            track_need, track_grow, timing,
+        )  # fmt: skip
+    return out
+
+
+@njit(cache=True, nogil=True)
 def _static_one(
     p0: npt.NDArray[np.float64],
     v0: npt.NDArray[np.float64],
@@ -399,6 +460,7 @@ def warm_up() -> None:
     rollout_margins(p0, v0, cands, limits, kinds, params, lower, upper, *tracks, timing)
     static_margins(p0, v0, cands, limits, kinds, params, lower, upper, timing)
     dynamic_margins(p0, v0, cands, limits, *tracks, timing)
+    violation_times(p0, v0, cands, limits, *tracks, timing)
     path = np.array([[0.0, 0.0, 1.0], [5.0, 0.0, 1.0]])
     tangents = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
     follow = np.array([0.0, 1.0, 0.5, 1.0, 0.5])

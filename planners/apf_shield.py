@@ -32,11 +32,13 @@ from planners.apf_follow import follow_margins as _follow_margins
 from planners.apf_kernels import dynamic_margins as _dynamic_margins
 from planners.apf_kernels import rollout_margins
 from planners.apf_kernels import static_margins as _static_margins
+from planners.apf_kernels import violation_times as _violation_times
 
 __all__ = ["ShieldChoice", "ShieldLimits", "candidates", "shield"]
 
 dynamic_margins: Any = _dynamic_margins  # numba dispatchers (called with unpacked argument tuples)
 static_margins: Any = _static_margins
+violation_times: Any = _violation_times
 follow_margins: Any = _follow_margins
 
 Vec = npt.NDArray[np.float64]
@@ -61,6 +63,7 @@ class ShieldLimits:
     horizon_s: float
     lag_s: float = 0.0  # the static rollouts count a step closing on a solid at c m/s this times c nearer
     grow_cap_s: float = math.inf  # the tracks' tubes grow only this long (planners.apf_reach)
+    latest_violation: bool = False  # nothing safe: the candidate that enters a tube latest (else: largest margin)
 
     def limits_array(self) -> Vec:
         return np.array(
@@ -250,11 +253,20 @@ def shield(
     for k in safe_dyn[np.argsort(costs[safe_dyn] + penalty[safe_dyn], kind="stable")].tolist():
         if static_ok(k):
             return _choice(cands, k, sides, stat, dyn)
-    # nothing safe: the static-safe candidate with the largest dynamic margin (tried in that order) ...
+    # nothing safe: the static-safe candidate with the largest dynamic margin (tried in that order; with
+    # ``latest_violation``, the one whose rollout enters a tube latest, then the largest margin) ...
     order = np.argsort(-dyn, kind="stable")
+    late = None
+    if limits.latest_violation and rest[5].shape[0]:
+        late = violation_times(*arrays, cands, lim, *rest[5:9], timing)
+        order = np.lexsort((-dyn, -late))
     for k in order[:_FALLBACK_STATIC_TRIES].tolist():
         if static_ok(k):
-            if keep >= 0 and k != keep and dyn[keep] >= dyn[k] - _KEEP_SLACK_M and static_ok(keep):
+            if late is not None:
+                as_good = keep >= 0 and late[keep] >= late[k] - 1e-9 and dyn[keep] >= dyn[k] - _KEEP_SLACK_M
+            else:
+                as_good = keep >= 0 and dyn[keep] >= dyn[k] - _KEEP_SLACK_M
+            if keep >= 0 and k != keep and as_good and static_ok(keep):
                 k = keep
             return _choice(cands, k, sides, stat, dyn)
     # ... else the largest static margin (among the fan and those already rolled out: a static rollout of every

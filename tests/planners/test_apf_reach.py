@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners.apf import ApfParams
-from planners.apf_kernels import dynamic_margins
+from planners.apf_kernels import dynamic_margins, violation_times
 from planners.apf_reach import TurnMemory, reach_growth, update_turns
+from planners.apf_shield import ShieldLimits, _escape_set, candidates, shield
 
 DECAY = 3.0
 HI = math.radians(60.0)
@@ -116,3 +118,48 @@ def test_params_check_the_turn_fields() -> None:
         ApfParams(turn_grow=-1.0)
     with pytest.raises(ValueError, match="reach_cap_s"):
         ApfParams(reach_cap_s=0.0)
+
+
+def test_violation_times_rank_an_escape_above_a_hover() -> None:
+    """A fast mover coming head-on: hovering enters its tube sooner than flying away from it, and a candidate
+    that never enters it within the horizon gets ``inf``."""
+    p0, v0 = np.zeros(3), np.zeros(3)
+    limits = np.array([5.0, 3.0, 1.5, 1.0, 0.5, 0.1, 0.5, 0.05])
+    track = (np.array([[6.0, 0.0, 0.0]]), np.array([[-3.0, 0.0, 0.0]]), np.array([1.0]), np.array([0.0]))
+    cands = np.array([[0.0, 0.0, 0.0], [-4.0, 0.0, 0.0], [0.0, 4.0, 0.0]])
+    times = violation_times(p0, v0, cands, limits, *track, np.array([0.1, 0.5, 2.0, 0.2]))
+    assert times[0] == pytest.approx(1.7, abs=1e-9)  # 6 - 3 t < 1
+    assert times[1] > times[0]
+    assert times[2] == math.inf  # sideways at speed: out of its way before it arrives
+
+
+def test_with_nothing_safe_the_shield_takes_the_latest_violation() -> None:
+    """A fast mover from behind and a wide, uncertain tube ahead: no candidate is safe over the horizon. By
+    margin the shield weighs the far tube as much as the near mover; by time it takes the candidate that stays
+    out of every tube longest."""
+    lower, upper = np.array([0.0, 0.0, 2.5]), np.array([40.0, 20.0, 3.6])
+    empty = np.zeros(0, dtype=np.int64), np.zeros((0, 6))
+    p, v, want = np.array([20.0, 10.0, 3.0]), np.zeros(3), np.array([0.1, 0.0, 0.0])
+    pos = np.array([[16.0, 10.0, 3.0], [20.0, 16.0, 3.0], [26.0, 10.0, 3.0], [14.0, 4.0, 3.0]])
+    vel = np.array([[3.0, 0.0, 0.0], [0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    need, grow = np.array([1.0, 1.0, 1.0, 1.0]), np.array([0.3, 4.0, 4.0, 4.0])
+    base = ShieldLimits(
+        max_speed_mps=4.5, max_accel_mps2=2.5, yaw_rate_rad_s=math.radians(80), pitch_slope=0.9,
+        static_need_m=0.47, fence_side_m=0.1, fence_top_m=0.55, fence_floor_m=0.05, dt_s=0.1, hold_s=0.5,
+        horizon_s=2.0,
+    )  # fmt: skip
+    args = (pos, vel, need, grow, *empty, lower, upper)
+    by_margin = shield(p, v, want, *args, base, check_static=True, check_dynamic=True, prefer_side=0)
+    late = shield(p, v, want, *args, replace(base, latest_violation=True), check_static=True, check_dynamic=True,
+                  prefer_side=0)  # fmt: skip
+    fan, _, _ = candidates(want, base.max_speed_mps, base.pitch_slope)
+    esc, _, _ = _escape_set(want, v, base.max_speed_mps, base.pitch_slope)
+    every = np.ascontiguousarray(np.vstack((fan, esc)))
+    timing = np.array([0.1, 0.5, 2.0, 0.0])
+    times = violation_times(p, v, every, base.limits_array(), pos, vel, need, grow, timing)
+    assert np.all(np.isfinite(times))  # nothing safe
+    chosen = violation_times(p, v, late.velocity_enu_mps[None, :], base.limits_array(), pos, vel, need, grow, timing)
+    assert chosen[0] == pytest.approx(float(np.max(times)))
+    other = violation_times(p, v, by_margin.velocity_enu_mps[None, :], base.limits_array(), pos, vel, need, grow,
+                            timing)  # fmt: skip
+    assert chosen[0] >= other[0]
