@@ -2,6 +2,7 @@
 
     nice -n 10 .venv/bin/python -m benchmarks.apf_step                    # 50 tracks, paper-map4, 1200 steps
     nice -n 10 .venv/bin/python -m benchmarks.apf_step --tracks 10 --steps 600
+    nice -n 10 .venv/bin/python -m benchmarks.apf_step --set turn_grow=1.0 --set shield_latest=1   # ApfParams
 
 The vehicle follows each command exactly along the global path of ``paper-map4`` (500 static obstacles) through
 N tracks on random straight lines (seeded) at 20 Hz; re-plans are run but not timed; a flight that ends (done,
@@ -25,11 +26,13 @@ from planners.apf_replan import replan
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper-map4.json"
 
 
-def run(n_tracks: int, steps: int, seed: int, repulsion: str) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+def run(
+    n_tracks: int, steps: int, seed: int, repulsion: str, overrides: dict[str, float] | None = None
+) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
     scenario = load_scenario(SCENARIO)
     path = plan(scenario).path_enu_m
     world = ApfWorld.from_scenario(scenario)
-    params = ApfParams(repulsion=repulsion)
+    params = ApfParams(repulsion=repulsion, **(overrides or {}))
     rng = np.random.default_rng(seed)
     low, high = np.asarray(scenario.bounds.min_enu_m), np.asarray(scenario.bounds.max_enu_m)
     lift = np.array([0.0, 0.0, 2.0])
@@ -68,9 +71,15 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1200)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--repulsion", default="velocity", choices=["velocity", "position", "none"])
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=NUMBER", help="an ApfParams field")
     args = parser.parse_args()
-    run(args.tracks, 40, args.seed, args.repulsion)  # warm-up: numba kernels load from their cache
-    wall, cpu, modes = run(args.tracks, args.steps, args.seed, args.repulsion)
+    overrides: dict[str, float] = {}
+    for item in args.set:
+        name, _, value = item.partition("=")
+        default = getattr(ApfParams(), name)
+        overrides[name] = (value.lower() in ("1", "true")) if isinstance(default, bool) else type(default)(value)
+    run(args.tracks, 40, args.seed, args.repulsion, overrides)  # warm-up: numba kernels load from their cache
+    wall, cpu, modes = run(args.tracks, args.steps, args.seed, args.repulsion, overrides)
     print(
         f"apf step, {args.tracks} tracks, {args.steps} steps: wall median {np.median(wall):.3f} ms, "
         f"p99 {np.percentile(wall, 99):.3f} ms; cpu median {np.median(cpu):.3f} ms, p99 {np.percentile(cpu, 99):.3f} ms"
