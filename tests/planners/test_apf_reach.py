@@ -163,3 +163,42 @@ def test_with_nothing_safe_the_shield_takes_the_latest_violation() -> None:
     other = violation_times(p, v, by_margin.velocity_enu_mps[None, :], base.limits_array(), pos, vel, need, grow,
                             timing)  # fmt: skip
     assert chosen[0] >= other[0]
+
+
+def _fly_beside_a_jittering_mover(params: ApfParams, seconds: float = 3.0) -> float:
+    """Perfect tracking along a straight path with a 2 m/s mover 7 m to the side that reverses every report;
+    returns the largest commanded speed."""
+    from planners import load_scenario
+    from planners.apf import ApfWorld, OwnState, Tracks, initial_state, step
+
+    scenario = load_scenario(
+        {
+            "format": "msf-scenario/1", "name": "free", "bounds": {"min": [0, 0, 0], "max": [40, 20, 10]},
+            "start": [2, 10, 3], "goal": [38, 10, 3], "home": {"lat_deg": 47.0, "lon_deg": 8.0, "alt_amsl_m": 400.0},
+            "vehicle": {}, "obstacles": [],
+        }
+    )  # fmt: skip
+    path = np.array([[2.0, 10.0, 3.0], [38.0, 10.0, 3.0]])
+    world = ApfWorld.from_scenario(scenario)
+    state = initial_state(path, scenario.vehicle, params)
+    p, v, fastest = path[0].copy(), np.zeros(3), 0.0
+    for k in range(round(seconds / 0.05)):
+        t = 0.05 * k
+        report = 0.5 * math.floor(t / 0.5)
+        sign = 1.0 if round(report / 0.5) % 2 == 0 else -1.0
+        seen = Tracks(
+            ids=("m",), pos_enu_m=np.array([[6.0 + 0.5 * sign, 17.0, 3.0]]), vel_enu_mps=np.array([[2.0 * sign, 0, 0]]),
+            radius_m=np.array([0.5]), t_s=np.array([report]),
+        )  # fmt: skip
+        result = step(state, OwnState(pos_enu_m=p, vel_enu_mps=v, t_s=t), seen, world, params, t)
+        state, v = result.state, result.command.vel_enu_mps
+        p = p + v * 0.05
+        fastest = max(fastest, float(np.linalg.norm(v)))
+    return fastest
+
+
+def test_hurry_flies_faster_beside_a_mover_seen_turning_and_only_when_asked() -> None:
+    cruise = 2.0
+    assert _fly_beside_a_jittering_mover(ApfParams()) <= cruise + 1e-6
+    hurried = _fly_beside_a_jittering_mover(ApfParams(hurry_speed_mps=3.5))
+    assert 3.0 < hurried <= 3.5 + 1e-6
