@@ -119,9 +119,9 @@ class ApfParams:
     turn_rate_hi_dps: float = 60.0  # ... and at this or more as turning (linear between)
     turn_decay_s: float = 3.0  # an observed turn rate decays with this time constant
     shield_latest: bool = False  # no candidate safe: the shield takes the one that enters a tube latest
-    hurry_speed_mps: float = 0.0  # > cruise: the speed flown while a track seen turning, at least ...
+    hurry_frac: float = 0.7  # this fraction of max speed (if above cruise) is flown while a track seen turning, ...
     hurry_track_mps: float = 1.0  # ... this fast, is within ...
-    hurry_range_m: float = 8.0  # ... this of the vehicle (less time among erratic movers); 0: off
+    hurry_range_m: float = 8.0  # ... this of the vehicle (surface distance; hurry_frac 0: never)
     threat_hold_s: float = 2.0
     follow_tol_mps: float = 0.25  # the command counts as the vehicle's velocity while within this of it
     stale_after_s: float = 0.5
@@ -170,7 +170,7 @@ class ApfParams:
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
             "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s", "turn_grow",
-            "turn_rate_lo_dps", "hurry_speed_mps", "hurry_track_mps", "hurry_range_m",
+            "turn_rate_lo_dps", "hurry_track_mps", "hurry_range_m",
         )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
@@ -190,6 +190,8 @@ class ApfParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+        if not 0.0 <= self.hurry_frac <= 1.0:
+            raise ValueError(f"hurry_frac: must be in [0, 1], got {self.hurry_frac!r}")
         if not self.turn_rate_hi_dps > self.turn_rate_lo_dps:
             raise ValueError(
                 f"turn_rate_hi_dps: must be > turn_rate_lo_dps ({self.turn_rate_lo_dps!r}), got {self.turn_rate_hi_dps!r}"
@@ -572,7 +574,7 @@ def step(
     # shaping from it, and rolling it out in the shield, would assume a course change the vehicle never made)
     v_prev = state.v_cmd if not first and norm3(state.v_cmd - vel) <= params.follow_tol_mps else vel
     st = replace(state, t_s=t_s, p_ref=pos, path_since_s=t_s if first else state.path_since_s)
-    if params.turn_grow > 0.0 or params.hurry_speed_mps > 0.0:
+    if params.turn_grow > 0.0 or params.hurry_frac > 0.0:
         st = replace(st, turns=_turns(state.turns, tracks, params))
     events: list[ApfEvent] = []
     if not fresh and st.mode not in (ApfMode.DONE,) and st.hold_reason != "own state stale":
@@ -652,10 +654,13 @@ def _speed(st: ApfState, s_m: float, d_goal: float, vehicle: VehicleLimits, lim:
     return v_ref
 
 
-def _hurry(st: ApfState, pos: Vec, seen: _Seen, lim: _Limits, p: ApfParams) -> _Limits:
-    """The limits with the cruise speed raised to ``hurry_speed_mps`` while a fast track seen turning is near
-    (``planners.apf_reach``: every second among erratic movers is a chance for one to turn into the vehicle)."""
-    if p.hurry_speed_mps <= lim.cruise_mps or st.turns is None or not seen.vel.size:
+def _hurry(st: ApfState, pos: Vec, seen: _Seen, vehicle: VehicleLimits, lim: _Limits, p: ApfParams) -> _Limits:
+    """The limits with the cruise speed raised to ``hurry_frac`` of the vehicle's max speed while a fast track seen
+    turning is near (``planners.apf_reach``): among erratic movers every second is a chance for one to turn into the
+    vehicle, and the ground hears of a turn only a report interval and the link's latency later; flying through
+    faster leaves fewer such chances (the guide's corner speeds, the goal's braking and the shield still apply)."""
+    hurry = min(p.hurry_frac * vehicle.max_speed_mps, lim.max_speed_mps)
+    if hurry <= lim.cruise_mps or st.turns is None or not seen.vel.size:
         return lim
     speed = row_norms(seen.vel)
     turning = reach_growth(np.ones_like(speed), st.turns.rate_rad_s, 1.0, math.radians(p.turn_rate_lo_dps),
@@ -663,7 +668,7 @@ def _hurry(st: ApfState, pos: Vec, seen: _Seen, lim: _Limits, p: ApfParams) -> _
     near = row_norms(seen.pos - pos) - seen.radius <= p.hurry_range_m
     if not np.any(turning & near & (speed >= p.hurry_track_mps)):
         return lim
-    return replace(lim, cruise_mps=min(p.hurry_speed_mps, lim.max_speed_mps))
+    return replace(lim, cruise_mps=hurry)
 
 
 def _climbable(v: Vec, tangent: Vec, to_goal: Vec, slope: float) -> Vec:
@@ -734,7 +739,7 @@ def _fly(
     raw = attraction(pos, goal, carrot, p.eta_goal, p.eta_path, p.d1_m) + rep + band
     w = 1.0 - math.exp(-dt / p.filter_tau_s)
     force = w * raw + (1.0 - w) * st.force
-    v_ref = _speed(st, s_m, d_goal, vehicle, _hurry(st, pos, seen, lim, p), p)
+    v_ref = _speed(st, s_m, d_goal, vehicle, _hurry(st, pos, seen, vehicle, lim, p), p)
     v_want = _climbable(_unit(force) * v_ref, tangent, goal - pos, lim.slope)
     if want_filter is not None:
         v_want = np.asarray(want_filter(pos, vel, v_want, tracks, t_s), dtype=np.float64)

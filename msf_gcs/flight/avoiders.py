@@ -343,8 +343,8 @@ def count_events(stats: AvoiderStats, events: list[ApfEvent], t_s: float) -> Non
 
 AVOIDERS: dict[str, ApfParams] = {
     "apf": ApfParams(),
-    "position": ApfParams(repulsion="position", shield_dynamic=False, replan=False),
-    "none": ApfParams(repulsion="none", shield_dynamic=False, replan=False),
+    "position": ApfParams(repulsion="position", shield_dynamic=False, replan=False, hurry_frac=0.0),
+    "none": ApfParams(repulsion="none", shield_dynamic=False, replan=False, hurry_frac=0.0),
 }
 
 

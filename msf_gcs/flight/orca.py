@@ -49,7 +49,7 @@ class OrcaAvoider:
         self._rvo = rvo23d
         self.name = "orca"
         self.plan = plan
-        self.params = ApfParams(repulsion="none", shield_dynamic=False, replan=False)
+        self.params = ApfParams(repulsion="none", shield_dynamic=False, replan=False, hurry_frac=0.0)
         self.world = ApfWorld.from_scenario(plan.scenario)
         self.state = initial_state(plan.path_enu_m, plan.scenario.vehicle, self.params)
         self.stats = AvoiderStats()

@@ -199,6 +199,6 @@ def _fly_beside_a_jittering_mover(params: ApfParams, seconds: float = 3.0) -> fl
 
 def test_hurry_flies_faster_beside_a_mover_seen_turning_and_only_when_asked() -> None:
     cruise = 2.0
-    assert _fly_beside_a_jittering_mover(ApfParams()) <= cruise + 1e-6
-    hurried = _fly_beside_a_jittering_mover(ApfParams(hurry_speed_mps=3.5))
+    assert _fly_beside_a_jittering_mover(ApfParams(hurry_frac=0.0)) <= cruise + 1e-6
+    hurried = _fly_beside_a_jittering_mover(ApfParams(hurry_frac=0.7))  # 3.5 m/s of 5
     assert 3.0 < hurried <= 3.5 + 1e-6
