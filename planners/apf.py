@@ -193,9 +193,8 @@ class ApfParams:
         if not 0.0 <= self.hurry_frac <= 1.0:
             raise ValueError(f"hurry_frac: must be in [0, 1], got {self.hurry_frac!r}")
         if not self.turn_rate_hi_dps > self.turn_rate_lo_dps:
-            raise ValueError(
-                f"turn_rate_hi_dps: must be > turn_rate_lo_dps ({self.turn_rate_lo_dps!r}), got {self.turn_rate_hi_dps!r}"
-            )
+            lo, hi = self.turn_rate_lo_dps, self.turn_rate_hi_dps
+            raise ValueError(f"turn_rate_hi_dps: must be > turn_rate_lo_dps ({lo!r}), got {hi!r}")
         for name in ("speed_frac", "accel_frac", "yaw_frac", "pitch_frac", "brake_frac"):
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:

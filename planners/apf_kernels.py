@@ -281,7 +281,7 @@ def _violation_one(
             oy = track_pos[i, 1] + track_vel[i, 1] * t - y
             oz = track_pos[i, 2] + track_vel[i, 2] * t - z
             if math.sqrt(ox * ox + oy * oy + oz * oz) < track_need[i] + track_grow[i] * min(t, grow_cap):
-                return t
+                return float(t)
     return math.inf
 
 
@@ -415,12 +415,12 @@ def rollout_margins(
     """Worst static and dynamic margins of each candidate velocity over a short look-ahead.
 
     ``limits`` = (max_speed, max_accel, max_yaw_rate, pitch_slope, static_need_m, fence_side_m, fence_top_m,
-    fence_floor_m); ``timing`` = (dt_s, hold_static_s, horizon_s[, lag_s[, grow_cap_s]]). Static: the vehicle flies the candidate for
-    ``hold_static_s`` then brakes to a stop (both with the limits applied step by step); its distance to every
-    solid must stay >= ``static_need_m``, and it must stay the fence margins inside the bounds' sides, ceiling and
-    floor. Dynamic: it flies the candidate for ``horizon_s``; each track moves at constant
-    velocity and must keep a centre distance >= ``track_need + track_grow * min(t, grow_cap_s)``. Returns ``(K, 2)``: the smallest
-    static and dynamic margins (m; negative = violated).
+    fence_floor_m); ``timing`` = (dt_s, hold_static_s, horizon_s[, lag_s[, grow_cap_s]]). Static: the vehicle
+    flies the candidate for ``hold_static_s`` then brakes to a stop (both with the limits applied step by step); its
+    distance to every solid must stay >= ``static_need_m``, and it must stay the fence margins inside the bounds'
+    sides, ceiling and floor. Dynamic: it flies the candidate for ``horizon_s``; each track moves at constant
+    velocity and must keep a centre distance >= ``track_need + track_grow * min(t, grow_cap_s)``. Returns
+    ``(K, 2)``: the smallest static and dynamic margins (m; negative = violated).
     """
     out = np.empty((candidates.shape[0], 2))
     out[:, 0] = static_margins(p0, v0, candidates, limits, kinds, params, lower, upper, timing)

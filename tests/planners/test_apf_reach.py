@@ -66,9 +66,7 @@ def test_tracks_are_matched_by_id_and_forgotten_when_gone() -> None:
     vel = np.vstack([_vel(0.0), _vel(90.0)])
     first = update_turns(None, ids, np.zeros(2), vel, decay_s=DECAY, initial_rad_s=0.0)
     vel2 = np.vstack([_vel(0.0), _vel(45.0), _vel(0.0)])
-    second = update_turns(
-        first, ("c", "b", "a"), np.array([0.5, 0.5, 0.5]), vel2, decay_s=DECAY, initial_rad_s=HI
-    )
+    second = update_turns(first, ("c", "b", "a"), np.array([0.5, 0.5, 0.5]), vel2, decay_s=DECAY, initial_rad_s=HI)
     assert second.ids == ("c", "b", "a")
     assert second.rate_rad_s[0] == pytest.approx(HI)  # new
     assert second.rate_rad_s[1] == pytest.approx(math.radians(45.0) / 0.5)
@@ -88,7 +86,9 @@ def test_reach_growth_scales_with_speed_and_the_turn_rate() -> None:
     courses=st.lists(st.floats(-720.0, 720.0), min_size=2, max_size=12),
     gaps=st.lists(st.floats(0.05, 4.0), min_size=12, max_size=12),
 )
-def test_the_rate_is_finite_non_negative_and_bounded_by_the_largest_jump(courses: list[float], gaps: list[float]) -> None:
+def test_the_rate_is_finite_non_negative_and_bounded_by_the_largest_jump(
+    courses: list[float], gaps: list[float]
+) -> None:
     memory, t, bound = _see(None, 0.0, courses[0]), 0.0, HI
     for course, gap, before in zip(courses[1:], gaps, courses, strict=False):
         t += gap
