@@ -13,7 +13,8 @@ from each track's **closest-approach point** within ``horizon_s`` (``repulsion="
 the paper's literal form, ``"none"`` pure pursuit of the path).
 
 Force to command: the direction of the filtered force at a speed scheduled for the path's corners and the goal
-(braking with ``brake_frac`` of the acceleration limit), then a safety shield (``planners.apf_shield``) and the
+(braking with ``brake_frac`` of the acceleration limit; cruising at ``hurry_frac`` of the max speed while a fast
+track seen turning is near, ``planners.apf_reach``), then a safety shield (``planners.apf_shield``) and the
 limit shaping of ``planners.apf_kernels.shape_velocity`` (speed, acceleration, course rate from
 ``max_yaw_rate_dps``, climb angle from ``max_pitch_deg``, each with a margin), so the simulator never clips.
 
@@ -661,11 +662,8 @@ def _hurry(st: ApfState, pos: Vec, seen: _Seen, vehicle: VehicleLimits, lim: _Li
     hurry = min(p.hurry_frac * vehicle.max_speed_mps, lim.max_speed_mps)
     if hurry <= lim.cruise_mps or st.turns is None or not seen.vel.size:
         return lim
-    speed = row_norms(seen.vel)
-    turning = reach_growth(np.ones_like(speed), st.turns.rate_rad_s, 1.0, math.radians(p.turn_rate_lo_dps),
-                           math.radians(p.turn_rate_hi_dps)) > 0.0  # fmt: skip
-    near = row_norms(seen.pos - pos) - seen.radius <= p.hurry_range_m
-    if not np.any(turning & near & (speed >= p.hurry_track_mps)):
+    near = (row_norms(seen.vel) >= p.hurry_track_mps) & (row_norms(seen.pos - pos) - seen.radius <= p.hurry_range_m)
+    if not np.any(st.turns.rate_rad_s[near] > math.radians(p.turn_rate_lo_dps)):
         return lim
     return replace(lim, cruise_mps=hurry)
 

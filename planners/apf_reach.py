@@ -61,6 +61,8 @@ def update_turns(
     ``max_gap_s`` apart (else the rate only decays). A new track starts at ``initial_rad_s``. Tracks no longer
     seen are forgotten."""
     t_new = np.asarray(t_s, dtype=np.float64)
+    if memory is not None and memory.ids == ids and np.array_equal(memory.t_s, t_new):
+        return memory  # no new report (most control ticks: reports come at a few Hz)
     vel = np.asarray(vel_enu_mps, dtype=np.float64).reshape(-1, 3)
     course = _courses(vel, min_speed_mps)
     n = len(ids)
