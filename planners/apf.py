@@ -573,9 +573,8 @@ def step(
     # yaw rate at any speed above a creep, so a command turned faster than that while nearly stopped is not flown;
     # shaping from it, and rolling it out in the shield, would assume a course change the vehicle never made)
     v_prev = state.v_cmd if not first and norm3(state.v_cmd - vel) <= params.follow_tol_mps else vel
-    st = replace(state, t_s=t_s, p_ref=pos, path_since_s=t_s if first else state.path_since_s)
-    if params.turn_grow > 0.0 or params.hurry_frac > 0.0:
-        st = replace(st, turns=_turns(state.turns, tracks, params))
+    turns = _turns(state.turns, tracks, params) if params.turn_grow > 0.0 or params.hurry_frac > 0.0 else None
+    st = replace(state, t_s=t_s, p_ref=pos, path_since_s=t_s if first else state.path_since_s, turns=turns)
     events: list[ApfEvent] = []
     if not fresh and st.mode not in (ApfMode.DONE,) and st.hold_reason != "own state stale":
         st = replace(_enter_hold(st, t_s, "own state stale"), hold_since_s=t_s)

@@ -448,6 +448,7 @@ def warm_up() -> None:
     flying in its own process lost its vehicle's heartbeat to one). ``tests/planners/test_apf_warm_up.py`` flies
     episodes after it and checks that nothing more is loaded."""
     from planners.apf_follow import follow_margins  # it imports this module
+    from planners.apf_reach import turn_kernel
 
     kinds, params = np.zeros(1, dtype=np.int64), np.array([[0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
     p0, v0, cands = np.full(3, 2.0), np.zeros(3), np.ones((1, 3))
@@ -461,6 +462,7 @@ def warm_up() -> None:
     static_margins(p0, v0, cands, limits, kinds, params, lower, upper, timing)
     dynamic_margins(p0, v0, cands, limits, *tracks, timing)
     violation_times(p0, v0, cands, limits, *tracks, timing)
+    turn_kernel(np.zeros(1), np.zeros(1), np.zeros(1), np.ones(1), np.ones((1, 3)), 3.0, 1.0, 0.3, 3.0)
     path = np.array([[0.0, 0.0, 1.0], [5.0, 0.0, 1.0]])
     tangents = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
     follow = np.array([0.0, 1.0, 0.5, 1.0, 0.5])

@@ -21,8 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
-__all__ = ["TurnMemory", "reach_growth", "update_turns"]
+__all__ = ["TurnMemory", "reach_growth", "turn_kernel", "update_turns"]
 
 Vec = npt.NDArray[np.float64]
 
@@ -38,9 +39,36 @@ class TurnMemory:
     rate_rad_s: Vec = field(default_factory=lambda: np.zeros(0))
 
 
-def _courses(vel: Vec, min_speed_mps: float) -> Vec:
-    speed = np.hypot(vel[:, 0], vel[:, 1])
-    return np.where(speed >= min_speed_mps, np.arctan2(vel[:, 1], vel[:, 0]), np.nan)
+@njit(cache=True, nogil=True)
+def turn_kernel(
+    t_old: Vec,
+    c_old: Vec,
+    r_old: Vec,
+    t_new: Vec,
+    vel: Vec,
+    decay_s: float,
+    initial_rad_s: float,
+    min_speed_mps: float,
+    max_gap_s: float,
+) -> tuple[Vec, Vec, Vec]:
+    """The update of ``update_turns`` on aligned arrays (``t_old`` NaN: a track not seen before)."""
+    n = t_new.shape[0]
+    t_out, c_out, r_out = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        course = math.atan2(vel[i, 1], vel[i, 0]) if math.hypot(vel[i, 0], vel[i, 1]) >= min_speed_mps else math.nan
+        if math.isnan(t_old[i]):
+            t_out[i], c_out[i], r_out[i] = t_new[i], course, initial_rad_s
+            continue
+        dt = t_new[i] - t_old[i]
+        if dt <= 1e-6:  # no newer report: the remembered one stands
+            t_out[i], c_out[i], r_out[i] = t_old[i], c_old[i], r_old[i]
+            continue
+        rate = r_old[i] * math.exp(-dt / decay_s)
+        if dt <= max_gap_s and not (math.isnan(course) or math.isnan(c_old[i])):
+            turn = abs((course - c_old[i] + math.pi) % (2.0 * math.pi) - math.pi)
+            rate = max(rate, turn / dt)
+        t_out[i], c_out[i], r_out[i] = t_new[i], course, rate
+    return t_out, c_out, r_out
 
 
 def update_turns(
@@ -57,44 +85,28 @@ def update_turns(
     """The memory after seeing the tracks ``ids`` (reports describing ``t_s``, velocities ``vel_enu_mps``).
 
     A track whose report is newer than the remembered one updates its rate to ``max(|course change| / dt,
-    rate * exp(-dt / decay_s))``; a course change is counted only when both reports have a course and are at most
-    ``max_gap_s`` apart (else the rate only decays). A new track starts at ``initial_rad_s``. Tracks no longer
-    seen are forgotten."""
-    t_new = np.asarray(t_s, dtype=np.float64)
+    rate * exp(-dt / decay_s))``; a course change is counted only when both reports have a course (a horizontal
+    speed of at least ``min_speed_mps``) and are at most ``max_gap_s`` apart (else the rate only decays). A new
+    track starts at ``initial_rad_s``. Tracks no longer seen are forgotten."""
+    t_new = np.ascontiguousarray(t_s, dtype=np.float64)
     if memory is not None and memory.ids == ids and np.array_equal(memory.t_s, t_new):
         return memory  # no new report (most control ticks: reports come at a few Hz)
-    vel = np.asarray(vel_enu_mps, dtype=np.float64).reshape(-1, 3)
-    course = _courses(vel, min_speed_mps)
+    vel = np.ascontiguousarray(vel_enu_mps, dtype=np.float64).reshape(-1, 3)
     n = len(ids)
-    rate = np.full(n, float(initial_rad_s))
-    t_old = np.full(n, np.nan)
-    c_old = np.full(n, np.nan)
-    r_old = np.full(n, np.nan)
-    if memory is not None and memory.ids:
-        if memory.ids == ids:
-            t_old, c_old, r_old = memory.t_s, memory.course_rad, memory.rate_rad_s
-        else:
+    if memory is not None and memory.ids == ids:
+        t_old, c_old, r_old = memory.t_s, memory.course_rad, memory.rate_rad_s
+    else:
+        t_old, c_old, r_old = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+        if memory is not None and memory.ids:
             where = {name: k for k, name in enumerate(memory.ids)}
-            idx = np.array([where.get(name, -1) for name in ids], dtype=np.int64)
-            known = idx >= 0
-            t_old[known] = memory.t_s[idx[known]]
-            c_old[known] = memory.course_rad[idx[known]]
-            r_old[known] = memory.rate_rad_s[idx[known]]
-    known = ~np.isnan(t_old)
-    dt = t_new - np.where(known, t_old, t_new)
-    newer = known & (dt > 1e-6)
-    same = known & ~newer
-    rate[same] = r_old[same]
-    if np.any(newer):
-        decayed = r_old[newer] * np.exp(-dt[newer] / decay_s)
-        turn = np.abs((course[newer] - c_old[newer] + math.pi) % (2.0 * math.pi) - math.pi)
-        valid = ~np.isnan(turn) & (dt[newer] <= max_gap_s)
-        sample = np.where(valid, np.nan_to_num(turn) / np.maximum(dt[newer], 1e-6), 0.0)
-        rate[newer] = np.maximum(decayed, sample)
-    # a report at the same time (no new one) keeps the remembered course; a newer one replaces it
-    kept_t = np.where(same, t_old, t_new)
-    kept_c = np.where(same, c_old, course)
-    return TurnMemory(ids=tuple(ids), t_s=kept_t, course_rad=kept_c, rate_rad_s=rate)
+            for k, name in enumerate(ids):
+                j = where.get(name, -1)
+                if j >= 0:
+                    t_old[k], c_old[k], r_old[k] = memory.t_s[j], memory.course_rad[j], memory.rate_rad_s[j]
+    t_out, c_out, r_out = turn_kernel(
+        t_old, c_old, r_old, t_new, vel, float(decay_s), float(initial_rad_s), float(min_speed_mps), float(max_gap_s)
+    )
+    return TurnMemory(ids=tuple(ids), t_s=t_out, course_rad=c_out, rate_rad_s=r_out)
 
 
 def reach_growth(speed_mps: Vec, rate_rad_s: Vec, turn_grow: float, rate_lo_rad_s: float, rate_hi_rad_s: float) -> Vec:
