@@ -21,7 +21,7 @@ import numpy.typing as npt
 from planners.astar_kernel import astar_kernel
 from planners.bidirectional_kernel import bidirectional_kernel
 from planners.neighbourhood import NEIGHBOURHOODS, move_set
-from planners.search_kernels import link_nodes, octile_slack, pad_clearance
+from planners.search_kernels import link_nodes, octile_slack, pad_clearance, padded_path
 from planners.world import CollisionChecker, Points3, World, pitch_ok
 
 __all__ = ["SearchOutcome", "SearchParams", "SearchResult", "grid_search", "return_work_arrays", "work_arrays"]
@@ -197,13 +197,22 @@ def _links(
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
     """Flat ids and lengths of the checked segments joining ``point`` to the grid (one kernel call; the numpy
     version, ``_links_numpy``, cost about 0.4 ms per end point in array set-up)."""
+    flat, _, cost = _padded_links(checker, point, moves, move_reach_xy, 0)
+    return flat, cost
+
+
+def _padded_links(
+    checker: CollisionChecker, point: Points3, moves: npt.NDArray[np.int64], move_reach_xy: float | None, pad: int
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """``_links``, with the linked nodes' ids on the grid padded by ``pad`` (``_to_padded``) between them."""
     w = checker.world
     lo, hi, reach_xy = _link_box(checker, point, moves, move_reach_xy)
     p = np.ascontiguousarray(point, dtype=np.float64)
-    flat, cost = link_nodes(
-        p, lo, hi, reach_xy, w.tan_pitch, w.shape, w.origin_m, w.resolution_m, w.clearance_m, w.r_safe_m, *checker.geo()
-    )
-    return np.asarray(flat), np.asarray(cost)
+    flat, padded, cost = link_nodes(
+        p, lo, hi, reach_xy, w.tan_pitch, w.shape, pad, w.origin_m, w.resolution_m, w.clearance_m, w.r_safe_m,
+        *checker.geo(),
+    )  # fmt: skip
+    return np.asarray(flat), np.asarray(padded), np.asarray(cost)
 
 
 def _links_numpy(
@@ -270,13 +279,11 @@ def grid_search(
     goal = np.asarray(goal_enu_m, dtype=np.float64)
     shape = (int(w.shape[0]), int(w.shape[1]), int(w.shape[2]))
     lattice = _lattice(params.neighbourhood, float(w.max_pitch_deg), shape, float(w.resolution_m))
-    start_nodes, start_node_cost = _links(checker, start, lattice.moves, lattice.reach_xy)
-    goal_nodes, goal_node_cost = _links(checker, goal, lattice.moves, lattice.reach_xy)
-    direct = float(np.linalg.norm(goal - start))
-    direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
-    direct_cost = direct if direct_ok else math.inf
     pad = lattice.pad
-    start_padded, goal_padded = _to_padded(start_nodes, w.shape, pad), _to_padded(goal_nodes, w.shape, pad)
+    start_nodes, start_padded, start_node_cost = _padded_links(checker, start, lattice.moves, lattice.reach_xy, pad)
+    goal_nodes, goal_padded, goal_node_cost = _padded_links(checker, goal, lattice.moves, lattice.reach_xy, pad)
+    direct_ok = pitch_ok(start, goal, w.tan_pitch) and checker.segment_free(start, goal)
+    direct_cost = float(np.linalg.norm(goal - start)) if direct_ok else math.inf
     delta_start = octile_slack(start, start_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
     delta_goal = octile_slack(goal, goal_nodes, w.shape, w.origin_m, w.resolution_m) if lattice.unit else -1.0
     g, parent, state, padded, pos, start_index, goal_index = work = work_arrays(
@@ -302,10 +309,8 @@ def grid_search(
     outcome = SearchOutcome(int(status))
     if outcome is not SearchOutcome.FOUND:
         return SearchResult(outcome=outcome, path_enu_m=np.empty((0, 3)), cost_m=math.inf, expansions=int(expansions))
-    inner = w.node_position(_from_padded(nodes[1:-1], w.shape, pad)).reshape(-1, 3)
-    path = np.vstack([start[None, :], inner, goal[None, :]])
-    cost = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-    return SearchResult(outcome=outcome, path_enu_m=path, cost_m=cost, expansions=int(expansions))
+    path, cost = padded_path(nodes, lattice.pshape, pad, w.origin_m, w.resolution_m, start, goal)
+    return SearchResult(outcome=outcome, path_enu_m=path, cost_m=float(cost), expansions=int(expansions))
 
 
 def _octile_slack(world: World, point: Points3, nodes: npt.NDArray[np.int64]) -> float:
@@ -328,12 +333,6 @@ def _to_padded(flat: npt.NDArray[np.int64], shape: npt.NDArray[np.int64], pad: i
     py, pz = shape[1] + 2 * pad, shape[2] + 2 * pad
     i, j, k = flat // (shape[1] * shape[2]) + pad, (flat // shape[2]) % shape[1] + pad, flat % shape[2] + pad
     return np.asarray((i * py + j) * pz + k, dtype=np.int64)
-
-
-def _from_padded(nodes: npt.NDArray[np.int64], shape: npt.NDArray[np.int64], pad: int) -> npt.NDArray[np.int64]:
-    """Grid indices ``(n, 3)`` of ids of the padded grid."""
-    py, pz = shape[1] + 2 * pad, shape[2] + 2 * pad
-    return np.stack([nodes // (py * pz) - pad, (nodes // pz) % py - pad, nodes % pz - pad], axis=-1)
 
 
 def _node_positions(checker: CollisionChecker, nodes: npt.NDArray[np.int64], start: Points3, goal: Points3) -> Points3:
