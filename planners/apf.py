@@ -626,7 +626,7 @@ def _shield_limits(world: ApfWorld, lim: _Limits, p: ApfParams) -> ShieldLimits:
         yaw_rate_rad_s=lim.yaw_rate_rad_s,
         pitch_slope=lim.slope,
         static_need_m=vehicle.r_safe_m - p.static_tolerance_m,
-        fence_side_m=0.1,
+        fence_side_m=0.2,
         fence_top_m=min(vehicle.r_safe_m, 0.5) + 0.05,
         fence_floor_m=0.05,
         dt_s=p.shield_dt_s,

@@ -208,9 +208,11 @@ def _static_margin(
     """The static margin of the step from ``a`` to ``(x, y, z)`` (its last ``share``; the fence is linear, so its
     margin is smallest at a sample); ``approach`` = lag / dt (``_segment_clearance``)."""
     d = _segment_clearance(ax, ay, az, x, y, z, kinds, params, share, approach)
-    margin = min(d - need_m, x - lower[0] - fence[0], upper[0] - fence[0] - x)
-    margin = min(margin, y - lower[1] - fence[0], upper[1] - fence[0] - y)
-    return min(margin, upper[2] - fence[1] - z, z - lower[2] - fence[2])  # type: ignore[no-any-return]
+    # a step towards a side of the fence counts the lag's distance nearer, as on a solid
+    lx, ly, lz = approach * (x - ax), approach * (y - ay), approach * (z - az)
+    margin = min(d - need_m, x - lower[0] - fence[0] + min(lx, 0.0), upper[0] - fence[0] - x - max(lx, 0.0))
+    margin = min(margin, y - lower[1] - fence[0] + min(ly, 0.0), upper[1] - fence[0] - y - max(ly, 0.0))
+    return min(margin, upper[2] - fence[1] - z - max(lz, 0.0), z - lower[2] - fence[2] + min(lz, 0.0))  # type: ignore[no-any-return]
 
 
 @njit(cache=True, nogil=True)

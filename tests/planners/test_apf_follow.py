@@ -44,6 +44,21 @@ def test_flying_along_a_wall_at_r_safe_is_safe_at_speed() -> None:
     assert margin == pytest.approx(R_SAFE - NEED, abs=1e-6)
 
 
+
+def test_a_step_closing_on_the_fence_counts_the_lag() -> None:
+    """As on a solid: flying at a side of the bounds counts the lag's distance nearer, flying along it nothing
+    (a T5 flight drifted through the fence braking late behind its commands, the margin 0.1 m)."""
+    kinds, params, _ = pack_obstacles(())
+    lim = _limits_array()  # the fence's side margin 0.1 m
+    args = (lim, kinds, params, LOWER, UPPER)
+    p, at = np.array([20.0, 3.0, 3.0]), np.array([0.0, -2.0, 0.0])
+    plain = static_margins(p, at, at[None, :], *args, _timing(0.0))[0]
+    lagged = static_margins(p, at, at[None, :], *args, _timing(0.2))[0]
+    assert plain - 0.2 * 2.0 - 1e-9 <= lagged < plain - 0.01
+    along = np.array([2.0, 0.0, 0.0])
+    q = np.array([20.0, 0.6, 3.0])
+    assert static_margins(q, along, along[None, :], *args, _timing(0.2))[0] == pytest.approx(0.5, abs=1e-6)
+
 def test_a_step_past_a_corner_between_samples_is_caught() -> None:
     """A long step whose two samples clear a pillar by more than the need while the segment passes nearer."""
     kinds, params, _ = pack_obstacles((Cylinder(center_en_m=(10.0, 10.0), radius_m=0.3, z_min_m=0.0, z_max_m=10.0),))
