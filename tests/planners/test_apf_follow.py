@@ -44,7 +44,6 @@ def test_flying_along_a_wall_at_r_safe_is_safe_at_speed() -> None:
     assert margin == pytest.approx(R_SAFE - NEED, abs=1e-6)
 
 
-
 def test_a_step_closing_on_the_fence_counts_the_lag() -> None:
     """As on a solid: flying at a side of the bounds counts the lag's distance nearer, flying along it nothing
     (a T5 flight drifted through the fence braking late behind its commands, the margin 0.1 m)."""
@@ -58,6 +57,7 @@ def test_a_step_closing_on_the_fence_counts_the_lag() -> None:
     along = np.array([2.0, 0.0, 0.0])
     q = np.array([20.0, 0.6, 3.0])
     assert static_margins(q, along, along[None, :], *args, _timing(0.2))[0] == pytest.approx(0.5, abs=1e-6)
+
 
 def test_a_step_past_a_corner_between_samples_is_caught() -> None:
     """A long step whose two samples clear a pillar by more than the need while the segment passes nearer."""
