@@ -13,7 +13,8 @@ from each track's **closest-approach point** within ``horizon_s`` (``repulsion="
 the paper's literal form, ``"none"`` pure pursuit of the path).
 
 Force to command: the direction of the filtered force at a speed scheduled for the path's corners and the goal
-(braking with ``brake_frac`` of the acceleration limit), then a safety shield (``planners.apf_shield``) and the
+(braking with ``brake_frac`` of the acceleration limit; cruising at ``hurry_frac`` of the max speed while a fast
+track seen turning is near, ``planners.apf_reach``), then a safety shield (``planners.apf_shield``) and the
 limit shaping of ``planners.apf_kernels.shape_velocity`` (speed, acceleration, course rate from
 ``max_yaw_rate_dps``, climb angle from ``max_pitch_deg``, each with a margin), so the simulator never clips.
 
@@ -47,6 +48,7 @@ from planners.apf_field import (
     row_norms,
 )
 from planners.apf_kernels import band_force, nearest_static, shape
+from planners.apf_reach import TurnMemory, reach_growth, update_turns
 from planners.apf_shield import ShieldLimits, shield
 from planners.geometry import pack_obstacles
 from planners.scenario import Scenario, VehicleLimits
@@ -113,6 +115,15 @@ class ApfParams:
     stale_growth: float = 0.5  # ... its uncertainty grows faster by this times its speed per second beyond it
     report_lag_s: float = 0.0  # age a report has beyond its tslc (whole seconds, rounded down): extrapolated ...
     lag_inflate_s: float = 0.0  # ... or covered: the track's uncertainty grows by its speed times this
+    turn_grow: float = 0.0  # the shield's tube of a track seen turning grows faster by this times its speed ...
+    reach_cap_s: float = 1.0  # ... (every tube grows only this long when turn_grow > 0; planners.apf_reach)
+    turn_rate_lo_dps: float = 25.0  # a track turning at most this counts as flying straight ...
+    turn_rate_hi_dps: float = 60.0  # ... and at this or more as turning (linear between)
+    turn_decay_s: float = 3.0  # an observed turn rate decays with this time constant
+    shield_latest: bool = False  # no candidate safe: the shield takes the one that enters a tube latest
+    hurry_frac: float = 0.7  # this fraction of max speed (if above cruise) is flown while a track seen turning, ...
+    hurry_track_mps: float = 1.0  # ... this fast, is within ...
+    hurry_range_m: float = 8.0  # ... this of the vehicle (surface distance; hurry_frac 0: never)
     threat_hold_s: float = 2.0
     follow_tol_mps: float = 0.25  # the command counts as the vehicle's velocity while within this of it
     stale_after_s: float = 0.5
@@ -136,7 +147,7 @@ class ApfParams:
     osc_window_s: float = 4.0
     osc_swing_m: float = 0.15
     osc_extrema: int = 5
-    blocked_ahead_m: float = 10.0
+    blocked_ahead_m: float = 20.0  # 10: blockers 15 m ahead were seen 3.5 s after the follow start (T6)
     blocked_ahead_s: float = 5.0
     blocked_window_s: float = 1.0
     blocked_period_s: float = 0.25
@@ -157,12 +168,13 @@ class ApfParams:
     def __post_init__(self) -> None:
         if self.repulsion not in _REPULSIONS:
             raise ValueError(f"repulsion: must be one of {', '.join(_REPULSIONS)}, got {self.repulsion!r}")
-        for name in ("shield_dynamic", "shield_static", "shield_follow", "calm_brake", "replan"):
+        for name in ("shield_dynamic", "shield_static", "shield_follow", "calm_brake", "replan", "shield_latest"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: must be true or false, got {getattr(self, name)!r}")
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
-            "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s",
+            "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s", "turn_grow",
+            "turn_rate_lo_dps", "hurry_track_mps", "hurry_range_m",
         )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
@@ -176,12 +188,17 @@ class ApfParams:
             "blocking_max_speed_mps", "overtake_cos", "overtake_frac",
             "replan_interval_s",
             "replan_inflate_cap_m", "replan_near_m", "hold_retry_s", "carrot_time_s", "shield_hold_s", "calm_offset_m",
-            "tangent_time_s", "follow_tol_mps",
+            "tangent_time_s", "follow_tol_mps", "reach_cap_s", "turn_decay_s",
         )  # fmt: skip
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+        if not 0.0 <= self.hurry_frac <= 1.0:
+            raise ValueError(f"hurry_frac: must be in [0, 1], got {self.hurry_frac!r}")
+        if not self.turn_rate_hi_dps > self.turn_rate_lo_dps:
+            lo, hi = self.turn_rate_lo_dps, self.turn_rate_hi_dps
+            raise ValueError(f"turn_rate_hi_dps: must be > turn_rate_lo_dps ({lo!r}), got {hi!r}")
         for name in ("speed_frac", "accel_frac", "yaw_frac", "pitch_frac", "brake_frac"):
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
@@ -308,6 +325,7 @@ class ApfState:
     shield_interventions: int = 0
     blocked_checked_s: float = -math.inf
     near_cache: tuple[Vec, float, npt.NDArray[np.int64], Vec] | None = None
+    turns: TurnMemory | None = None  # each track's observed turn rate (planners.apf_reach), when turn_grow > 0
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -579,7 +597,8 @@ def step(
     # yaw rate at any speed above a creep, so a command turned faster than that while nearly stopped is not flown;
     # shaping from it, and rolling it out in the shield, would assume a course change the vehicle never made)
     v_prev = state.v_cmd if not first and norm3(state.v_cmd - vel) <= params.follow_tol_mps else vel
-    st = replace(state, t_s=t_s, p_ref=pos, path_since_s=t_s if first else state.path_since_s)
+    turns = _turns(state.turns, tracks, params) if params.turn_grow > 0.0 or params.hurry_frac > 0.0 else None
+    st = replace(state, t_s=t_s, p_ref=pos, path_since_s=t_s if first else state.path_since_s, turns=turns)
     events: list[ApfEvent] = []
     if not fresh and st.mode not in (ApfMode.DONE,) and st.hold_reason != "own state stale":
         st = replace(_enter_hold(st, t_s, "own state stale"), hold_since_s=t_s)
@@ -603,6 +622,13 @@ def step(
     return _fly(state, st, pos, vel, v_prev, tracks, world, params, lim, dt, events, want_filter)
 
 
+def _turns(memory: TurnMemory | None, tracks: Tracks, p: ApfParams) -> TurnMemory:
+    return update_turns(
+        memory, tracks.ids, np.asarray(tracks.t_s, dtype=np.float64), np.asarray(tracks.vel_enu_mps),
+        decay_s=p.turn_decay_s, initial_rad_s=math.radians(p.turn_rate_hi_dps),
+    )  # fmt: skip
+
+
 def _no_blocking() -> tuple[npt.NDArray[np.int64], Vec]:
     return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
 
@@ -624,13 +650,15 @@ def _shield_limits(world: ApfWorld, lim: _Limits, p: ApfParams) -> ShieldLimits:
         yaw_rate_rad_s=lim.yaw_rate_rad_s,
         pitch_slope=lim.slope,
         static_need_m=vehicle.r_safe_m - p.static_tolerance_m,
-        fence_side_m=0.1,
+        fence_side_m=0.2,
         fence_top_m=min(vehicle.r_safe_m, 0.5) + 0.05,
         fence_floor_m=0.05,
         dt_s=p.shield_dt_s,
         hold_s=p.shield_hold_s,
         horizon_s=p.shield_horizon_s,
         lag_s=p.static_lag_s,
+        grow_cap_s=p.reach_cap_s if p.turn_grow > 0.0 else math.inf,
+        latest_violation=p.shield_latest,
     )
 
 
@@ -647,6 +675,20 @@ def _speed(st: ApfState, s_m: float, d_goal: float, vehicle: VehicleLimits, lim:
     if floor > 0.0 and d_goal > floor**2 / (2.0 * lim.brake_mps2) + p.goal_accept_m:
         v_ref = max(v_ref, floor)
     return v_ref
+
+
+def _hurry(st: ApfState, pos: Vec, seen: _Seen, vehicle: VehicleLimits, lim: _Limits, p: ApfParams) -> _Limits:
+    """The limits with the cruise speed raised to ``hurry_frac`` of the vehicle's max speed while a fast track seen
+    turning is near (``planners.apf_reach``): among erratic movers every second is a chance for one to turn into the
+    vehicle, and the ground hears of a turn only a report interval and the link's latency later; flying through
+    faster leaves fewer such chances (the guide's corner speeds, the goal's braking and the shield still apply)."""
+    hurry = min(p.hurry_frac * vehicle.max_speed_mps, lim.max_speed_mps)
+    if hurry <= lim.cruise_mps or st.turns is None or not seen.vel.size:
+        return lim
+    near = (row_norms(seen.vel) >= p.hurry_track_mps) & (row_norms(seen.pos - pos) - seen.radius <= p.hurry_range_m)
+    if not np.any(st.turns.rate_rad_s[near] > math.radians(p.turn_rate_lo_dps)):
+        return lim
+    return replace(lim, cruise_mps=hurry)
 
 
 def _climbable(v: Vec, tangent: Vec, to_goal: Vec, slope: float) -> Vec:
@@ -717,11 +759,17 @@ def _fly(
     raw = attraction(pos, goal, carrot, p.eta_goal, p.eta_path, p.d1_m) + rep + band
     w = 1.0 - math.exp(-dt / p.filter_tau_s)
     force = w * raw + (1.0 - w) * st.force
-    v_want = _climbable(_unit(force) * _speed(st, s_m, d_goal, vehicle, lim, p), tangent, goal - pos, lim.slope)
+    v_ref = _speed(st, s_m, d_goal, vehicle, _hurry(st, pos, seen, vehicle, lim, p), p)
+    v_want = _climbable(_unit(force) * v_ref, tangent, goal - pos, lim.slope)
     if want_filter is not None:
         v_want = np.asarray(want_filter(pos, vel, v_want, tracks, t_s), dtype=np.float64)
     need = seen.radius + vehicle.radius_m + p.dyn_margin_m + seen.sigma
     grow = p.sigma_growth * row_norms(seen.vel) if seen.vel.size else np.zeros(0)
+    if p.turn_grow > 0.0 and st.turns is not None and grow.size:
+        grow = grow + reach_growth(
+            row_norms(seen.vel), st.turns.rate_rad_s, p.turn_grow,
+            math.radians(p.turn_rate_lo_dps), math.radians(p.turn_rate_hi_dps),
+        )  # fmt: skip
     closing = (row_norms(seen.vel) + lim.max_speed_mps) * p.shield_horizon_s if seen.vel.size else grow
     near = row_norms(seen.pos - pos) - need - grow * p.shield_horizon_s < closing
     # Following the path with no track near: the path itself keeps r_safe (it was checked exactly), and a straight

@@ -33,6 +33,7 @@ __all__ = [
     "shape",
     "shape_velocity",
     "static_margins",
+    "violation_times",
     "warm_up",
 ]
 
@@ -207,9 +208,11 @@ def _static_margin(
     """The static margin of the step from ``a`` to ``(x, y, z)`` (its last ``share``; the fence is linear, so its
     margin is smallest at a sample); ``approach`` = lag / dt (``_segment_clearance``)."""
     d = _segment_clearance(ax, ay, az, x, y, z, kinds, params, share, approach)
-    margin = min(d - need_m, x - lower[0] - fence[0], upper[0] - fence[0] - x)
-    margin = min(margin, y - lower[1] - fence[0], upper[1] - fence[0] - y)
-    return min(margin, upper[2] - fence[1] - z, z - lower[2] - fence[2])  # type: ignore[no-any-return]
+    # a step towards a side of the fence counts the lag's distance nearer, as on a solid
+    lx, ly, lz = approach * (x - ax), approach * (y - ay), approach * (z - az)
+    margin = min(d - need_m, x - lower[0] - fence[0] + min(lx, 0.0), upper[0] - fence[0] - x - max(lx, 0.0))
+    margin = min(margin, y - lower[1] - fence[0] + min(ly, 0.0), upper[1] - fence[0] - y - max(ly, 0.0))
+    return min(margin, upper[2] - fence[1] - z - max(lz, 0.0), z - lower[2] - fence[2] + min(lz, 0.0))  # type: ignore[no-any-return]
 
 
 @njit(cache=True, nogil=True)
@@ -229,6 +232,7 @@ def _dynamic_one(
     """The smallest dynamic margin of one candidate held for ``horizon_s`` (see ``rollout_margins``)."""
     max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
     dt, horizon_s = timing[0], timing[2]
+    grow_cap = timing[4] if timing.shape[0] > 4 else math.inf  # the tubes stop growing after this (s)
     dv, turn = max_accel * dt, yaw_rate * dt
     steps = math.ceil(horizon_s / dt - 1e-9)
     x, y, z = p0[0], p0[1], p0[2]
@@ -242,9 +246,69 @@ def _dynamic_one(
             ox = track_pos[i, 0] + track_vel[i, 0] * t - x
             oy = track_pos[i, 1] + track_vel[i, 1] * t - y
             oz = track_pos[i, 2] + track_vel[i, 2] * t - z
-            m = math.sqrt(ox * ox + oy * oy + oz * oz) - track_need[i] - track_grow[i] * t
+            m = math.sqrt(ox * ox + oy * oy + oz * oz) - track_need[i] - track_grow[i] * min(t, grow_cap)
             dyn = min(dyn, m)
     return dyn
+
+
+@njit(cache=True, nogil=True)
+def _violation_one(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    cx: float,
+    cy: float,
+    cz: float,
+    limits: npt.NDArray[np.float64],
+    track_pos: npt.NDArray[np.float64],
+    track_vel: npt.NDArray[np.float64],
+    track_need: npt.NDArray[np.float64],
+    track_grow: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> float:
+    """The first time (s) at which one candidate, rolled out as in ``_dynamic_one``, enters a track's tube
+    (``inf`` if it never does within ``horizon_s``)."""
+    max_speed, max_accel, yaw_rate, slope = limits[0], limits[1], limits[2], limits[3]
+    dt, horizon_s = timing[0], timing[2]
+    grow_cap = timing[4] if timing.shape[0] > 4 else math.inf
+    dv, turn = max_accel * dt, yaw_rate * dt
+    steps = math.ceil(horizon_s / dt - 1e-9)
+    x, y, z = p0[0], p0[1], p0[2]
+    vx, vy, vz = v0[0], v0[1], v0[2]
+    for j in range(1, steps + 1):
+        vx, vy, vz = shape_velocity(cx, cy, cz, vx, vy, vz, max_speed, dv, turn, slope)
+        x, y, z = x + vx * dt, y + vy * dt, z + vz * dt
+        t = j * dt
+        for i in range(track_pos.shape[0]):
+            ox = track_pos[i, 0] + track_vel[i, 0] * t - x
+            oy = track_pos[i, 1] + track_vel[i, 1] * t - y
+            oz = track_pos[i, 2] + track_vel[i, 2] * t - z
+            if math.sqrt(ox * ox + oy * oy + oz * oz) < track_need[i] + track_grow[i] * min(t, grow_cap):
+                return float(t)
+    return math.inf
+
+
+@njit(cache=True, nogil=True)
+def violation_times(
+    p0: npt.NDArray[np.float64],
+    v0: npt.NDArray[np.float64],
+    candidates: npt.NDArray[np.float64],
+    limits: npt.NDArray[np.float64],
+    track_pos: npt.NDArray[np.float64],
+    track_vel: npt.NDArray[np.float64],
+    track_need: npt.NDArray[np.float64],
+    track_grow: npt.NDArray[np.float64],
+    timing: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]:
+    """For each candidate, the first time it enters a track's tube (``inf``: never within the horizon), ``(K,)``:
+    when no candidate is safe, the one that stays out longest leaves the most time to the next ticks (a margin
+    taken over the whole horizon would let a far, uncertain violation outweigh an imminent one)."""
+    out = np.empty(candidates.shape[0])
+    for k in range(candidates.shape[0]):
+        out[k] = _violation_one(
+            p0, v0, candidates[k, 0], candidates[k, 1], candidates[k, 2], limits, track_pos, track_vel,
+            track_need, track_grow, timing,
+        )  # fmt: skip
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -353,12 +417,12 @@ def rollout_margins(
     """Worst static and dynamic margins of each candidate velocity over a short look-ahead.
 
     ``limits`` = (max_speed, max_accel, max_yaw_rate, pitch_slope, static_need_m, fence_side_m, fence_top_m,
-    fence_floor_m); ``timing`` = (dt_s, hold_static_s, horizon_s). Static: the vehicle flies the candidate for
-    ``hold_static_s`` then brakes to a stop (both with the limits applied step by step); its distance to every
-    solid must stay >= ``static_need_m``, and it must stay the fence margins inside the bounds' sides, ceiling and
-    floor. Dynamic: it flies the candidate for ``horizon_s``; each track moves at constant
-    velocity and must keep a centre distance >= ``track_need + track_grow * t``. Returns ``(K, 2)``: the smallest
-    static and dynamic margins (m; negative = violated).
+    fence_floor_m); ``timing`` = (dt_s, hold_static_s, horizon_s[, lag_s[, grow_cap_s]]). Static: the vehicle
+    flies the candidate for ``hold_static_s`` then brakes to a stop (both with the limits applied step by step); its
+    distance to every solid must stay >= ``static_need_m``, and it must stay the fence margins inside the bounds'
+    sides, ceiling and floor. Dynamic: it flies the candidate for ``horizon_s``; each track moves at constant
+    velocity and must keep a centre distance >= ``track_need + track_grow * min(t, grow_cap_s)``. Returns
+    ``(K, 2)``: the smallest static and dynamic margins (m; negative = violated).
     """
     out = np.empty((candidates.shape[0], 2))
     out[:, 0] = static_margins(p0, v0, candidates, limits, kinds, params, lower, upper, timing)
@@ -386,6 +450,7 @@ def warm_up() -> None:
     flying in its own process lost its vehicle's heartbeat to one). ``tests/planners/test_apf_warm_up.py`` flies
     episodes after it and checks that nothing more is loaded."""
     from planners.apf_follow import follow_margins  # it imports this module
+    from planners.apf_reach import turn_kernel
 
     kinds, params = np.zeros(1, dtype=np.int64), np.array([[0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
     p0, v0, cands = np.full(3, 2.0), np.zeros(3), np.ones((1, 3))
@@ -398,6 +463,8 @@ def warm_up() -> None:
     rollout_margins(p0, v0, cands, limits, kinds, params, lower, upper, *tracks, timing)
     static_margins(p0, v0, cands, limits, kinds, params, lower, upper, timing)
     dynamic_margins(p0, v0, cands, limits, *tracks, timing)
+    violation_times(p0, v0, cands, limits, *tracks, timing)
+    turn_kernel(np.zeros(1), np.zeros(1), np.zeros(1), np.ones(1), np.ones((1, 3)), 3.0, 1.0, 0.3, 3.0)
     path = np.array([[0.0, 0.0, 1.0], [5.0, 0.0, 1.0]])
     tangents = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
     follow = np.array([0.0, 1.0, 0.5, 1.0, 0.5])

@@ -18,11 +18,15 @@ passing tuples through the hot calls measure twice as slow) unpacks them once:
 ``geo = (cells, cell_start, cell_items, kinds, params, aabbs, stamps, scratch)``.
 
 Each search's loop is one such function (``_run`` of ``astar_kernel`` and ``bidirectional_kernel``) into which the
-step, ``expand_grid`` and the relaxation are inlined (``nrt_free.njit_no_refcount_inline``): as calls, each
+pop, ``expand_grid`` and the relaxation are inlined (``nrt_free.njit_no_refcount_inline``): as calls, each
 expansion pushed their arguments (each array a struct of seven words, about 60 words per call) onto the stack and
 read them back; inlined, the searches took 0.67-0.73x the time (side by side, paper maps 4-6), with the same
-paths node for node. The exact move test (``_block_blocked``) stays a call: inlined, it cost 2 s more compile time
-on a fresh checkout and measured no faster.
+paths node for node. They are inlined into the loop directly, not through a step function inlined in turn: numba
+inlines by copying the callee's IR block by block, each block with the whole scope of its variables, so the cost
+grows with the square of what is inlined, and a step holding the expansion and the relaxation cost their copies
+twice over (the bidirectional loop compiled in 4.8 s of CPU with the step, 2.8 s without). The exact move test
+(``_block_blocked``) stays a call: inlined, it cost 2 s more compile time on a fresh checkout and measured no
+faster.
 """
 
 from __future__ import annotations
@@ -52,6 +56,7 @@ __all__ = [
     "octile_slack",
     "octile_to",
     "pad_clearance",
+    "padded_path",
     "padded_position",
     "position",
     "trace",
@@ -101,6 +106,32 @@ def padded_position(v, n_grid, pshape, pad, origin, res, start_pt, goal_pt, out)
         out[0] = origin[0] + (v // (py * pz) - pad) * res
         out[1] = origin[1] + ((v // pz) % py - pad) * res
         out[2] = origin[2] + (v % pz - pad) * res
+
+
+@njit(cache=True, nogil=True)
+def padded_path(nodes, pshape, pad, origin, res, start_pt, goal_pt):
+    """The ENU points ``(n, 3)`` of a search's path ``S, ..., G`` of padded-grid ids and its length (m): the exact
+    start and goal at the ends, the grid nodes at ``origin + index * res`` (the operations of
+    ``World.node_position``, so the same bits); the length summed segment by segment (numpy's pairwise sum may
+    differ in the last bits). One call instead of the numpy steps it replaced (40-90 us per search on
+    paper-map4)."""
+    n = nodes.shape[0]
+    out = np.empty((n, 3))
+    py, pz = pshape[1], pshape[2]
+    for q in range(1, n - 1):
+        v = nodes[q]
+        out[q, 0] = origin[0] + float(v // (py * pz) - pad) * res
+        out[q, 1] = origin[1] + float((v // pz) % py - pad) * res
+        out[q, 2] = origin[2] + float(v % pz - pad) * res
+    copy3(start_pt, out[0])
+    copy3(goal_pt, out[n - 1])
+    length = 0.0
+    for q in range(1, n):
+        dx = out[q, 0] - out[q - 1, 0]
+        dy = out[q, 1] - out[q - 1, 1]
+        dz = out[q, 2] - out[q - 1, 2]
+        length += math.sqrt(dx * dx + dy * dy + dz * dz)
+    return out, length
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -278,20 +309,27 @@ def pad_clearance(clearance, shape, pad, out):
 
     The searches index this padded grid, so a move's neighbour is ``u + offset`` with no bounds test: a move
     of at most ``pad`` cells per axis from an inner node lands inside the padded grid, on a padding node at
-    worst, which the clearance test rejects.
+    worst, which the clearance test rejects. Each entry is written once, in order (a fill of the whole grid
+    before the copy of the inner nodes wrote most of it twice); loops, not np.full (each signature of numba's
+    array constructors compiles on a fresh checkout, 0.1-0.2 s) nor slice assignments (see ``copy3``).
     """
     nx, ny, nz = shape[0], shape[1], shape[2]
-    py, pz = ny + 2 * pad, nz + 2 * pad
-    # loops, not np.full (each signature of numba's array constructors compiles on a fresh checkout, 0.1-0.2 s;
-    # the first plan compiled four of np.full's) nor slice assignments (see copy3)
-    for q in range((nx + 2 * pad) * py * pz):
-        out[q] = -1.0
-    for i in range(nx):
-        for j in range(ny):
+    px, py, pz = nx + 2 * pad, ny + 2 * pad, nz + 2 * pad
+    for pi in range(px):
+        for pj in range(py):
+            dst = (pi * py + pj) * pz
+            i, j = pi - pad, pj - pad
+            if i < 0 or i >= nx or j < 0 or j >= ny:
+                for k in range(pz):
+                    out[dst + k] = -1.0
+                continue
             src = (i * ny + j) * nz
-            dst = ((i + pad) * py + j + pad) * pz + pad
+            for k in range(pad):
+                out[dst + k] = -1.0
             for k in range(nz):
-                out[dst + k] = clearance[src + k]
+                out[dst + pad + k] = clearance[src + k]
+            for k in range(pad + nz, pz):
+                out[dst + k] = -1.0
 
 
 @njit_no_refcount_inline
@@ -307,7 +345,7 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
     ``OPEN`` (``g`` holds its label) or ``CLOSED`` per node; node ``v``'s are at ``base + v`` (the bidirectional
     search keeps both sides in one array). Tests run cheapest first: neighbour clearance (which rejects the
     padding), closed, cost improvement, the clearance-field proof, the exact capsule test. Compiled without
-    reference counting (``_nrt=False``: it allocates nothing), as are the move test and the searches' steps:
+    reference counting (``_nrt=False``: it allocates nothing), as are the move test and the searches' loops:
     numba counts a reference of every array argument per call and per inlined use, each an atomic operation
     (gdb: 85.7k on one paper-map4 search of 1275 expansions, 6.8k without).
     """
@@ -367,15 +405,18 @@ def expand_grid(u, g, state, base, out_v, out_c, out_p, pshape, pad, moves, offs
 
 
 @njit(cache=True, nogil=True)
-def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, origin, res, clearance, r, cells, cell_start, cell_items,
-               kinds, params, aabbs, stamps, scratch):  # fmt: skip
-    """Flat ids (ascending) and lengths of the flyable segments from ``point`` to the free grid nodes of the index
-    box ``[lo, hi]`` within ``reach_xy`` horizontally and within the pitch limit (``search._links``)."""
+def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, pad, origin, res, clearance, r, cells, cell_start,
+               cell_items, kinds, params, aabbs, stamps, scratch):  # fmt: skip
+    """Flat ids (ascending), their ids on the grid padded by ``pad`` (``pad_clearance``) and lengths of the
+    flyable segments from ``point`` to the free grid nodes of the index box ``[lo, hi]`` within ``reach_xy``
+    horizontally and within the pitch limit (``search._links``)."""
     count = (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1)
     flat = np.empty(max(count, 0), dtype=np.int64)
+    padded = np.empty(max(count, 0), dtype=np.int64)
     cost = np.empty(max(count, 0))
     pv = np.empty(3)
     ny, nz = shape[1], shape[2]
+    py, pz = ny + 2 * pad, nz + 2 * pad
     n = 0
     for i in range(lo[0], hi[0] + 1):
         for j in range(lo[1], hi[1] + 1):
@@ -393,9 +434,10 @@ def link_nodes(point, lo, hi, reach_xy, tan_pitch, shape, origin, res, clearance
                 if segment_free(point, pv, r, origin, res, cells, cell_start, cell_items, kinds, params, aabbs, stamps,
                                 scratch):  # fmt: skip
                     flat[n] = f
+                    padded[n] = ((i + pad) * py + j + pad) * pz + k + pad
                     cost[n] = math.sqrt(dx * dx + dy * dy + dz * dz)
                     n += 1
-    return flat[:n].copy(), cost[:n].copy()
+    return flat[:n].copy(), padded[:n].copy(), cost[:n].copy()
 
 
 @njit(cache=True, nogil=True)
