@@ -21,7 +21,8 @@ limit shaping of ``planners.apf_kernels.shape_velocity`` (speed, acceleration, c
 State machine (modes): TRACK (no threat) <-> AVOID (a track repels or the shield steps in; 2 s hysteresis);
 STUCK (little arc progress, or oscillation across the path) and blocked (a track sits on the path ahead when we
 get there) ask for a re-plan from the predicted position with those tracks as inflated spheres (REPLAN: brake
-while it runs), at most one per ``replan_interval_s`` and ``replan_per_minute``; HOLD at the stopping point when
+while it runs), at most one per ``replan_interval_s`` and ``replan_per_minute`` (a re-plan whose path has been
+followed for ``replan_refund_m`` no longer counts); HOLD at the stopping point when
 the re-plan fails (retried every ``hold_retry_s``), when the re-plan budget is spent, or while the own state is
 older than ``stale_after_s``; DONE within ``goal_accept_m`` of the goal below ``done_speed_mps``.
 """
@@ -156,6 +157,8 @@ class ApfParams:
     slow_mps: float = 0.3
     replan_interval_s: float = 1.0
     replan_per_minute: int = 5
+    replan_clearance_m: float = 0.05  # re-planned paths keep r_safe + this where they can (apf_replan)
+    replan_refund_m: float = 3.0  # a re-plan whose path was followed this far no longer counts (0: never)
     replan_lead_s: float = 0.2
     replan_inflate_s: float = 2.0
     replan_inflate_cap_m: float = 3.0
@@ -200,6 +203,9 @@ class ApfParams:
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{name}: must be in (0, 1], got {value!r}")
+        for name in ("replan_refund_m", "replan_clearance_m"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {getattr(self, name)!r}")
         for name in ("osc_extrema", "replan_per_minute"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"{name}: must be an integer >= 1, got {getattr(self, name)!r}")
@@ -290,6 +296,7 @@ class ReplanRequest:
     reason: str
     core_spheres: Vec = field(default_factory=lambda: np.zeros((0, 4)))  # the same tracks, not inflated
     resume_enu_m: Vec = field(default_factory=lambda: np.zeros((0, 3)))  # the rest of the current path, from here
+    clearance_m: float = 0.0  # try first with r_safe widened by this (``planners.apf_replan.replan``)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -311,6 +318,7 @@ class ApfState:
     history: tuple[tuple[float, float, float], ...] = ()
     path_since_s: float = math.nan
     replan_times: tuple[float, ...] = ()
+    replan_refunded: tuple[float, ...] = ()  # re-plans whose path was followed (``_refund``): off the budget
     shield_side: int = 0
     shield_velocity: Vec | None = None  # the shield's last escape (while it intervenes)
     path_version: int = 0
@@ -492,11 +500,26 @@ def _oscillating(hist: tuple[tuple[float, float, float], ...], t_s: float, p: Ap
 
 
 def _replan_allowed(state: ApfState, t_s: float, p: ApfParams) -> tuple[bool, bool]:
-    """(allowed now, budget spent): one per ``replan_interval_s``, ``replan_per_minute`` in any 60 s."""
+    """(allowed now, budget spent): one per ``replan_interval_s``, ``replan_per_minute`` in any 60 s, not
+    counting the re-plans refunded since (``_refund``)."""
     recent = [t for t in state.replan_times if t_s - t < 60.0]
-    if len(recent) >= p.replan_per_minute:
+    if sum(t not in state.replan_refunded for t in recent) >= p.replan_per_minute:
         return False, True
     return (not recent or t_s - recent[-1] >= p.replan_interval_s), False
+
+
+def _refund(state: ApfState, p: ApfParams) -> ApfState:
+    """Take the re-plan that made the current path off the budget once that path has been followed for
+    ``replan_refund_m``: it did its job. The budget is there against re-plans that change nothing (the vehicle
+    stays where it is, or is sent back and forth), not against a run of useful ones among many slow movers, where
+    a budget of the last minute, spent, left the vehicle without a re-plan when it was really stuck."""
+    if p.replan_refund_m <= 0.0 or state.path_version == 0 or state.s_m < p.replan_refund_m:
+        return state
+    made = [t for t in state.replan_times if t <= state.path_since_s + 1e-9]
+    if not made or made[-1] in state.replan_refunded:
+        return state
+    keep = tuple(t for t in state.replan_refunded if state.t_s - t < 60.0)
+    return replace(state, replan_refunded=(*keep, made[-1]))
 
 
 def _request(
@@ -531,6 +554,7 @@ def _request(
         reason=reason,
         core_spheres=np.array(core).reshape(-1, 4),
         resume_enu_m=_rest_of_path(state.guide, state.s_m),
+        clearance_m=p.replan_clearance_m,
     )
 
 
@@ -813,6 +837,7 @@ def _detect(
     """Stuck, oscillation and blocked-ahead detectors, and the re-plan they ask for (rate-limited)."""
     if not p.replan:
         return st, None
+    st = _refund(st, p)
     t_s = st.t_s
     settled = t_s - st.path_since_s >= p.stuck_window_s
     found: list[str] = []
