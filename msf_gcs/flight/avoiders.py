@@ -24,7 +24,9 @@ import numpy as np
 import numpy.typing as npt
 
 from msf_gcs.flight.plan import FlightPlan
-from planners import ApfCommand, ApfEvent, ApfMode, ApfParams, ApfWorld, OwnState, Tracks, replan
+from msf_gcs.limit_worlds import wall_climb
+from planners import ApfCommand, ApfEvent, ApfMode, ApfParams, ApfWorld, OwnState, Tracks, load_scenario, replan
+from planners import plan as plan_path
 from planners.apf import ReplanRequest, initial_state, replanned, step
 from planners.apf_kernels import warm_up
 from planners.scenario import Scenario
@@ -43,6 +45,18 @@ __all__ = [
 
 
 log = logging.getLogger(__name__)
+_replans_warm = False
+
+
+def warm_replans() -> None:
+    """Load the planner's kernels a re-plan may use beyond those of the flight's own plan, once per process: a
+    re-plan whose path breaks the turn or climb limits goes through the turn-aware repair
+    (``planners.turn_kernels``), which an ``exact`` plan of the flight may never have needed. One small limit-bound
+    plan (a climb over a wall under 15 deg with 30 deg turns; ~40 ms once loaded)."""
+    global _replans_warm
+    if not _replans_warm:
+        plan_path(load_scenario(wall_climb(height_m=9.0, gap_m=4.0, pitch_deg=15.0, turn_deg=30.0, resolution_m=2.0)))
+        _replans_warm = True
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -88,6 +102,7 @@ def _warm_worker(scenario: Scenario | None = None, request: ReplanRequest | None
     """Load the numba kernels a re-plan uses (from their on-disk cache: up to seconds on a loaded machine), by one
     re-plan of the flight's own problem, so that the flight's first re-plan is as quick as the next ones."""
     warm_up()
+    warm_replans()
     if scenario is not None and request is not None:
         try:
             replan(scenario, request)
@@ -174,6 +189,8 @@ class ApfAvoider:
         self._executor: Executor | None = None
         self.replan_hung_s = replan_hung_s
         warm_up()  # numba kernels loaded now, not in the first control tick
+        if replans != "process" and params.replan:
+            warm_replans()  # re-plans in this process: their kernels too
         if replans == "process" and params.replan:
             try:
                 self._executor = self._make_executor(replans)

@@ -1,4 +1,5 @@
-"""After ``planners.apf_kernels.warm_up`` (what ``msf-gcs fly`` and the service call before a flight) a flight loads
+"""After ``planners.apf_kernels.warm_up`` and ``msf_gcs.flight.avoiders.warm_replans`` (what ``msf-gcs fly`` and the
+service call before a flight) a flight loads
 no more numba kernels: a kernel loaded or compiled in the middle of a flight holds the interpreter lock (a compile
 for seconds) while setpoints and heartbeats wait. Run in a child process, where nothing is loaded yet."""
 
@@ -18,6 +19,7 @@ from numba.core.registry import CPUDispatcher
 from msf_gcs.avoidbench.episode import run_episode
 from planners import load_scenario, plan
 from planners.apf_kernels import warm_up
+from msf_gcs.flight.avoiders import warm_replans
 
 def loaded():
     out = {}
@@ -32,6 +34,7 @@ suite = Path(sys.argv[1])
 manifest = json.loads((suite / "manifest.json").read_text())
 episodes = [e for e in manifest["episodes"] if e["tier"] in sys.argv[2].split(",")][: int(sys.argv[3])]
 warm_up()
+warm_replans()  # what the avoider calls when it is made (re-plans in this process)
 for entry in episodes:  # the episodes' own plans (and so the planner's kernels) before the count: fly's input
     plan(load_scenario(suite / entry["file"]))
 before = loaded()
