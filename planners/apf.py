@@ -123,7 +123,8 @@ class ApfParams:
     shield_latest: bool = False  # no candidate safe: the shield takes the one that enters a tube latest
     hurry_frac: float = 0.7  # this fraction of max speed (if above cruise) is flown while a track seen turning, ...
     hurry_track_mps: float = 1.0  # ... this fast, is within ...
-    hurry_range_m: float = 8.0  # ... this of the vehicle (surface distance; hurry_frac 0: never)
+    hurry_range_m: float = 8.0  # ... this of the vehicle (surface distance; hurry_frac 0: never), and no solid
+    hurry_static_m: float = 0.0  # ... nearer than r_safe + this (0: anywhere)
     threat_hold_s: float = 2.0
     follow_tol_mps: float = 0.25  # the command counts as the vehicle's velocity while within this of it
     stale_after_s: float = 0.5
@@ -174,7 +175,7 @@ class ApfParams:
         non_negative = (
             "eta_goal", "eta_path", "eta_rep", "eta_static", "dyn_margin_m", "sigma0_m", "sigma_growth",
             "report_age_s", "stale_growth", "report_lag_s", "lag_inflate_s", "static_lag_s", "turn_grow",
-            "turn_rate_lo_dps", "hurry_track_mps", "hurry_range_m",
+            "turn_rate_lo_dps", "hurry_track_mps", "hurry_range_m", "hurry_static_m",
         )  # fmt: skip
         for name in (*non_negative, "threat_hold_s", "static_tolerance_m", "replan_lead_s", "replan_inflate_s"):
             value = getattr(self, name)
@@ -759,7 +760,11 @@ def _fly(
     raw = attraction(pos, goal, carrot, p.eta_goal, p.eta_path, p.d1_m) + rep + band
     w = 1.0 - math.exp(-dt / p.filter_tau_s)
     force = w * raw + (1.0 - w) * st.force
-    v_ref = _speed(st, s_m, d_goal, vehicle, _hurry(st, pos, seen, vehicle, lim, p), p)
+    hurried = _hurry(st, pos, seen, vehicle, lim, p)
+    if hurried is not lim and p.hurry_static_m > 0.0 and kinds.size:
+        clear_m = nearest_static(float(pos[0]), float(pos[1]), float(pos[2]), kinds, params)[0]
+        hurried = hurried if clear_m >= vehicle.r_safe_m + p.hurry_static_m else lim
+    v_ref = _speed(st, s_m, d_goal, vehicle, hurried, p)
     v_want = _climbable(_unit(force) * v_ref, tangent, goal - pos, lim.slope)
     if want_filter is not None:
         v_want = np.asarray(want_filter(pos, vel, v_want, tracks, t_s), dtype=np.float64)

@@ -165,7 +165,7 @@ def test_with_nothing_safe_the_shield_takes_the_latest_violation() -> None:
     assert chosen[0] >= other[0]
 
 
-def _fly_beside_a_jittering_mover(params: ApfParams, seconds: float = 3.0) -> float:
+def _fly_beside_a_jittering_mover(params: ApfParams, seconds: float = 3.0, wall: bool = False) -> float:
     """Perfect tracking along a straight path with a 2 m/s mover 7 m to the side that reverses every report;
     returns the largest commanded speed."""
     from planners import load_scenario
@@ -175,7 +175,7 @@ def _fly_beside_a_jittering_mover(params: ApfParams, seconds: float = 3.0) -> fl
         {
             "format": "msf-scenario/1", "name": "free", "bounds": {"min": [0, 0, 0], "max": [40, 20, 10]},
             "start": [2, 10, 3], "goal": [38, 10, 3], "home": {"lat_deg": 47.0, "lon_deg": 8.0, "alt_amsl_m": 400.0},
-            "vehicle": {}, "obstacles": [],
+            "vehicle": {}, "obstacles": [{"type": "box", "min": [0, 5, 0], "max": [40, 8.8, 10]}] if wall else [],
         }
     )  # fmt: skip
     path = np.array([[2.0, 10.0, 3.0], [38.0, 10.0, 3.0]])
@@ -202,3 +202,10 @@ def test_hurry_flies_faster_beside_a_mover_seen_turning_and_only_when_asked() ->
     assert _fly_beside_a_jittering_mover(ApfParams(hurry_frac=0.0)) <= cruise + 1e-6
     hurried = _fly_beside_a_jittering_mover(ApfParams(hurry_frac=0.7))  # 3.5 m/s of 5
     assert 3.0 < hurried <= 3.5 + 1e-6
+
+
+def test_hurry_only_where_no_solid_is_near() -> None:
+    """A wall 1.2 m beside the path (r_safe 0.5): ``hurry_static_m`` 1.0 keeps cruise there, 0.5 hurries."""
+    cruise = 2.0
+    assert _fly_beside_a_jittering_mover(ApfParams(hurry_frac=0.7, hurry_static_m=1.0), wall=True) <= cruise + 1e-6
+    assert 3.0 < _fly_beside_a_jittering_mover(ApfParams(hurry_frac=0.7, hurry_static_m=0.5), wall=True) <= 3.5 + 1e-6
